@@ -1,0 +1,1 @@
+"""Trained policies shipped with wheelleg, one folder per task."""

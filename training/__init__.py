@@ -1,0 +1,1 @@
+"""Training and evaluation commands of wheelleg (PPO, Stable-Baselines3)."""

@@ -74,8 +74,11 @@ def _as_inertia(value) -> Inertia:
         raise ValueError(f"inertia must be a scalar, a 3-vector or a finite 3x3 matrix, got {value!r}")
     if not np.allclose(a, a.T):
         raise ValueError(f"inertia must be symmetric, got {a.tolist()}")
-    if np.any(np.linalg.eigvalsh(a) < -1e-12):
+    principal = np.linalg.eigvalsh(a)
+    if np.any(principal < -1e-12):
         raise ValueError(f"inertia must be positive semi-definite, got {a.tolist()}")
+    if principal[0] + principal[1] < principal[2] * (1 - 1e-9):
+        raise ValueError(f"inertia violates the triangle inequality of a rigid body, got {a.tolist()}")
     return tuple(tuple(float(x) for x in row) for row in a)  # type: ignore[return-value]
 
 
@@ -246,7 +249,7 @@ def _finite(name: str, value) -> np.ndarray:
     a = np.asarray(value, dtype=float)
     if not np.all(np.isfinite(a)):
         bad = np.argwhere(~np.isfinite(a))
-        where = f" at index {tuple(bad[0])}" if a.ndim else ""
+        where = f" at index {tuple(int(j) for j in bad[0])}" if a.ndim else ""
         raise ValueError(f"leg {name} is NaN or infinite{where}")
     return a
 
@@ -593,7 +596,7 @@ class Feasibility(NamedTuple):
         for name in ("stroke", "alpha", "beta", "theta", "phi", "transmission", "wheel_clearance"):
             mask = np.asarray(getattr(self, name))
             if not np.all(mask):
-                i = tuple(np.argwhere(~mask)[0]) if mask.ndim else ()
+                i = tuple(int(j) for j in np.argwhere(~mask)[0]) if mask.ndim else ()
                 detail = f" (l1 = {np.asarray(self.l1)[i]:.6g} m)" if name == "stroke" else ""
                 where = f" at index {i}" if i else ""
                 raise ValueError(f"leg attitude infeasible{where}: {_LIMIT_TEXT[name]} violated{detail}")

@@ -20,10 +20,10 @@ setup: $(VENV)/.installed
 run: paper bench
 
 paper: $(VENV)/.installed
-	$(PY) -m wheelleg.training.paper_figures --out docs/figures
+	$(PY) docs/paper_figures.py --out docs/figures
 
 bench: $(VENV)/.installed
-	$(PY) benchmarks/bench_mechanism.py
+	$(PY) tests/benchmarks/bench_mechanism.py
 
 test: $(VENV)/.installed
 	$(PY) -m pytest -q

@@ -134,7 +134,12 @@ class LegParams:
     singular poses B1 moves normal to the chain (dl1/dalpha = 0), the screw loses control of
     alpha and the forward kinematics changes branch."""
     wheel_z_min: float = -math.inf
-    """Least Z coordinate of the wheel centre P in {A}, m (keeps the wheel clear of the trunk)."""
+    """Least Z coordinate in {A} of the wheel's inner rim, m (keeps the wheel clear of the trunk,
+    whose side is the plane Z = 0)."""
+    wheel_radius: float = 0.0
+    """Wheel radius, m (only the clearance check uses it; 0: the wheel is the point P)."""
+    wheel_width: float = 0.0
+    """Wheel width along its axle OP, m (only the clearance check uses it)."""
 
     def __post_init__(self) -> None:
         for name in ("I1", "I2", "Ip"):
@@ -585,7 +590,7 @@ class Feasibility(NamedTuple):
     transmission: np.ndarray
     """At least transmission_margin away from the RUPR chain's singular poses."""
     wheel_clearance: np.ndarray
-    """Wheel centre Z >= wheel_z_min."""
+    """The wheel's inner rim stays at Z >= wheel_z_min (clear of the trunk)."""
     l1: np.ndarray
     """The chain length at each attitude, m (for messages and clamping)."""
 
@@ -609,8 +614,14 @@ _LIMIT_TEXT = {
     "theta": "A1 joint angle theta outside theta_limits",
     "phi": "A1 joint angle phi outside phi_limits",
     "transmission": "transmission margin to the RUPR singular pose",
-    "wheel_clearance": "wheel centre Z below wheel_z_min",
+    "wheel_clearance": "wheel rim Z below wheel_z_min (wheel hits the trunk)",
 }
+
+
+def _wheel_inner_rim_z(cos_tilt, p: LegParams):
+    """Lowest Z in {A} of the wheel's inner rim; the axle OP makes the angle ``tilt`` with Z."""
+    sin_tilt = np.sqrt(np.maximum(1.0 - cos_tilt * cos_tilt, 0.0))
+    return (p.h - 0.5 * p.wheel_width) * cos_tilt - p.wheel_radius * sin_tilt
 
 
 def feasibility(alpha, beta, params: LegParams) -> Feasibility:
@@ -636,7 +647,7 @@ def feasibility(alpha, beta, params: LegParams) -> Feasibility:
         theta=inside(theta, p.theta_limits),
         phi=inside(phi, p.phi_limits),
         transmission=(gap >= m) & (gap <= math.pi - m),
-        wheel_clearance=p.h * ca * cb >= p.wheel_z_min,
+        wheel_clearance=_wheel_inner_rim_z(ca * cb, p) >= p.wheel_z_min,
     )
     ok = np.logical_and.reduce(list(masks.values()))
     return Feasibility(ok=ok, l1=l1, **masks)

@@ -67,21 +67,45 @@ def _hinge(body: mujoco.MjsBody, name: str, axis, limits) -> None:
                    limited=mujoco.mjtLimited.mjLIMITED_TRUE, range=list(limits))
 
 
+@dataclass(frozen=True)
+class WheelSpec:
+    """A wheel spinning on R2 about the platform z axis at P (its own body and hinge)."""
+
+    radius: float
+    width: float
+    mass: float
+    inertia: tuple[float, float, float]
+    friction: float = 1.0
+    damping: float = 0.0
+
+
 def add_leg(spec: mujoco.MjSpec, parent: mujoco.MjsBody, params: LegParams, prefix: str = "",
-            pos=(0.0, 0.0, 0.0), quat=(1.0, 0.0, 0.0, 0.0), visual: bool = True) -> LegNames:
+            pos=(0.0, 0.0, 0.0), quat=(1.0, 0.0, 0.0, 0.0), visual: bool = True,
+            platform_inertial: tuple[float, float, tuple[float, float, float]] | None = None,
+            wheel: WheelSpec | None = None) -> LegNames:
     """Add one closed-chain leg under ``parent``; its frame {A} sits at ``pos``/``quat`` in the parent.
 
+    By default the platform body carries the composite platform-plus-wheel mass of ``params``
+    (m, c, Ip). With ``wheel``, the wheel is its own body on the hinge ``{prefix}wheel`` and the
+    platform carries ``platform_inertial = (mass, com_z, principal inertia)`` of the bracket alone.
     ``spec.compiler.degree`` must be False (angles in radians). Returns the element names.
     """
     if spec.compiler.degree:
         raise ValueError("add_leg needs spec.compiler.degree = False (angles in radians)")
+    if (wheel is None) != (platform_inertial is None):
+        raise ValueError("give both wheel and platform_inertial, or neither")
     p, n = params, LegNames.with_prefix(prefix)
     base = parent.add_body(name=f"{prefix}base", pos=list(pos), quat=list(quat))
 
     platform = base.add_body(name=n.platform)
     _hinge(platform, n.alpha, (1, 0, 0), p.alpha_limits)
     _hinge(platform, n.beta, (0, 1, 0), p.beta_limits)
-    _inertial(platform, p.m, (0, 0, p.c), p.Ip)
+    platform.joints[-1].armature = p.drive_armature
+    if wheel is None:
+        _inertial(platform, p.m, (0, 0, p.c), p.Ip)
+    else:
+        mass, com_z, inertia = platform_inertial
+        _inertial(platform, mass, (0, 0, com_z), np.diag(inertia))
     platform.add_site(name=n.b1, pos=[0, -p.r, p.h])
     platform.add_site(name=n.p, pos=[0, 0, p.h])
 
@@ -91,21 +115,34 @@ def add_leg(spec: mujoco.MjSpec, parent: mujoco.MjsBody, params: LegParams, pref
     _inertial(cylinder, p.m1, (0, 0, p.e1), p.I1)
 
     piston = cylinder.add_body(name=n.piston)
-    piston.add_joint(name=n.l1, type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1],
+    piston.add_joint(name=n.l1, type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1], armature=p.screw_armature,
                      limited=mujoco.mjtLimited.mjLIMITED_TRUE, range=[p.l1_min, p.l1_max])
     _inertial(piston, p.m2, (0, 0, -p.e2), p.I2)
     piston.add_site(name=n.tip, pos=[0, 0, 0])
 
+    if wheel is not None:
+        body = platform.add_body(name=f"{prefix}wheel", pos=[0, 0, p.h])
+        body.add_joint(name=f"{prefix}wheel", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
+                       damping=wheel.damping)
+        _inertial(body, wheel.mass, (0, 0, 0), np.diag(wheel.inertia))
+        body.add_geom(name=f"{prefix}wheel", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                      size=[wheel.radius, wheel.width / 2, 0], friction=[wheel.friction, 0.005, 0.0001],
+                      rgba=[0.12, 0.12, 0.12, 1], condim=3)
+        if visual:  # spokes make the spin visible
+            body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.9 * wheel.radius, 0.1 * wheel.radius, wheel.width / 2 + 1e-3],
+                          contype=0, conaffinity=0, rgba=[0.8, 0.8, 0.2, 1])
+
     if visual:
-        rad = 0.02 * p.h
+        rad = 0.04 * p.h
+        grey, blue, orange = [0.6, 0.6, 0.65, 1], [0.2, 0.4, 0.8, 1], [0.9, 0.5, 0.1, 1]
         platform.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, 0, 0, p.h], size=[rad, 0, 0],
-                          contype=0, conaffinity=0, rgba=[0.6, 0.6, 0.65, 1])
+                          contype=0, conaffinity=0, rgba=grey)
         platform.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, p.h, 0, -p.r, p.h], size=[rad, 0, 0],
-                          contype=0, conaffinity=0, rgba=[0.6, 0.6, 0.65, 1])
-        cylinder.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, 0, 0, p.l1_min], size=[1.5 * rad, 0, 0],
-                          contype=0, conaffinity=0, rgba=[0.2, 0.4, 0.8, 1])
+                          contype=0, conaffinity=0, rgba=grey)
+        cylinder.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, 0, 0, p.l1_min],
+                          size=[1.5 * rad, 0, 0], contype=0, conaffinity=0, rgba=blue)
         piston.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, -(p.l1_max - p.l1_min), 0, 0, 0],
-                        size=[rad, 0, 0], contype=0, conaffinity=0, rgba=[0.9, 0.5, 0.1, 1])
+                        size=[rad, 0, 0], contype=0, conaffinity=0, rgba=orange)
 
     spec.add_equality(name=n.loop, type=mujoco.mjtEq.mjEQ_CONNECT, objtype=mujoco.mjtObj.mjOBJ_SITE,
                       name1=n.tip, name2=n.b1)

@@ -119,6 +119,10 @@ class LegParams:
     """Platform-plus-wheel inertia about its centre of mass, platform frame {P}, kg·m²."""
     c: float = 0.0
     """Platform-plus-wheel centre of mass: distance from O along the platform z axis, m."""
+    screw_armature: float = 0.0
+    """Reflected rotor inertia of the screw motor on the chain length l1, kg (J·(2π/lead)²)."""
+    drive_armature: float = 0.0
+    """Reflected rotor inertia of the RUPU motor on gamma = beta, kg·m² (J·ratio²)."""
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
     """Gravitational acceleration in the leg frame {A}, m/s²."""
     alpha_limits: tuple[float, float] = (-math.pi / 2, math.pi / 2)
@@ -158,7 +162,7 @@ class LegParams:
             raise ValueError(f"LegParams.r must be >= 0, got {self.r}")
         if not self.l1_min < self.l1_max:
             raise ValueError(f"LegParams needs l1_min < l1_max, got {self.l1_min} >= {self.l1_max}")
-        for name in ("m1", "m2", "m"):
+        for name in ("m1", "m2", "m", "screw_armature", "drive_armature"):
             if getattr(self, name) < 0:
                 raise ValueError(f"LegParams.{name} must be >= 0, got {getattr(self, name)}")
         for name in ("alpha_limits", "beta_limits", "theta_limits", "phi_limits"):
@@ -413,7 +417,7 @@ def _kinematics(alpha, beta, da, db, dda, ddb, p: LegParams):
     kx = (zero, cth, sth)  # phi axis Rx(theta) y
     w1 = (thd, phid * cth, phid * sth)
     dw1 = (thdd, phidd * cth - thd * phid * sth, phidd * sth + thd * phid * cth)
-    return dict(ca=ca, sa=sa, cb=cb, sb=sb, ex=ex, ey=ey, ez=ez, P=P, B1=B1, w=w, dw=dw, d=d,
+    return dict(ddb=ddb, ca=ca, sa=sa, cb=cb, sb=sb, ex=ex, ey=ey, ez=ez, P=P, B1=B1, w=w, dw=dw, d=d,
                 l1=l1, S=S, V=V, a=a, l1d=l1d, l1dd=l1dd, Sd=Sd, Sdd=Sdd, cph=cph, sph=sph,
                 cth=cth, sth=sth, thd=thd, phid=phid, thdd=thdd, phidd=phidd, kx=kx, w1=w1, dw1=dw1)
 
@@ -518,8 +522,8 @@ def _inverse_dynamics(k, p: LegParams, g, f_ext, n_ext):
     det = _dot(r1, c23)
     lam = _lin((rhs[0] / det, c23), (rhs[1] / det, c31), (rhs[2] / det, c12))
     b = k["ey"]
-    M = _dot(Q, b) - _dot(lam, _cross(b, B1))
-    F = p.m2 * _dot(_lin((1.0, a2), (-1.0, g)), S) + _dot(lam, S)
+    M = _dot(Q, b) - _dot(lam, _cross(b, B1)) + p.drive_armature * k["ddb"]
+    F = p.m2 * _dot(_lin((1.0, a2), (-1.0, g)), S) + _dot(lam, S) + p.screw_armature * l1dd
     n_A1 = _lin((1.0, L), (1.0, _cross(d, lam)))
     return F, M, lam, n_A1, det
 
@@ -531,7 +535,8 @@ def inverse_dynamics(alpha, beta, dalpha, dbeta, ddalpha, ddbeta, params: LegPar
     Three rigid bodies: the cylinder (on the A1 universal joint), the piston (sliding in it; the
     screw force F acts between them), and the platform with its wheel (on U8 at O, wheel spin not
     modelled). B1 is a ball: it passes a force and no moment (the platform's spin is held by U8).
-    The RUPU chain is massless and passes the torque M about the beta axis.
+    The RUPU chain is massless and passes the torque M about the beta axis. The motors' reflected
+    rotor inertias (``screw_armature``, ``drive_armature``) add to F and M.
 
     Args:
         alpha, beta: attitude, rad; dalpha, dbeta: rad/s; ddalpha, ddbeta: rad/s² (broadcast).

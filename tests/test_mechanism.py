@@ -24,6 +24,7 @@ SMALL = mech.LegParams(
     R=0.06, r=0.012, h=0.15, l1_min=0.09, l1_max=0.2, m1=0.15, m2=0.1, e1=0.04, e2=0.03,
     I1=((2e-4, 1e-5, -2e-5), (1e-5, 2.2e-4, 1.5e-5), (-2e-5, 1.5e-5, 4e-5)), I2=(1e-4, 1.05e-4, 1e-5),
     m=0.6, Ip=((1e-3, 5e-5, 0.0), (5e-5, 1.1e-3, -4e-5), (0.0, -4e-5, 1.5e-3)), c=0.12,
+    screw_armature=20.0, drive_armature=0.01,
     gravity=(0.0, 0.0, -9.81),
 )
 MASSLESS_CHAIN = PAPER.replace(m1=0.0, m2=0.0, I1=0.0, I2=0.0)
@@ -344,7 +345,7 @@ def test_paper_gravity_only_case_matches_mujoco():
 
 @pytest.mark.parametrize("field, value", [
     ("m1", 1.01), ("m2", 1.01), ("e1", 5.05), ("e2", 5.05), ("I1", 0.505), ("I2", 0.505),
-    ("m", 1.01), ("Ip", 0.808), ("c", 1.1), ("r", 2.02), ("R", math.sqrt(104) * 1.01), ("h", 10.1),
+    ("m", 1.01), ("Ip", 0.808), ("screw_armature", 0.1), ("drive_armature", 0.1), ("c", 1.1), ("r", 2.02), ("R", math.sqrt(104) * 1.01), ("h", 10.1),
 ])
 def test_dynamics_check_catches_a_perturbed_parameter(field, value):
     """Each mass property and dimension matters: a 1 % change is caught, ten times the tolerance.

@@ -1,0 +1,253 @@
+"""One parameter set for the wheel-legged robot: geometry, masses, limits, motors, simulation.
+
+Everything the robot model, the leg command pipeline and the environments need comes from
+:class:`RobotParams`. The mechanism module's :class:`~wheelleg.envs.mechanism.LegParams` is
+*derived* from it (:attr:`RobotParams.leg`): the platform-plus-wheel mass properties are the
+composite of the platform bracket and the wheel, so no number is typed twice.
+
+Units: metres, kilograms, seconds, radians, newtons, newton-metres. The reasons behind the
+values are in the README's robot table.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+
+import numpy as np
+
+from wheelleg.envs.mechanism import LegParams
+
+
+def _rod_inertia(mass: float, length: float, radius: float) -> tuple[float, float, float]:
+    """Principal inertias (x, y, z) of a solid rod along z about its centre, kg·m²."""
+    transverse = mass * (3 * radius ** 2 + length ** 2) / 12
+    return (transverse, transverse, 0.5 * mass * radius ** 2)
+
+
+def _disc_inertia(mass: float, radius: float, width: float) -> tuple[float, float, float]:
+    """Principal inertias (x, y, z) of a solid disc with its axle along z, kg·m²."""
+    transverse = mass * (3 * radius ** 2 + width ** 2) / 12
+    return (transverse, transverse, 0.5 * mass * radius ** 2)
+
+
+@dataclass(frozen=True)
+class TrunkParams:
+    length: float = 0.60
+    """Trunk box length along x, m."""
+    width: float = 0.30
+    """Trunk box width along y, m (the hips O sit on its side faces)."""
+    height: float = 0.12
+    """Trunk box height along z, m."""
+    mass: float = 11.0
+    """Trunk mass with battery, the 6 leg motors and the 2 drive motors, kg."""
+    hip_x: float = 0.22
+    """Hips O at x = ±hip_x from the trunk centre, m."""
+
+
+@dataclass(frozen=True)
+class WheelParams:
+    radius: float = 0.10
+    """Wheel radius, m."""
+    width: float = 0.05
+    """Wheel width, m."""
+    mass: float = 0.6
+    """Wheel mass (tyre and rim), kg."""
+    friction: float = 1.0
+    """Tyre–ground sliding friction coefficient (rubber on concrete)."""
+
+
+@dataclass(frozen=True)
+class LegGeometry:
+    """The RUPU–RUPR mechanism's dimensions and limits (names as in the paper)."""
+
+    R: float = 0.10
+    """|OA1|, m: the RUPR screw's base joint sits R above the hip."""
+    r: float = 0.03
+    """|PB1|, m: the screw meets the platform r above the wheel axle."""
+    h: float = 0.25
+    """|OP|, m: hip to wheel centre (2.5 wheel radii)."""
+    l1_min: float = 0.17
+    """Screw fully retracted (A1 to B1), m."""
+    l1_max: float = 0.32
+    """Screw fully extended, m (stroke 0.15 m)."""
+    alpha_limits: tuple[float, float] = (-0.7, 1.0)
+    """U8 hinge range about X, rad: -0.7 presses the wheel down, +1.0 lifts it."""
+    beta_limits: tuple[float, float] = (-0.7, 0.7)
+    """U8 hinge range about the rotated Y (the RUPU motor angle gamma), rad."""
+    chain_joint_limit: float = 1.2
+    """Symmetric range of both hinges of the A1 universal joint, rad."""
+    transmission_margin: float = 0.15
+    """Least angle from the RUPR singular poses, rad."""
+    trunk_clearance: float = 0.01
+    """Least gap between the wheel's inner rim and the trunk's side, m."""
+
+
+@dataclass(frozen=True)
+class LegMasses:
+    platform_mass: float = 0.4
+    """Moving platform (the bracket from U8 to the wheel axle), kg; a rod along OP."""
+    platform_com: float = 0.5
+    """Platform bracket's centre of mass as a fraction of h from O."""
+    cylinder_mass: float = 0.35
+    """Screw housing (cylinder), kg."""
+    cylinder_com: float = 0.09
+    """Cylinder centre of mass from A1, m (e1)."""
+    piston_mass: float = 0.15
+    """Screw spindle and nut (piston), kg."""
+    piston_com: float = 0.08
+    """Piston centre of mass back from B1, m (e2)."""
+    rod_radius: float = 0.015
+    """Radius used for the rod inertias of cylinder, piston and bracket, m."""
+
+
+@dataclass(frozen=True)
+class ActuatorParams:
+    """Motor limits. Classes: see the README's robot table."""
+
+    screw_force_max: float = 600.0
+    """RUPR ball screw axial force limit F_max, N (4 mm lead, 100 W BLDC: 450 N rated, 600 N peak)."""
+    screw_rotor_inertia: float = 1.2e-5
+    """Screw motor rotor inertia, kg·m² (100 W BLDC class)."""
+    screw_lead: float = 0.004
+    """Ball screw lead, m per turn."""
+    screw_speed_max: float = 0.25
+    """RUPR screw speed limit, m/s (4000 rpm × 4 mm)."""
+    screw_kp: float = 1.2e5
+    """Screw position servo stiffness, N/m (F_max at 5 mm error)."""
+    screw_kv: float = 1.5e3
+    """Screw position servo damping, N·s/m."""
+    drive_torque_max: float = 12.0
+    """RUPU drive torque limit M_max, N·m (100 W BLDC with a 30:1 strain-wave gear, peak)."""
+    drive_rotor_inertia: float = 1.2e-5
+    """RUPU motor rotor inertia, kg·m²."""
+    drive_gear_ratio: float = 30.0
+    """RUPU strain-wave gear ratio."""
+    drive_speed_max: float = 6.0
+    """RUPU drive speed limit, rad/s."""
+    drive_kp: float = 150.0
+    """RUPU position servo stiffness, N·m/rad."""
+    drive_kv: float = 6.0
+    """RUPU position servo damping, N·m·s/rad."""
+    wheel_torque_max: float = 12.0
+    """Differential carrier torque limit, N·m (each wheel gets half: 6 N·m)."""
+    wheel_speed_max: float = 20.0
+    """Differential carrier (mean wheel) speed limit, rad/s (2 m/s at 0.1 m radius)."""
+    wheel_kv: float = 2.0
+    """Wheel speed servo gain, N·m per rad/s of carrier speed error."""
+    wheel_damping: float = 0.02
+    """Viscous friction of each wheel bearing and gear train, N·m·s/rad."""
+
+
+@dataclass(frozen=True)
+class SimParams:
+    timestep: float = 0.002
+    """Physics step, s (see the README for the measurement that chose it)."""
+    integrator: str = "implicitfast"
+    """MuJoCo integrator: implicit in the servo dampings, which are stiff on the light screw."""
+    iterations: int = 50
+    loop_solref: tuple[float, float] = (0.004, 1.0)
+    """solref of the B1 loop closure (time constant 2 timesteps, critical damping)."""
+    loop_solimp: tuple[float, float, float] = (0.99, 0.999, 0.001)
+    """solimp of the B1 loop closure (near-rigid)."""
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """The whole robot. ``RobotParams()`` is the default robot; use :meth:`replace` to vary it."""
+
+    trunk: TrunkParams = field(default_factory=TrunkParams)
+    wheel: WheelParams = field(default_factory=WheelParams)
+    geometry: LegGeometry = field(default_factory=LegGeometry)
+    masses: LegMasses = field(default_factory=LegMasses)
+    actuators: ActuatorParams = field(default_factory=ActuatorParams)
+    sim: SimParams = field(default_factory=SimParams)
+    gravity: float = 9.81
+    """Magnitude of gravity, m/s² (world -z)."""
+    stance_alpha: float = -0.35
+    """Nominal stance: alpha of every leg, rad (wheel pressed down, trunk raised h·sin 0.35)."""
+
+    LEG_NAMES = ("fl", "fr", "rl", "rr")
+    """Legs in the order used everywhere (actions, observations, info): front-left, front-right,
+    rear-left, rear-right."""
+
+    def replace(self, **changes) -> "RobotParams":
+        return replace(self, **changes)
+
+    # ------------------------------------------------------------------ derived leg parameters
+    @cached_property
+    def platform_inertia(self) -> tuple[float, float, float]:
+        g, ms = self.geometry, self.masses
+        return _rod_inertia(ms.platform_mass, g.h, ms.rod_radius)
+
+    @cached_property
+    def wheel_inertia(self) -> tuple[float, float, float]:
+        w = self.wheel
+        return _disc_inertia(w.mass, w.radius, w.width)
+
+    @cached_property
+    def leg(self) -> LegParams:
+        """The mechanism parameters of one leg; platform with wheel as one rigid body.
+
+        Gravity is left at the leg frame of a level trunk; callers pass the current gravity.
+        """
+        g, ms, w = self.geometry, self.masses, self.wheel
+        mp, mw = ms.platform_mass, w.mass
+        zp, zw = ms.platform_com * g.h, g.h
+        m = mp + mw
+        c = (mp * zp + mw * zw) / m
+        Ip = np.diag(self.platform_inertia) + np.diag(self.wheel_inertia)
+        # parallel axis along z: both centres lie on the platform z axis
+        shift = mp * (zp - c) ** 2 + mw * (zw - c) ** 2
+        Ip = Ip + np.diag([shift, shift, 0.0])
+        lim = (-g.chain_joint_limit, g.chain_joint_limit)
+        return LegParams(
+            R=g.R, r=g.r, h=g.h, l1_min=g.l1_min, l1_max=g.l1_max,
+            m1=ms.cylinder_mass, m2=ms.piston_mass, e1=ms.cylinder_com, e2=ms.piston_com,
+            I1=_rod_inertia(ms.cylinder_mass, 2 * ms.cylinder_com, ms.rod_radius),
+            I2=_rod_inertia(ms.piston_mass, 2 * ms.piston_com, ms.rod_radius),
+            m=m, Ip=Ip, c=c,
+            screw_armature=self.actuators.screw_rotor_inertia * (2 * math.pi / self.actuators.screw_lead) ** 2,
+            drive_armature=self.actuators.drive_rotor_inertia * self.actuators.drive_gear_ratio ** 2,
+            gravity=tuple(self.leg_rotation("fl").T @ np.array([0.0, 0.0, -self.gravity])),
+            alpha_limits=g.alpha_limits, beta_limits=g.beta_limits, theta_limits=lim, phi_limits=lim,
+            transmission_margin=g.transmission_margin, wheel_z_min=g.trunk_clearance,
+            wheel_radius=w.radius, wheel_width=w.width,
+        )
+
+    # ------------------------------------------------------------------ leg placement
+    def leg_side(self, name: str) -> int:
+        """+1 for a left leg, -1 for a right leg."""
+        return 1 if name[1] == "l" else -1
+
+    def hip_position(self, name: str) -> np.ndarray:
+        """O of a leg in the trunk frame, m."""
+        front = 1 if name[0] == "f" else -1
+        return np.array([front * self.trunk.hip_x, self.leg_side(name) * self.trunk.width / 2, 0.0])
+
+    def leg_rotation(self, name: str) -> np.ndarray:
+        """Rotation from the leg frame {A} to the trunk frame (columns: X_A, Y_A, Z_A).
+
+        Z_A points sideways out of the trunk and Y_A down, so +alpha lifts the wheel on every leg
+        and A1 sits R above the hip. All four legs are the same part: the right legs are the left
+        ones turned half a turn about the vertical, so X_A points forward on the left and backward
+        on the right, and +beta swings a left wheel forward and a right wheel backward. The
+        command layer's "swing" is ``side * beta`` so that it is forward on every leg.
+        """
+        s = self.leg_side(name)
+        return np.array([[s, 0.0, 0.0], [0.0, 0.0, s], [0.0, -1.0, 0.0]], dtype=float)
+
+    @property
+    def total_mass(self) -> float:
+        """kg."""
+        ms = self.masses
+        per_leg = ms.platform_mass + self.wheel.mass + ms.cylinder_mass + ms.piston_mass
+        return self.trunk.mass + 4 * per_leg
+
+    @property
+    def nominal_ride_height(self) -> float:
+        """Height of the hips above flat ground at the stance attitude, m (wheel rim touching)."""
+        a = self.stance_alpha
+        # lowest rim point of a wheel whose axle is tilted by |alpha| from horizontal
+        return -self.geometry.h * math.sin(a) + self.wheel.radius * math.cos(a)

@@ -1,0 +1,111 @@
+"""Floor and step obstacles, rebuilt per episode without recompiling the model.
+
+The model holds ``MAX_BLOCKS`` box geoms; a :class:`Terrain` places some of them (the rest are
+parked under the floor). A block is a raised slab from ``x_start`` to ``x_end`` (m, world x),
+``height`` above the floor and ``width`` across. A step up is a block ahead of the robot; a step
+down is a block the robot starts on; a course is several blocks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+MAX_BLOCKS = 6
+"""Box geoms reserved in the model for terrain blocks."""
+_PARK_Z = -10.0
+
+
+@dataclass(frozen=True)
+class Block:
+    x_start: float
+    """Near edge, m."""
+    x_end: float
+    """Far edge, m."""
+    height: float
+    """Top above the floor, m."""
+    width: float = 4.0
+    """Extent across (world y), m."""
+
+    def __post_init__(self):
+        if not (self.x_end > self.x_start and self.height > 0 and self.width > 0):
+            raise ValueError(f"terrain block needs x_end > x_start, height > 0, width > 0: {self}")
+
+
+@dataclass(frozen=True)
+class Terrain:
+    blocks: tuple[Block, ...] = ()
+    friction: float = 1.0
+    """Sliding friction of floor and blocks (MuJoCo combines it with the tyre's by max)."""
+
+    def __post_init__(self):
+        if len(self.blocks) > MAX_BLOCKS:
+            raise ValueError(f"at most {MAX_BLOCKS} terrain blocks, got {len(self.blocks)}")
+
+    @classmethod
+    def flat(cls, friction: float = 1.0) -> "Terrain":
+        return cls((), friction)
+
+    @classmethod
+    def step_up(cls, distance: float, height: float, length: float = 3.0, width: float = 4.0,
+                friction: float = 1.0) -> "Terrain":
+        """A step of ``height`` m whose edge is ``distance`` m ahead of x = 0."""
+        return cls((Block(distance, distance + length, height, width),), friction)
+
+    @classmethod
+    def step_down(cls, distance: float, height: float, behind: float = 2.0, width: float = 4.0,
+                  friction: float = 1.0) -> "Terrain":
+        """The robot starts on a slab of ``height`` m that ends ``distance`` m ahead of x = 0."""
+        return cls((Block(-behind, distance, height, width),), friction)
+
+    @classmethod
+    def course(cls, heights, first: float = 1.0, tread: float = 1.0, width: float = 4.0,
+               friction: float = 1.0) -> "Terrain":
+        """Steps of the given heights (m, each above the floor), ``tread`` m apart, first at ``first`` m."""
+        blocks = tuple(Block(first + i * tread, first + (i + 1) * tread, h, width) for i, h in enumerate(heights) if h > 0)
+        return cls(blocks, friction)
+
+    def height_at(self, x, y=0.0) -> np.ndarray:
+        """Ground height at world (x, y), m (vectorised)."""
+        x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+        z = np.zeros_like(x)
+        for b in self.blocks:
+            inside = (x >= b.x_start) & (x <= b.x_end) & (np.abs(y) <= b.width / 2)
+            z = np.where(inside, np.maximum(z, b.height), z)
+        return z
+
+    def start_height(self) -> float:
+        """Ground height under the robot's start (x = 0), m."""
+        return float(self.height_at(0.0))
+
+
+def add_terrain_geoms(spec: mujoco.MjSpec, friction: float = 1.0) -> None:
+    """Floor plane and ``MAX_BLOCKS`` parked box geoms named ``block0``…"""
+    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
+                            friction=[friction, 0.005, 0.0001], material="grid")
+    for i in range(MAX_BLOCKS):
+        spec.worldbody.add_geom(name=f"block{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.5, 0.5, 0.05],
+                                pos=[0, 0, _PARK_Z - i], friction=[friction, 0.005, 0.0001],
+                                rgba=[0.55, 0.45, 0.35, 1])
+
+
+def apply_terrain(model: mujoco.MjModel, terrain: Terrain) -> None:
+    """Place the terrain's blocks in a compiled model (in place) and set frictions."""
+    floor = model.geom("floor").id
+    model.geom_friction[floor, 0] = terrain.friction
+    for i in range(MAX_BLOCKS):
+        g = model.geom(f"block{i}").id
+        model.geom_friction[g, 0] = terrain.friction
+        if i < len(terrain.blocks):
+            b = terrain.blocks[i]
+            size = np.array([(b.x_end - b.x_start) / 2, b.width / 2, b.height / 2])
+            pos = np.array([(b.x_start + b.x_end) / 2, 0.0, b.height / 2])
+        else:
+            size = np.array([0.5, 0.5, 0.05])
+            pos = np.array([0.0, 0.0, _PARK_Z - i])
+        model.geom_size[g] = size
+        model.geom_pos[g] = pos
+        model.geom_rbound[g] = np.linalg.norm(size)
+        model.geom_aabb[g] = np.concatenate([np.zeros(3), size])

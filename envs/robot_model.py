@@ -22,6 +22,10 @@ from wheelleg.envs.robot_params import RobotParams
 from wheelleg.envs.terrain import Terrain, add_terrain_geoms, apply_terrain
 
 
+STAND_HEIGHT = 1.0
+"""Trunk height, m, of the fixed-trunk ("on a stand") model."""
+
+
 def _quat_from_matrix(R: np.ndarray) -> list[float]:
     q = np.zeros(4)
     mujoco.mju_mat2Quat(q, np.asarray(R, dtype=float).ravel())
@@ -58,7 +62,9 @@ def build_robot_spec(params: RobotParams | None = None, *, fixed_trunk: bool = F
     add_terrain_geoms(spec)
 
     t = P.trunk
-    trunk = spec.worldbody.add_body(name="trunk", pos=[0, 0, P.nominal_ride_height + 0.01])
+    # on the stand the trunk is held high enough that no wheel reaches the floor
+    z0 = STAND_HEIGHT if fixed_trunk else P.nominal_ride_height + 0.01
+    trunk = spec.worldbody.add_body(name="trunk", pos=[0, 0, z0])
     if not fixed_trunk:
         trunk.add_freejoint(name="root")
     trunk.add_geom(name="trunk", type=mujoco.mjtGeom.mjGEOM_BOX, size=[t.length / 2, t.width / 2, t.height / 2],

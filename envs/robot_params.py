@@ -107,13 +107,13 @@ class ActuatorParams:
     """Motor limits. Classes: see the README's robot table."""
 
     screw_force_max: float = 600.0
-    """RUPR ball screw axial force limit F_max, N (4 mm lead, 100 W BLDC: 450 N rated, 600 N peak)."""
+    """RUPR ball screw axial force limit F_max, N (6 mm lead, 100 W BLDC at 2× rated torque)."""
     screw_rotor_inertia: float = 1.2e-5
     """Screw motor rotor inertia, kg·m² (100 W BLDC class)."""
-    screw_lead: float = 0.004
+    screw_lead: float = 0.006
     """Ball screw lead, m per turn."""
-    screw_speed_max: float = 0.25
-    """RUPR screw speed limit, m/s (4000 rpm × 4 mm)."""
+    screw_speed_max: float = 0.5
+    """RUPR screw speed limit, m/s (5000 rpm × 6 mm)."""
     screw_kp: float = 1.2e5
     """Screw position servo stiffness, N/m (F_max at 5 mm error)."""
     screw_kv: float = 1.5e3

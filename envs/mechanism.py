@@ -205,13 +205,21 @@ class LegParams:
         return math.hypot(self.h, self.R - self.r)
 
     @cached_property
-    def _chain_inertia(self) -> np.ndarray:
+    def _chain_inertia(self) -> Inertia:
         # cylinder and piston turn together, so their rotational inertias about their own centres add
-        return np.asarray(self.I1) + np.asarray(self.I2)
+        return tuple(tuple(a + b for a, b in zip(r1, r2)) for r1, r2 in zip(self.I1, self.I2))
 
     @cached_property
-    def _platform_inertia(self) -> np.ndarray:
-        return np.asarray(self.Ip)
+    def _platform_inertia(self) -> Inertia:
+        return self.Ip
+
+    @cached_property
+    def _has_chain_inertia(self) -> bool:
+        return bool(np.any(self._chain_inertia))
+
+    @cached_property
+    def _has_platform_inertia(self) -> bool:
+        return bool(np.any(self._platform_inertia))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -227,7 +235,19 @@ def _dot(a, b):
 
 
 def _lin(*terms):
-    """Sum of scalar-times-vector terms: _lin((s1, v1), (s2, v2), ...)."""
+    """Sum of scalar-times-vector terms: _lin((s1, v1), (s2, v2), ...); unrolled, it is the hot path."""
+    n = len(terms)
+    if n == 2:
+        (s1, a), (s2, b) = terms
+        return (s1 * a[0] + s2 * b[0], s1 * a[1] + s2 * b[1], s1 * a[2] + s2 * b[2])
+    if n == 3:
+        (s1, a), (s2, b), (s3, c) = terms
+        return (s1 * a[0] + s2 * b[0] + s3 * c[0], s1 * a[1] + s2 * b[1] + s3 * c[1],
+                s1 * a[2] + s2 * b[2] + s3 * c[2])
+    if n == 4:
+        (s1, a), (s2, b), (s3, c), (s4, d) = terms
+        return (s1 * a[0] + s2 * b[0] + s3 * c[0] + s4 * d[0], s1 * a[1] + s2 * b[1] + s3 * c[1] + s4 * d[1],
+                s1 * a[2] + s2 * b[2] + s3 * c[2] + s4 * d[2])
     (s, v), rest = terms[0], terms[1:]
     out = [s * v[0], s * v[1], s * v[2]]
     for s, v in rest:
@@ -237,8 +257,10 @@ def _lin(*terms):
     return tuple(out)
 
 
-def _matvec(I: np.ndarray, v):
-    return tuple(I[i, 0] * v[0] + I[i, 1] * v[1] + I[i, 2] * v[2] for i in range(3))
+def _matvec(I: Inertia, v):
+    r0, r1, r2 = I
+    return (r0[0] * v[0] + r0[1] * v[1] + r0[2] * v[2], r1[0] * v[0] + r1[1] * v[1] + r1[2] * v[2],
+            r2[0] * v[0] + r2[1] * v[1] + r2[2] * v[2])
 
 
 def _stack(v) -> np.ndarray:
@@ -383,16 +405,19 @@ class ChainKinematics(NamedTuple):
     """RUPR chain angular acceleration, rad/s²."""
 
 
-def _kinematics(alpha, beta, da, db, dda, ddb, p: LegParams):
-    """Everything the dynamics needs, as component tuples (no validation, no stacking)."""
-    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+def _kinematics(alpha, beta, da, db, dda, ddb, p: LegParams, xp=np):
+    """Everything the dynamics needs, as component tuples (no validation, no stacking).
+
+    Works on equally shaped arrays with ``xp=np`` and on Python floats with ``xp=math``.
+    """
+    ca, sa, cb, sb = xp.cos(alpha), xp.sin(alpha), xp.cos(beta), xp.sin(beta)
     ex, ey, ez = _platform_axes(ca, sa, cb, sb)
     P = (p.h * ez[0], p.h * ez[1], p.h * ez[2])
     B1 = (P[0], P[1] - p.r * ey[1], P[2] - p.r * ey[2])
     w = (da, db * ca, db * sa)
     dw = (dda, ddb * ca - da * db * sa, ddb * sa + da * db * ca)
     d = (B1[0], B1[1] + p.R, B1[2])  # B1 - A1
-    l1 = np.sqrt(_dot(d, d))
+    l1 = xp.sqrt(_dot(d, d))
     S = (d[0] / l1, d[1] / l1, d[2] / l1)
     V = _cross(w, B1)
     a = _lin((1.0, _cross(dw, B1)), (1.0, _cross(w, V)))
@@ -402,7 +427,7 @@ def _kinematics(alpha, beta, da, db, dda, ddb, p: LegParams):
     Sdd = _lin((1.0 / l1, a), (-l1dd / l1, S), (-2.0 * l1d / l1, Sd))
     # A1 joint: phi = asin(Sx), theta = atan2(-Sy, Sz); cos(phi) = |(Sy, Sz)| > 0 on the feasible set
     cph2 = S[1] * S[1] + S[2] * S[2]
-    cph = np.sqrt(cph2)
+    cph = xp.sqrt(cph2)
     sph = S[0]
     cth, sth = S[2] / cph, -S[1] / cph
     phid = Sd[0] / cph
@@ -490,7 +515,7 @@ def _inverse_dynamics(k, p: LegParams, g, f_ext, n_ext):
     L = _lin((p.e1 * p.m1, _cross(S, _lin((1.0, a1), (-1.0, g)))),
              (s2 * p.m2, _cross(S, _lin((1.0, a2), (-1.0, g)))))
     Ic = p._chain_inertia
-    if np.any(Ic):
+    if p._has_chain_inertia:
         cx = (k["cph"], k["sth"] * k["sph"], -k["cth"] * k["sph"])
         axes = (cx, k["kx"], S)  # columns of T_A1
         W = tuple(_dot(ax, k["w1"]) for ax in axes)
@@ -505,7 +530,7 @@ def _inverse_dynamics(k, p: LegParams, g, f_ext, n_ext):
         ac = _lin((p.c, _cross(dw, ez)), (p.c, _cross(w, _cross(w, ez))))
         Q = _lin((1.0, Q), (p.c * p.m, _cross(ez, _lin((1.0, ac), (-1.0, g)))))
     Ip = p._platform_inertia
-    if np.any(Ip):
+    if p._has_platform_inertia:
         axes = (k["ex"], k["ey"], ez)
         W = tuple(_dot(ax, w) for ax in axes)
         dW = tuple(_dot(ax, dw) for ax in axes)
@@ -562,14 +587,36 @@ def inverse_dynamics(alpha, beta, dalpha, dbeta, ddalpha, ddbeta, params: LegPar
     g = _split(params.gravity if gravity is None else gravity, "gravity")
     f = zero3 if f_ext is None else _split(f_ext, "f_ext")
     n = zero3 if n_ext is None else _split(n_ext, "n_ext")
+    shape = np.broadcast_shapes(alpha.shape, *(np.shape(x) for x in (*g, *f, *n)))
+    if math.prod(shape) <= SCALAR_BATCH_MAX:
+        return _inverse_dynamics_loop(shape, (alpha, beta, da, db, dda, ddb), g, f, n, params)
     k = _kinematics(alpha, beta, da, db, dda, ddb, params)
     F, M, lam, n_A1, det = _inverse_dynamics(k, params, g, f, n)
-    scale = k["l1"] * k["l1"] * params.h1
-    if np.any(np.abs(det) < 1e-9 * scale):
+    if np.any(np.abs(det) < 1e-9 * k["l1"] * k["l1"] * params.h1):
         raise ValueError("leg pose is singular for the dynamics (B1 force not determined)")
-    shape = np.broadcast_shapes(np.shape(F), np.shape(M))
+    lam, n_A1 = _stack(lam), _stack(n_A1)
     return LegWrench(F=np.broadcast_to(F, shape).copy(), M=np.broadcast_to(M, shape).copy(),
-                     f_B1=_stack(lam), n_A1=_stack(n_A1))
+                     f_B1=np.broadcast_to(lam, shape + (3,)).copy(), n_A1=np.broadcast_to(n_A1, shape + (3,)).copy())
+
+
+SCALAR_BATCH_MAX = 16
+"""Batches up to this many legs run leg by leg on Python floats: for a few legs numpy's per-call
+overhead costs more than the arithmetic (see tests/benchmarks/bench_mechanism.py)."""
+
+
+def _inverse_dynamics_loop(shape, rates, g, f, n, p: LegParams) -> LegWrench:
+    """The same equations as the array path, one leg at a time on Python floats."""
+    cols = [np.broadcast_to(x, shape).ravel().tolist() for x in (*rates, *g, *f, *n)]
+    size = len(cols[0])
+    F, M, lam, nA1 = [0.0] * size, [0.0] * size, [None] * size, [None] * size
+    for i in range(size):
+        a, b, da, db, dda, ddb, gx, gy, gz, fx, fy, fz, nx, ny, nz = (c[i] for c in cols)
+        k = _kinematics(a, b, da, db, dda, ddb, p, math)
+        F[i], M[i], lam[i], nA1[i], det = _inverse_dynamics(k, p, (gx, gy, gz), (fx, fy, fz), (nx, ny, nz))
+        if abs(det) < 1e-9 * k["l1"] * k["l1"] * p.h1:
+            raise ValueError("leg pose is singular for the dynamics (B1 force not determined)")
+    return LegWrench(F=np.reshape(F, shape), M=np.reshape(M, shape), f_B1=np.reshape(lam, shape + (3,)),
+                     n_A1=np.reshape(nA1, shape + (3,)))
 
 
 # ---------------------------------------------------------------------------------------------

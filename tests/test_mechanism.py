@@ -394,10 +394,12 @@ def test_dynamics_is_affine_in_acceleration_and_load():
 
 
 def test_broadcasting_matches_one_by_one():
+    """Small batches run leg by leg on floats, large ones on arrays: the two paths agree."""
     rng = np.random.default_rng(11)
-    a, b, da, db, dda, ddb, g, f, nm = random_states(SMALL, 8, rng)
+    n = 3 * mech.SCALAR_BATCH_MAX
+    a, b, da, db, dda, ddb, g, f, nm = random_states(SMALL, n, rng)
     batch = mech.inverse_dynamics(a, b, da, db, dda, ddb, SMALL, f_ext=f, n_ext=nm, gravity=g)
-    for i in range(8):
+    for i in range(n):
         one = mech.inverse_dynamics(a[i], b[i], da[i], db[i], dda[i], ddb[i], SMALL, f_ext=f[i], n_ext=nm[i], gravity=g[i])
         assert one.F.shape == () and one.f_B1.shape == (3,)
         np.testing.assert_allclose(one.F, batch.F[i], rtol=1e-14)

@@ -15,7 +15,10 @@ wheel force and moment per leg). Next to it, for the same 4 states: the MuJoCo r
 ``mujoco.mj_inverse`` alone (one call), so the numpy cost reads against MuJoCo's own.
 
 The environment calls ``inverse_kinematics`` + ``inverse_dynamics`` once per control step for
-its 4 legs; the target for that row at N = 4 is <= 50 us.
+its 4 legs; the target for that row at N = 4 is <= 50 us. The "leg pipeline" row is the mechanism
+work of ``envs/leg_command.py`` per control step as written now: one ``feasibility`` (the clamp when
+the targets are feasible), three ``inverse_kinematics(check=False)`` and one batched
+``inverse_dynamics(check=False)`` over 3 N rows (no step, rate-limited step, measured motion).
 """
 
 from __future__ import annotations
@@ -165,6 +168,17 @@ def main(argv=None) -> int:
         bench("IK + inverse_dynamics (check=True)", n, ik_id(True))
         bench("IK + inverse_dynamics (check=False)", n, ik_id(False))
 
+        three = lambda x: np.concatenate([x, x, x])  # noqa: E731
+        a3, b3, da3, db3, dda3, ddb3, g3, f3, m3 = map(three, (a, b, da, db, dda, ddb, g, f, m))
+
+        def pipeline():
+            mech.feasibility(a, b, p)
+            for _ in range(3):
+                mech.inverse_kinematics(a, b, p, check=False)
+            mech.inverse_dynamics(a3, b3, da3, db3, dda3, ddb3, p, f3, m3, gravity=g3, check=False)
+
+        bench("leg pipeline: feasibility + 3 IK + ID(3N rows)", n, pipeline)
+
         if n == 4 and MujocoLeg is not None:
             leg = MujocoLeg(p)
             states = [tuple(s[k][i] for k in ("alpha", "beta", "da", "db", "dda", "ddb")) for i in range(n)]
@@ -188,7 +202,7 @@ def main(argv=None) -> int:
     table = []
     for label, n, t, note in rows:
         us = t * 1e6
-        if label.startswith("IK + inverse_dynamics") and n == 4:
+        if (label.startswith("IK + inverse_dynamics") or label.startswith("leg pipeline")) and n == 4:
             verdict = "OK" if us <= TARGET_US else "MISSED"
             note = f"target <= {TARGET_US:g} us: {verdict}"
         elif label.startswith("inverse_dynamics") and n == 4 and ref_loop:

@@ -404,5 +404,5 @@ def test_broadcasting_matches_one_by_one():
         assert one.F.shape == () and one.f_B1.shape == (3,)
         np.testing.assert_allclose(one.F, batch.F[i], rtol=1e-14)
         np.testing.assert_allclose(one.f_B1, batch.f_B1[i], rtol=1e-14, atol=1e-14)
-    grid = mech.inverse_dynamics(a.reshape(2, 4), b.reshape(2, 4), 0, 0, 0, 0, SMALL)
+    grid = mech.inverse_dynamics(a[:8].reshape(2, 4), b[:8].reshape(2, 4), 0, 0, 0, 0, SMALL)
     assert grid.F.shape == (2, 4) and grid.f_B1.shape == (2, 4, 3)

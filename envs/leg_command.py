@@ -4,14 +4,14 @@ MECHANISM.md §7. Per control step:
 
 1. **feasible set**: the target is clipped to the joint ranges, then, if still infeasible, pulled
    back along the segment from the measured attitude until it is feasible (bisection).
-2. **rate limit**: the step is shortened so the screw moves at most ``screw_speed_max`` and the
-   RUPU motor at most ``drive_speed_max`` in one control period.
-3. **dynamics limit**: the step is shortened until the Newton–Euler model
+2. **rate limit**: the leg is asked for the velocity that approaches the target with the time
+   constant ``attitude_time_constant``, cut so the screw moves at most ``screw_speed_max`` and the RUPU motor at most
+   ``drive_speed_max``.
+3. **dynamics limit**: the acceleration to that velocity is cut back until the Newton–Euler model
    (:func:`~wheelleg.envs.mechanism.inverse_dynamics`), loaded with the wheel's measured contact
-   wrench and the leg-frame gravity, predicts |F| <= F_max and |M| <= M_max for the
-   constant-acceleration motion that reaches the target at the end of the control period.
-   F and M are affine in the step fraction, so the largest admissible fraction is solved in
-   closed form.
+   wrench and the leg-frame gravity, predicts |F| <= F_max and |M| <= M_max. F and M are affine
+   in the acceleration, so the largest admissible fraction is solved in closed form; the
+   commanded attitude is where that motion is at the end of the period.
 4. **inverse kinematics** -> ctrl of the screw (l1) and RUPU (gamma = beta) position servos.
 
 :class:`LegReport` gives, per leg, measured and commanded (alpha, beta), simulated (F, M) read
@@ -58,18 +58,21 @@ class LegReport(NamedTuple):
     actuator_force_model: np.ndarray
     """Model-predicted (F, M) at the measured state, accelerations and loads, N and N·m."""
     step_fraction: np.ndarray
-    """(4,) fraction of the requested step that passed the rate and dynamics limits."""
+    """(4,) fraction of the requested (rate-limited) acceleration that passed the dynamics limit."""
     clipped: np.ndarray
     """(4,) True where the target was outside the feasible set."""
 
 
 def _admissible_fraction(c0: np.ndarray, c1: np.ndarray, limit: float) -> np.ndarray:
-    """Largest s in [0, 1] with |c0 + s (c1 - c0)| <= limit (0 if even s = 0 violates)."""
+    """Largest s in [0, 1] with |c0 + s (c1 - c0)| <= limit.
+
+    Where even s = 0 violates the limit, the s in [0, 1] that comes closest to it.
+    """
     d = c1 - c0
     with np.errstate(divide="ignore", invalid="ignore"):
         s_hi = np.where(d > 0, (limit - c0) / d, np.where(d < 0, (-limit - c0) / d, np.inf))
-    ok0 = np.abs(c0) <= limit
-    return np.where(ok0, np.clip(s_hi, 0.0, 1.0), 0.0)
+        s_best = np.where(d != 0, -c0 / d, 0.0)
+    return np.clip(np.where(np.abs(c0) <= limit, s_hi, s_best), 0.0, 1.0)
 
 
 class LegCommander:
@@ -79,10 +82,15 @@ class LegCommander:
         robot: the compiled robot.
         control_dt: control period, s (the environment's ``frame_skip * timestep``).
         dynamics_limit: apply step 3 (on by default).
+        max_lag: rad, how far the reference attitude may run ahead of the measured one.
+
+    Call :meth:`reset` after every state reset, then :meth:`step` (or :meth:`command` and
+    :meth:`apply`) once per control period.
     """
 
-    def __init__(self, robot: RobotModel, control_dt: float, dynamics_limit: bool = True):
+    def __init__(self, robot: RobotModel, control_dt: float, dynamics_limit: bool = True, max_lag: float = 0.15):
         self.robot = robot
+        self.max_lag = max_lag
         self.params = robot.params.leg
         self.act = robot.params.actuators
         self.dt = float(control_dt)
@@ -147,40 +155,67 @@ class LegCommander:
         return a_out, b_out, clipped
 
     def limit_step(self, s: LegState, alpha_t, beta_t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Rate and dynamics limits on the step from the measured to the target attitude.
+        """Advance the reference attitude one control period T towards the target, within limits.
 
-        The set-point moves at constant velocity ``step / T`` through the control period; the
-        leg's velocity changes to it in one period, ``acc = (step / T - v) / T``. Returns the
-        commanded attitude, the step fraction and the predicted (F, M) at the measured state.
+        The reference (attitude, rate) is a filter of the target, not anchored on the measured
+        attitude (an outer loop on the lagging measurement would ring). It is asked for the rate
+        ``(target - reference) / attitude_time_constant``, cut to the screw and RUPU speed limits;
+        the acceleration that changes the reference rate to it within T is then scaled by the
+        largest fraction in [0, 1] for which the Newton–Euler model at the measured attitude, with
+        the measured loads, predicts |F| <= F_max and |M| <= M_max (fraction 0: the reference
+        coasts). The reference is kept within ``max_lag`` of the measured attitude, so a blocked
+        leg does not wind it up. Returns the new reference attitude, the fraction, and the
+        predicted (F, M) at the measured state.
         """
         p, act, T = self.params, self.act, self.dt
-        da, db = alpha_t - s.alpha, beta_t - s.beta
-        l1_now, _ = mech.inverse_kinematics(s.alpha, s.beta, p, check=False)
+        q_a, q_b, v_a, v_b = self._ref
+        da, db = alpha_t - q_a, beta_t - q_b
+        l1_now, _ = mech.inverse_kinematics(q_a, q_b, p, check=False)
         l1_t, _ = mech.inverse_kinematics(alpha_t, beta_t, p, check=False)
+        tau = max(act.attitude_time_constant, T)
         with np.errstate(divide="ignore", invalid="ignore"):
-            frac = np.minimum(1.0, np.minimum(act.screw_speed_max * T / np.abs(l1_t - l1_now),
-                                              act.drive_speed_max * T / np.abs(db)))
-        frac = np.nan_to_num(frac, nan=1.0)
-        # one batched call: rows 0-3 no step, 4-7 the rate-limited step, 8-11 the measured motion
-        acc = lambda x, v: (x / T - v) / T  # noqa: E731
+            rate = np.minimum(1.0, np.minimum(act.screw_speed_max * tau / np.abs(l1_t - l1_now),
+                                              act.drive_speed_max * tau / np.abs(db)))
+        rate = np.nan_to_num(rate, nan=1.0)
+        acc_a = (rate * da / tau - v_a) / T
+        acc_b = (rate * db / tau - v_b) / T
+        # one batched call: rows 0-3 coasting, 4-7 the full acceleration, 8-11 the measured motion
         three = lambda x: np.concatenate([x, x, x])  # noqa: E731
-        dda = np.concatenate([acc(0.0, s.dalpha), acc(frac * da, s.dalpha), s.ddalpha])
-        ddb = np.concatenate([acc(0.0, s.dbeta), acc(frac * db, s.dbeta), s.ddbeta])
-        w = mech.inverse_dynamics(three(s.alpha), three(s.beta), three(s.dalpha), three(s.dbeta), dda, ddb, p,
-                                  f_ext=three(s.f_ext), n_ext=three(s.n_ext), gravity=three(s.gravity),
+        zero = np.zeros(4)
+        w = mech.inverse_dynamics(three(s.alpha), three(s.beta), np.concatenate([v_a, v_a, s.dalpha]),
+                                  np.concatenate([v_b, v_b, s.dbeta]),
+                                  np.concatenate([zero, acc_a, s.ddalpha]), np.concatenate([zero, acc_b, s.ddbeta]),
+                                  p, f_ext=three(s.f_ext), n_ext=three(s.n_ext), gravity=three(s.gravity),
                                   check=False)
+        frac = np.ones(4)
         if self.dynamics_limit:
-            sF = _admissible_fraction(w.F[:4], w.F[4:8], act.screw_force_max)
-            sM = _admissible_fraction(w.M[:4], w.M[4:8], act.drive_torque_max)
-            frac = frac * np.minimum(sF, sM)
-        predicted = np.stack([w.F[8:], w.M[8:]], axis=-1)
-        return s.alpha + frac * da, s.beta + frac * db, frac, predicted
+            frac = np.minimum(_admissible_fraction(w.F[:4], w.F[4:8], act.screw_force_max),
+                              _admissible_fraction(w.M[:4], w.M[4:8], act.drive_torque_max))
+        acc_a, acc_b = frac * acc_a, frac * acc_b
+        q_a = q_a + v_a * T + 0.5 * acc_a * T * T
+        q_b = q_b + v_b * T + 0.5 * acc_b * T * T
+        v_a, v_b = v_a + acc_a * T, v_b + acc_b * T
+        # anti-windup: a leg held back (wheel against an obstacle) drags its reference along
+        lag = self.max_lag
+        q_a_c = np.clip(q_a, s.alpha - lag, s.alpha + lag)
+        q_b_c = np.clip(q_b, s.beta - lag, s.beta + lag)
+        v_a = np.where(q_a_c != q_a, 0.0, v_a)
+        v_b = np.where(q_b_c != q_b, 0.0, v_b)
+        self._ref = (q_a_c, q_b_c, v_a, v_b)
+        return q_a_c, q_b_c, frac, np.stack([w.F[8:], w.M[8:]], axis=-1)
+
+    @property
+    def reference(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The reference (alpha, beta, alpha rate, beta rate), each (4,), rad and rad/s."""
+        return tuple(x.copy() for x in self._ref)
 
     # ------------------------------------------------------------------ the pipeline
     def reset(self, data: mujoco.MjData) -> None:
-        """Start the set-point ramps from the servos' current ctrl (call after a state reset)."""
+        """Start the reference and the set-point ramps from the current state (after a state reset)."""
         r = self.robot
         self._ctrl_to = np.concatenate([data.ctrl[r.act_screw], data.ctrl[r.act_drive]])
+        q, v = data.qpos, data.qvel
+        self._ref = (q[r.qpos_alpha].copy(), q[r.qpos_beta].copy(), v[r.dof_alpha].copy(), v[r.dof_beta].copy())
 
     def command(self, data: mujoco.MjData, alpha_target, beta_target) -> LegReport:
         """Run the pipeline for targets (4,) rad; the servo set-points go to :meth:`apply`.
@@ -192,7 +227,7 @@ class LegCommander:
         alpha_target = np.broadcast_to(np.asarray(alpha_target, float), (4,))
         beta_target = np.broadcast_to(np.asarray(beta_target, float), (4,))
         s = self.measure(data)
-        a_t, b_t, clipped = self.clamp_to_feasible(alpha_target, beta_target, s.alpha, s.beta)
+        a_t, b_t, clipped = self.clamp_to_feasible(alpha_target, beta_target, self._ref[0], self._ref[1])
         a_c, b_c, frac, predicted = self.limit_step(s, a_t, b_t)
         l1, gamma = mech.inverse_kinematics(a_c, b_c, self.params, check=False)
         r = self.robot
@@ -220,8 +255,12 @@ class LegCommander:
     def step(self, data: mujoco.MjData, alpha_target, beta_target, n_substeps: int) -> LegReport:
         """Command, then advance the physics ``n_substeps`` steps with ramped set-points."""
         report = self.command(data, alpha_target, beta_target)
+        self.advance(data, n_substeps)
+        return report
+
+    def advance(self, data: mujoco.MjData, n_substeps: int) -> None:
+        """Advance the physics one control period in ``n_substeps`` steps, ramping the set-points."""
         m = self.robot.model
         for k in range(1, n_substeps + 1):
             self.apply(data, k / n_substeps)
             mujoco.mj_step(m, data)
-        return report

@@ -116,7 +116,7 @@ class ActuatorParams:
     """RUPR screw speed limit, m/s (5000 rpm × 6 mm)."""
     screw_kp: float = 1.2e5
     """Screw position servo stiffness, N/m (F_max at 5 mm error)."""
-    screw_kv: float = 1.5e3
+    screw_kv: float = 4.0e3
     """Screw position servo damping, N·s/m."""
     drive_torque_max: float = 12.0
     """RUPU drive torque limit M_max, N·m (100 W BLDC with a 30:1 strain-wave gear, peak)."""
@@ -130,11 +130,14 @@ class ActuatorParams:
     """RUPU position servo stiffness, N·m/rad."""
     drive_kv: float = 6.0
     """RUPU position servo damping, N·m·s/rad."""
+    attitude_time_constant: float = 0.06
+    """Time constant, s, with which the command pipeline approaches an attitude target (before
+    its speed and dynamics limits): shorter overshoots on the servos' lag, longer is sluggish."""
     wheel_torque_max: float = 12.0
     """Differential carrier torque limit, N·m (each wheel gets half: 6 N·m)."""
     wheel_speed_max: float = 20.0
     """Differential carrier (mean wheel) speed limit, rad/s (2 m/s at 0.1 m radius)."""
-    wheel_kv: float = 2.0
+    wheel_kv: float = 4.0
     """Wheel speed servo gain, N·m per rad/s of carrier speed error."""
     wheel_damping: float = 0.02
     """Viscous friction of each wheel bearing and gear train, N·m·s/rad."""

@@ -85,7 +85,7 @@ def tune_visuals(model: mujoco.MjModel, centre) -> None:
 
     The compiled model's extent is ~16 m because the parked terrain blocks sit 10-15 m under the
     floor; znear, zfar and the shadow map scale with it, which blurs shadows and z-fights at the
-    horizon. Scale the scene to the robot instead and light it from the front left, above.
+    horizon. Scale the scene to the robot instead and light it from above, front right.
     """
     model.stat.extent = 1.5
     model.stat.center[:] = centre
@@ -133,8 +133,11 @@ def render(model: mujoco.MjModel, data: mujoco.MjData, lookat, distance: float, 
         return renderer.render().copy()
 
 
-VIEW = dict(distance=1.6, azimuth=135.0, elevation=-20.0)
-CLOSEUP = dict(distance=0.6, azimuth=135.0, elevation=-20.0)
+VIEW = dict(distance=1.6, azimuth=55.0, elevation=-24.0)
+"""Whole robot, from behind on the right: the step and its riser beyond, front wheels on top.
+(From the front, azimuth ~135, the step's top hides the lower half of the robot.)"""
+CLOSEUP = dict(distance=0.6, azimuth=45.0, elevation=-35.0)
+"""One front leg from behind and above: trunk, screw A1-B1, platform rod and the (translucent) wheel."""
 
 
 def main(argv=None) -> None:
@@ -146,7 +149,7 @@ def main(argv=None) -> None:
     ap.add_argument("--azimuth", type=float, default=VIEW["azimuth"])
     ap.add_argument("--elevation", type=float, default=VIEW["elevation"])
     ap.add_argument("--distance", type=float, default=VIEW["distance"])
-    ap.add_argument("--leg", default="fl", choices=("fl", "fr"), help="front leg of the close-up")
+    ap.add_argument("--leg", default="fr", choices=("fl", "fr"), help="front leg of the close-up")
     ap.add_argument("--closeup-azimuth", type=float, default=CLOSEUP["azimuth"])
     ap.add_argument("--closeup-elevation", type=float, default=CLOSEUP["elevation"])
     ap.add_argument("--closeup-distance", type=float, default=CLOSEUP["distance"])
@@ -176,7 +179,7 @@ def main(argv=None) -> None:
 
     see_through_wheels(robot)
     i = robot.params.LEG_NAMES.index(args.leg)
-    target = 0.5 * (data.xpos[robot.wheel_bodies[i]] + data.xpos[robot.base_bodies[i]])
+    target = 0.4 * data.xpos[robot.base_bodies[i]] + 0.6 * data.xpos[robot.wheel_bodies[i]]
     img = render(m, data, lookat=target, distance=args.closeup_distance,
                  azimuth=args.closeup_azimuth, elevation=args.closeup_elevation)
     Image.fromarray(img).save(closeup)

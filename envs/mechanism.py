@@ -38,6 +38,7 @@ All functions broadcast over numpy arrays of attitudes; scalar inputs give 0-d a
 from __future__ import annotations
 
 import math
+from math import cos, sin, sqrt
 from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
 from typing import NamedTuple
@@ -212,6 +213,15 @@ class LegParams:
     @cached_property
     def _platform_inertia(self) -> Inertia:
         return self.Ip
+
+    @cached_property
+    def _float_constants(self) -> tuple[float, ...]:
+        """Everything :func:`_leg_float` needs, as one flat tuple of floats."""
+        Ic, Ip = self._chain_inertia, self.Ip
+        return (self.h, self.r, self.R, self.e1, self.m1, self.e2, self.m2, self.m, self.c,
+                self.screw_armature, self.drive_armature,
+                Ic[0][0], Ic[0][1], Ic[0][2], Ic[1][1], Ic[1][2], Ic[2][2],
+                Ip[0][0], Ip[0][1], Ip[0][2], Ip[1][1], Ip[1][2], Ip[2][2])
 
     @cached_property
     def _has_chain_inertia(self) -> bool:
@@ -580,16 +590,20 @@ def inverse_dynamics(alpha, beta, dalpha, dbeta, ddalpha, ddbeta, params: LegPar
     Raises:
         ValueError: NaN/inf input, an infeasible attitude (with ``check``), or a singular pose.
     """
+    gravity = params.gravity if gravity is None else gravity
+    fast = _small_batch(alpha, beta, dalpha, dbeta, ddalpha, ddbeta, gravity, f_ext, n_ext)
+    if fast is not None and not check:
+        return _inverse_dynamics_loop(*fast, params)
     alpha, beta, da, db, dda, ddb = _rates(alpha, beta, dalpha, dbeta, ddalpha, ddbeta)
     if check:
         feasibility(alpha, beta, params).raise_if_infeasible()
     zero3 = (0.0, 0.0, 0.0)
-    g = _split(params.gravity if gravity is None else gravity, "gravity")
+    g = _split(gravity, "gravity")
     f = zero3 if f_ext is None else _split(f_ext, "f_ext")
     n = zero3 if n_ext is None else _split(n_ext, "n_ext")
     shape = np.broadcast_shapes(alpha.shape, *(np.shape(x) for x in (*g, *f, *n)))
-    if math.prod(shape) <= SCALAR_BATCH_MAX:
-        return _inverse_dynamics_loop(shape, (alpha, beta, da, db, dda, ddb), g, f, n, params)
+    if fast is not None:
+        return _inverse_dynamics_loop(*fast, params)
     k = _kinematics(alpha, beta, da, db, dda, ddb, params)
     F, M, lam, n_A1, det = _inverse_dynamics(k, params, g, f, n)
     if np.any(np.abs(det) < 1e-9 * k["l1"] * k["l1"] * params.h1):
@@ -604,19 +618,176 @@ SCALAR_BATCH_MAX = 16
 overhead costs more than the arithmetic (see tests/benchmarks/bench_mechanism.py)."""
 
 
-def _inverse_dynamics_loop(shape, rates, g, f, n, p: LegParams) -> LegWrench:
-    """The same equations as the array path, one leg at a time on Python floats."""
-    cols = [np.broadcast_to(x, shape).ravel().tolist() for x in (*rates, *g, *f, *n)]
-    size = len(cols[0])
-    F, M, lam, nA1 = [0.0] * size, [0.0] * size, [None] * size, [None] * size
-    for i in range(size):
-        a, b, da, db, dda, ddb, gx, gy, gz, fx, fy, fz, nx, ny, nz = (c[i] for c in cols)
-        k = _kinematics(a, b, da, db, dda, ddb, p, math)
-        F[i], M[i], lam[i], nA1[i], det = _inverse_dynamics(k, p, (gx, gy, gz), (fx, fy, fz), (nx, ny, nz))
-        if abs(det) < 1e-9 * k["l1"] * k["l1"] * p.h1:
-            raise ValueError("leg pose is singular for the dynamics (B1 force not determined)")
+def _small_batch(alpha, beta, da, db, dda, ddb, g, f, n):
+    """(shape, rows) of float lists for a finite batch of at most SCALAR_BATCH_MAX legs, else None.
+
+    One array holds all 15 inputs per leg, so validation is one isfinite call; anything unusual
+    (a big batch, NaN, odd shapes) returns None and takes the checked array path, which also
+    produces the error messages.
+    """
+    try:
+        rates = np.broadcast_arrays(alpha, beta, da, db, dda, ddb)
+        shape = np.broadcast_shapes(rates[0].shape, np.shape(g)[:-1],
+                                    () if f is None else np.shape(f)[:-1], () if n is None else np.shape(n)[:-1])
+    except ValueError:
+        return None
+    size = math.prod(shape)
+    if size > SCALAR_BATCH_MAX or any(v is not None and np.shape(v)[-1:] != (3,) for v in (g, f, n)):
+        return None
+    rows = np.zeros(shape + (15,))
+    for i, x in enumerate(rates):
+        rows[..., i] = x
+    rows[..., 6:9] = g
+    if f is not None:
+        rows[..., 9:12] = f
+    if n is not None:
+        rows[..., 12:15] = n
+    if not np.isfinite(rows).all():
+        return None
+    return shape, rows.reshape(size, 15).tolist()
+
+
+def _inverse_dynamics_loop(shape, rows, p: LegParams) -> LegWrench:
+    """The same equations as the array path, one leg at a time on Python floats (:func:`_leg_float`)."""
+    c = p._float_constants
+    out = [_leg_float(*row, c) for row in rows]
+    tol = 1e-9 * p.h1
+    if any(abs(o[4]) < tol for o in out):
+        raise ValueError("leg pose is singular for the dynamics (B1 force not determined)")
+    F, M, lam, nA1, _ = zip(*out) if out else ((), (), (), (), ())
     return LegWrench(F=np.reshape(F, shape), M=np.reshape(M, shape), f_B1=np.reshape(lam, shape + (3,)),
                      n_A1=np.reshape(nA1, shape + (3,)))
+
+
+def _leg_float(alpha, beta, da, db, dda, ddb, gx, gy, gz, fx, fy, fz, nx, ny, nz, c):
+    """One leg of :func:`_kinematics` + :func:`_inverse_dynamics`, written out on Python floats.
+
+    The same equations, unrolled: about 3x faster than the component-tuple code on floats, and
+    the hot path of the environment (4-12 legs per control step). ``c`` is
+    ``LegParams._float_constants``. Returns (F, M, lam (3), n_A1 (3), det).
+    """
+    (h, r, R, e1, m1, e2, m2, mp, cp, arm_s, arm_d,
+     I00, I01, I02, I11, I12, I22, J00, J01, J02, J11, J12, J22) = c
+    ca, sa, cb, sb = cos(alpha), sin(alpha), cos(beta), sin(beta)
+    # platform axes (columns of Rx(a) Ry(b))
+    exx, exy, exz = cb, sa * sb, -ca * sb
+    eyy, eyz = ca, sa
+    ezx, ezy, ezz = sb, -sa * cb, ca * cb
+    Px, Py, Pz = h * ezx, h * ezy, h * ezz
+    Bx, By, Bz = Px, Py - r * eyy, Pz - r * eyz
+    wx, wy, wz = da, db * ca, db * sa
+    dwx, dwy, dwz = dda, ddb * ca - da * db * sa, ddb * sa + da * db * ca
+    dx, dy, dz = Bx, By + R, Bz
+    l1 = sqrt(dx * dx + dy * dy + dz * dz)
+    il = 1.0 / l1
+    Sx, Sy, Sz = dx * il, dy * il, dz * il
+    Vx, Vy, Vz = wy * Bz - wz * By, wz * Bx - wx * Bz, wx * By - wy * Bx
+    ax = dwy * Bz - dwz * By + wy * Vz - wz * Vy
+    ay = dwz * Bx - dwx * Bz + wz * Vx - wx * Vz
+    az = dwx * By - dwy * Bx + wx * Vy - wy * Vx
+    l1d = Vx * Sx + Vy * Sy + Vz * Sz
+    Sdx, Sdy, Sdz = (Vx - l1d * Sx) * il, (Vy - l1d * Sy) * il, (Vz - l1d * Sz) * il
+    l1dd = ax * Sx + ay * Sy + az * Sz + l1 * (Sdx * Sdx + Sdy * Sdy + Sdz * Sdz)
+    Sddx = (ax - l1dd * Sx - 2.0 * l1d * Sdx) * il
+    Sddy = (ay - l1dd * Sy - 2.0 * l1d * Sdy) * il
+    Sddz = (az - l1dd * Sz - 2.0 * l1d * Sdz) * il
+    cph2 = Sy * Sy + Sz * Sz
+    cph = sqrt(cph2)
+    sph = Sx
+    cth, sth = Sz / cph, -Sy / cph
+    phid = Sdx / cph
+    phidd = (Sddx + sph * phid * phid) / cph
+    q = -Sdy * Sz + Sy * Sdz
+    thd = q / cph2
+    qd = -Sddy * Sz + Sy * Sddz
+    n2d = 2.0 * (Sy * Sdy + Sz * Sdz)
+    thdd = (qd - thd * n2d) / cph2
+    # chain: cylinder e1 S, piston (l1 - e2) S
+    s2 = l1 - e2
+    a2x = l1dd * Sx + 2.0 * l1d * Sdx + s2 * Sddx
+    a2y = l1dd * Sy + 2.0 * l1d * Sdy + s2 * Sddy
+    a2z = l1dd * Sz + 2.0 * l1d * Sdz + s2 * Sddz
+    k1, k2 = e1 * m1, s2 * m2
+    ux = k1 * (e1 * Sddx - gx) + k2 * (a2x - gx)
+    uy = k1 * (e1 * Sddy - gy) + k2 * (a2y - gy)
+    uz = k1 * (e1 * Sddz - gz) + k2 * (a2z - gz)
+    Lx, Ly, Lz = Sy * uz - Sz * uy, Sz * ux - Sx * uz, Sx * uy - Sy * ux
+    if I00 or I11 or I22:
+        # body frame of the chain: columns cx, kx, S
+        cxx, cxy, cxz = cph, sth * sph, -cth * sph
+        w1x, w1y, w1z = thd, phid * cth, phid * sth
+        dw1x, dw1y, dw1z = thdd, phidd * cth - thd * phid * sth, phidd * sth + thd * phid * cth
+        W0 = cxx * w1x + cxy * w1y + cxz * w1z
+        W1 = cth * w1y + sth * w1z
+        W2 = Sx * w1x + Sy * w1y + Sz * w1z
+        D0 = cxx * dw1x + cxy * dw1y + cxz * dw1z
+        D1 = cth * dw1y + sth * dw1z
+        D2 = Sx * dw1x + Sy * dw1y + Sz * dw1z
+        IW0 = I00 * W0 + I01 * W1 + I02 * W2
+        IW1 = I01 * W0 + I11 * W1 + I12 * W2
+        IW2 = I02 * W0 + I12 * W1 + I22 * W2
+        b0 = I00 * D0 + I01 * D1 + I02 * D2 + W1 * IW2 - W2 * IW1
+        b1 = I01 * D0 + I11 * D1 + I12 * D2 + W2 * IW0 - W0 * IW2
+        b2 = I02 * D0 + I12 * D1 + I22 * D2 + W0 * IW1 - W1 * IW0
+        Lx += b0 * cxx + b2 * Sx
+        Ly += b0 * cxy + b1 * cth + b2 * Sy
+        Lz += b0 * cxz + b1 * sth + b2 * Sz
+    # platform
+    Qx = -(Py * fz - Pz * fy) - nx
+    Qy = -(Pz * fx - Px * fz) - ny
+    Qz = -(Px * fy - Py * fx) - nz
+    if mp:
+        # a_c = c (dw x ez + w x (w x ez)), moment c m ez x (a_c - g)
+        t1x, t1y, t1z = wy * ezz - wz * ezy, wz * ezx - wx * ezz, wx * ezy - wy * ezx
+        acx = cp * (dwy * ezz - dwz * ezy + wy * t1z - wz * t1y) - gx
+        acy = cp * (dwz * ezx - dwx * ezz + wz * t1x - wx * t1z) - gy
+        acz = cp * (dwx * ezy - dwy * ezx + wx * t1y - wy * t1x) - gz
+        km = cp * mp
+        Qx += km * (ezy * acz - ezz * acy)
+        Qy += km * (ezz * acx - ezx * acz)
+        Qz += km * (ezx * acy - ezy * acx)
+    if J00 or J11 or J22:
+        W0 = exx * wx + exy * wy + exz * wz
+        W1 = eyy * wy + eyz * wz
+        W2 = ezx * wx + ezy * wy + ezz * wz
+        D0 = exx * dwx + exy * dwy + exz * dwz
+        D1 = eyy * dwy + eyz * dwz
+        D2 = ezx * dwx + ezy * dwy + ezz * dwz
+        IW0 = J00 * W0 + J01 * W1 + J02 * W2
+        IW1 = J01 * W0 + J11 * W1 + J12 * W2
+        IW2 = J02 * W0 + J12 * W1 + J22 * W2
+        b0 = J00 * D0 + J01 * D1 + J02 * D2 + W1 * IW2 - W2 * IW1
+        b1 = J01 * D0 + J11 * D1 + J12 * D2 + W2 * IW0 - W0 * IW2
+        b2 = J02 * D0 + J12 * D1 + J22 * D2 + W0 * IW1 - W1 * IW0
+        Qx += b0 * exx + b2 * ezx
+        Qy += b0 * exy + b1 * eyy + b2 * ezy
+        Qz += b0 * exz + b1 * eyz + b2 * ezz
+    # lam from rows r1 = x × d, r2 = kx × d, r3 = x × B1
+    r1y, r1z = -dz, dy
+    r2x, r2y, r2z = cth * dz - sth * dy, sth * dx, -cth * dx
+    r3y, r3z = -Bz, By
+    c23x = r2y * r3z - r2z * r3y
+    c23y = -r2x * r3z
+    c23z = r2x * r3y
+    c31x = r3y * r1z - r3z * r1y  # r3 × r1 has only an x component: both rows have zero x
+    c12x = r1y * r2z - r1z * r2y
+    c12y = r1z * r2x
+    c12z = -r1y * r2x
+    det = r1y * c23y + r1z * c23z
+    h0 = -Lx / det
+    h1 = -(cth * Ly + sth * Lz) / det
+    h2 = Qx / det
+    lx = h0 * c23x + h1 * c31x + h2 * c12x
+    ly = h0 * c23y + h2 * c12y
+    lz = h0 * c23z + h2 * c12z
+    # M = Q . b - lam . (b x B1), b = ey
+    bxB_x = eyy * Bz - eyz * By
+    bxB_y = eyz * Bx
+    bxB_z = -eyy * Bx
+    M = Qy * eyy + Qz * eyz - (lx * bxB_x + ly * bxB_y + lz * bxB_z) + arm_d * ddb
+    F = m2 * ((a2x - gx) * Sx + (a2y - gy) * Sy + (a2z - gz) * Sz) + lx * Sx + ly * Sy + lz * Sz + arm_s * l1dd
+    n_A1 = (Lx + dy * lz - dz * ly, Ly + dz * lx - dx * lz, Lz + dx * ly - dy * lx)
+    return F, M, (lx, ly, lz), n_A1, det / (l1 * l1)
 
 
 # ---------------------------------------------------------------------------------------------

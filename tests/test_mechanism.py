@@ -312,7 +312,12 @@ def dynamics_mismatch(analytic_params, mujoco_params, n, seed, loads=True):
         assert gap < 1e-9 * analytic_params.h
         ref = np.concatenate([[F, M / analytic_params.h], lam])  # M over h: compare in newtons
         got = np.concatenate([[w.F[i], w.M[i] / analytic_params.h], w.f_B1[i]])
-        worst = max(worst, np.max(np.abs(got - ref)) / np.max(np.abs(ref)))
+        # the same state alone takes the float path (small batches)
+        one = mech.inverse_dynamics(a[i], b[i], da[i], db[i], dda[i], ddb[i], analytic_params, f_ext=f[i],
+                                    n_ext=nm[i], gravity=g[i])
+        got1 = np.concatenate([[one.F, one.M / analytic_params.h], one.f_B1])
+        worst = max(worst, np.max(np.abs(got - ref)) / np.max(np.abs(ref)),
+                    np.max(np.abs(got1 - ref)) / np.max(np.abs(ref)))
     return worst
 
 
@@ -402,7 +407,8 @@ def test_broadcasting_matches_one_by_one():
     for i in range(n):
         one = mech.inverse_dynamics(a[i], b[i], da[i], db[i], dda[i], ddb[i], SMALL, f_ext=f[i], n_ext=nm[i], gravity=g[i])
         assert one.F.shape == () and one.f_B1.shape == (3,)
-        np.testing.assert_allclose(one.F, batch.F[i], rtol=1e-14)
-        np.testing.assert_allclose(one.f_B1, batch.f_B1[i], rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose([one.F, one.M], [batch.F[i], batch.M[i]], rtol=1e-12)
+        np.testing.assert_allclose(one.f_B1, batch.f_B1[i], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(one.n_A1, batch.n_A1[i], rtol=1e-12, atol=1e-12)
     grid = mech.inverse_dynamics(a[:8].reshape(2, 4), b[:8].reshape(2, 4), 0, 0, 0, 0, SMALL)
     assert grid.F.shape == (2, 4) and grid.f_B1.shape == (2, 4, 3)

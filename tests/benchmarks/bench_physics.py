@@ -2,7 +2,7 @@
 
 Run from the repository root:
 
-    .venv/bin/python tests/benchmarks/bench_physics.py              # N = 20000 steps, ~1 min
+    .venv/bin/python tests/benchmarks/bench_physics.py              # N = 20000 steps, ~2 min
     .venv/bin/python tests/benchmarks/bench_physics.py --steps 5000 # quicker, noisier
 
 Not a pytest test (pytest collects only ``test_*.py``). In one run on one machine it times
@@ -14,7 +14,12 @@ pinned to one CPU) for
 2. ``robot step``: the same robot with its front wheels pressed against a 0.1 m step
    (``Terrain.step_up``, edge 5 mm inside the front wheels' leading rim: front wheel centre
    x = hip_x at beta = 0, plus the wheel radius, minus 0.005 m), both differentials driving
-   forward at 5 rad/s so the wheel-edge contacts stay loaded;
+   forward at 5 rad/s so the wheel-edge contacts stay loaded. Two rows: ``robot step (build)`` is
+   the model of ``RobotModel.build(terrain=Terrain.step_up(...))``, whose blocks ``apply_terrain``
+   moves after compiling; ``robot step (spec)`` places the block in the spec before compiling
+   (the world body's collision-midphase BVH is computed at compile time, so a block moved
+   afterwards can be culled from the collision; the "contacts right after set_stance" lines show
+   which model sees the step);
 3. ``ant zero`` / ``ant rand``: Gymnasium's Ant-v5 model (``gymnasium/envs/mujoco/assets/ant.xml``
    via ``mujoco.MjModel.from_xml_path``), reset to ``qpos0``, zero ctrl / a random ctrl in [-1, 1]
    (seed 0) held constant.
@@ -92,6 +97,13 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
+def load_average() -> str:
+    try:
+        return " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        return "unknown"
+
+
 def pin_one_cpu() -> str:
     if not hasattr(os, "sched_setaffinity"):
         return "not pinned (no sched_setaffinity)"
@@ -121,6 +133,39 @@ class Case:
 
 
 # ---------------------------------------------------------------------------------------- cases
+def step_model_compiled(params, terrain) -> "RobotModel":  # noqa: F821
+    """The step model with its block placed in the spec before compiling (not moved afterwards).
+
+    ``RobotModel.build(terrain=...)`` moves the parked block geoms in the compiled model
+    (``apply_terrain``); this variant compiles them in place, so every compile-time quantity of
+    the world body (its bounding-volume hierarchy for the collision midphase included) matches.
+    """
+    from wheelleg.envs.robot_model import RobotModel, build_robot_spec
+    from wheelleg.envs.terrain import apply_terrain
+
+    spec = build_robot_spec(params)
+    for i, blk in enumerate(terrain.blocks):
+        g = spec.geom(f"block{i}")
+        g.size = [(blk.x_end - blk.x_start) / 2, blk.width / 2, blk.height / 2]
+        g.pos = [(blk.x_start + blk.x_end) / 2, 0.0, blk.height / 2]
+    model = spec.compile()
+    apply_terrain(model, terrain)
+    return RobotModel(params, model, False)
+
+
+def initial_contacts(rm, reset) -> list[str]:
+    """Contacts right after the case's reset (set_stance runs mj_forward): pair, count, min dist."""
+    m = rm.model
+    d = mujoco.MjData(m)
+    mujoco.mj_resetData(m, d)
+    reset(d)
+    pairs: dict[tuple[str, str], list[float]] = {}
+    for i in range(d.ncon):
+        key = tuple(sorted((m.geom(d.contact.geom1[i]).name, m.geom(d.contact.geom2[i]).name)))
+        pairs.setdefault(key, []).append(float(d.contact.dist[i]))
+    return [f"{a}-{b} x{len(v)} (dist {min(v) * 1e3:+.2f} mm)" for (a, b), v in sorted(pairs.items())]
+
+
 def robot_cases() -> tuple[list[Case], "RobotParams"]:  # noqa: F821
     from wheelleg.envs.robot_model import RobotModel
     from wheelleg.envs.terrain import Terrain
@@ -134,30 +179,40 @@ def robot_cases() -> tuple[list[Case], "RobotParams"]:  # noqa: F821
 
     # step edge 5 mm inside the front wheels' leading rim (front wheel centre at x = hip_x, beta = 0)
     edge = P.trunk.hip_x + 0.0 + P.wheel.radius - 0.005
-    step = RobotModel.build(terrain=Terrain.step_up(distance=edge, height=STEP_HEIGHT))
-    ms = step.model
-    diff_ids = [ms.actuator("front_diff").id, ms.actuator("rear_diff").id]
+    terrain = Terrain.step_up(distance=edge, height=STEP_HEIGHT)
+    built = RobotModel.build(terrain=terrain)
+    compiled = step_model_compiled(P, terrain)
 
-    def reset_step(d):
-        step.set_stance(d, alpha)
-        for a in diff_ids:
-            d.ctrl[a] = DIFF_SPEED
+    def reset_driving(rm):
+        ids = [rm.model.actuator("front_diff").id, rm.model.actuator("rear_diff").id]
+
+        def reset(d):
+            rm.set_stance(d, alpha)
+            for a in ids:
+                d.ctrl[a] = DIFF_SPEED
+        return reset
 
     def check_robot(rm):
         def check(m, d):
             w = d.xpos[rm.wheel_bodies]
-            lines = [f"trunk xyz = ({d.qpos[0]:+.4f}, {d.qpos[1]:+.4f}, {d.qpos[2]:+.4f}) m, "
-                     f"trunk speed |v| = {np.linalg.norm(d.qvel[0:3]):.4f} m/s",
-                     "wheel centres x (fl fr rl rr) = " + " ".join(f"{x:+.4f}" for x in w[:, 0]) + " m",
-                     "loop gaps (fl fr rl rr) = " + " ".join(f"{g * 1e3:.3f}" for g in rm.loop_gap(d)) + " mm",
-                     "wheel spin rates (fl fr rl rr) = " + " ".join(f"{v:+.2f}" for v in d.qvel[rm.dof_wheel]) + " rad/s"]
-            return lines
+            return [f"trunk xyz = ({d.qpos[0]:+.4f}, {d.qpos[1]:+.4f}, {d.qpos[2]:+.4f}) m, "
+                    f"trunk speed |v| = {np.linalg.norm(d.qvel[0:3]):.4f} m/s",
+                    "wheel centres x (fl fr rl rr) = " + " ".join(f"{x:+.4f}" for x in w[:, 0]) + " m, "
+                    "z = " + " ".join(f"{z:+.4f}" for z in w[:, 2]) + " m",
+                    "loop gaps (fl fr rl rr) = " + " ".join(f"{g * 1e3:.3f}" for g in rm.loop_gap(d)) + " mm",
+                    "wheel spin rates (fl fr rl rr) = " + " ".join(f"{v:+.2f}" for v in d.qvel[rm.dof_wheel])
+                    + " rad/s"]
         return check
 
     cases = [
         Case("robot flat", flat.model, reset_flat, check_robot(flat), extra=dict(rm=flat)),
-        Case("robot step", ms, reset_step, check_robot(step), extra=dict(rm=step, edge=edge)),
+        Case("robot step (build)", built.model, reset_driving(built), check_robot(built),
+             extra=dict(rm=built, edge=edge)),
+        Case("robot step (spec)", compiled.model, reset_driving(compiled), check_robot(compiled),
+             extra=dict(rm=compiled, edge=edge)),
     ]
+    for c in cases:
+        c.extra["initial"] = initial_contacts(c.extra["rm"], c.reset)
     return cases, P
 
 
@@ -248,20 +303,19 @@ def stats_pass(case: Case, n: int) -> dict:
     warn_before = np.array([w.number for w in d.warning])
     nefc = np.empty(n, dtype=np.int64)
     ncon = np.empty(n, dtype=np.int64)
-    block_contacts = np.zeros(n, dtype=np.int64)
-    block = None
     rm = case.extra.get("rm")
-    if rm is not None and case.name == "robot step":
-        block = m.geom("block0").id
-        front = set(int(g) for g in rm.wheel_geoms[:2])
+    block = m.geom("block0").id if "edge" in case.extra else None
+    wheel_of = {int(g): k for k, g in enumerate(rm.wheel_geoms)} if rm is not None else {}
+    block_contacts = np.zeros((n, 4), dtype=np.int64)
     for i in range(n):
         mujoco.mj_step(m, d)
         nefc[i] = d.nefc
         ncon[i] = d.ncon
         if block is not None and d.ncon:
-            g1, g2 = d.contact.geom1[:d.ncon], d.contact.geom2[:d.ncon]
-            block_contacts[i] = sum(1 for a, b in zip(g1, g2)
-                                    if (a == block and b in front) or (b == block and a in front))
+            for a, b in zip(d.contact.geom1[:d.ncon], d.contact.geom2[:d.ncon]):
+                other = b if a == block else a if b == block else None
+                if other is not None and int(other) in wheel_of:
+                    block_contacts[i, wheel_of[int(other)]] += 1
     finite = bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all() and np.isfinite(d.qacc).all())
     warnings = [(enum_name(mujoco.mjtWarning, k), int(w.number), int(w.lastinfo))
                 for k, w in enumerate(d.warning)]
@@ -271,8 +325,8 @@ def stats_pass(case: Case, n: int) -> dict:
                                         if num > 0], warn_during=int((warn_after - warn_before).sum()),
                state=case.check(m, d) if case.check else [])
     if block is not None:
-        out["block_contact_frac"] = float((block_contacts > 0).mean())
-        out["block_contact_mean"] = float(block_contacts.mean())
+        out["block_contact_frac"] = (block_contacts > 0).mean(axis=0)
+        out["block_contact_mean"] = block_contacts.sum(axis=1).mean()
     # warm-up window: warnings raised before the timed part
     out["warn_warmup"] = int(warn_before.sum())
     return out
@@ -339,7 +393,7 @@ def main(argv=None) -> int:
     print(f"mujoco   {mujoco.__version__}")
     print(f"gymnasium {gymnasium.__version__}")
     print(f"numpy    {np.__version__}")
-    print(f"cpu      {cpu_model()}; {pin}")
+    print(f"cpu      {cpu_model()}; {pin}; load average at start {load_average()}")
     print(f"method   reset, {WARMUP} warm-up steps, then {n} steps in one mj_step(nstep) call; "
           f"best of {REPEATS} repeats")
 
@@ -363,6 +417,16 @@ def main(argv=None) -> int:
           f"{DIFF_SPEED} rad/s both (step)")
     print(f"  step terrain   Terrain.step_up(distance={rcases[1].extra['edge']:.3f}, height={STEP_HEIGHT}): "
           f"hip_x {P.trunk.hip_x} + wheel radius {P.wheel.radius} - 0.005")
+    print("  step variants  (build): RobotModel.build(terrain=...), blocks moved after compiling; "
+          "(spec): block placed in the spec, then compiled")
+    print("  contacts right after set_stance (pair xcount, deepest dist):")
+    for c in rcases:
+        print(f"    {c.name:<20} " + ("; ".join(c.extra["initial"]) or "none"))
+    rb, rs = rcases[1].model, rcases[2].model
+    wb = rb.body_bvhadr[0]
+    if wb >= 0:
+        same = np.allclose(rb.bvh_aabb[wb:wb + rb.body_bvhnum[0]], rs.bvh_aabb[wb:wb + rs.body_bvhnum[0]])
+        print(f"  world-body BVH (midphase) boxes of (build) and (spec) equal: {same}")
     a = acases[0].model.opt
     print("\nant model")
     print(f"  xml            {ant_path}")
@@ -385,7 +449,8 @@ def main(argv=None) -> int:
         rows.append([c.name, f"{ts:g}", str(c.model.nv), f"{r['nefc']:.1f}", f"{r['ncon']:.2f}",
                      f"{rate:,.0f}", f"{rate * ts:,.1f}", f"{rate / ant_rate:.3f}",
                      f"{n / r['wall_loop']:,.0f}", f"{r['wall_nstep'] / n * 1e6:.2f}"])
-    print(f"\nresults ({n} steps per repeat; ratio = steps/s over ant zero's steps/s)")
+    print(f"\nresults ({n} steps per repeat, best of {REPEATS}; ratio = steps/s over ant zero's steps/s; "
+          "py-loop = N separate mj_step calls from Python)")
     print_table(rows, ["model", "timestep", "nv", "nefc avg", "ncon avg", "steps/s", "sim-s/wall-s",
                        "ratio to ant", "py-loop steps/s", "us/step"], set(range(1, 10)))
 
@@ -400,14 +465,16 @@ def main(argv=None) -> int:
         else:
             print("    MuJoCo warnings (d.warning): none")
         if "block_contact_frac" in r:
-            print(f"    front wheel-step contacts: present in {100 * r['block_contact_frac']:.1f}% of steps, "
-                  f"{r['block_contact_mean']:.2f} contacts/step on average")
+            print("    wheel-step (block0) contacts present in % of steps (fl fr rl rr): "
+                  + " ".join(f"{100 * f:.1f}" for f in r["block_contact_frac"])
+                  + f"; {r['block_contact_mean']:.2f} wheel-step contacts/step on average")
         for line in r["state"]:
             print("    " + line)
 
     print("\nwhere the time goes (MuJoCo timers over the best timed repeat; us per mj_step, % of mjTIMER_STEP)")
     for c in cases:
         print_timers(c, n)
+    print(f"\nload average at end {load_average()}")
     return 0
 
 

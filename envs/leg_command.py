@@ -179,19 +179,25 @@ class LegCommander:
         rate = np.nan_to_num(rate, nan=1.0)
         acc_a = (rate * da / tau - v_a) / T
         acc_b = (rate * db / tau - v_b) / T
-        # one batched call: rows 0-3 coasting, 4-7 the full acceleration, 8-11 the measured motion
-        three = lambda x: np.concatenate([x, x, x])  # noqa: E731
-        zero = np.zeros(4)
-        w = mech.inverse_dynamics(three(s.alpha), three(s.beta), np.concatenate([v_a, v_a, s.dalpha]),
-                                  np.concatenate([v_b, v_b, s.dbeta]),
-                                  np.concatenate([zero, acc_a, s.ddalpha]), np.concatenate([zero, acc_b, s.ddbeta]),
-                                  p, f_ext=three(s.f_ext), n_ext=three(s.n_ext), gravity=three(s.gravity),
-                                  check=False)
+        # one batched call: rows 0-3 coasting, 4-7 the full acceleration, 8-11 the measured motion,
+        # 12-15 coasting without the wheel load (F and M are affine in acceleration and load)
+        four = lambda x: np.concatenate([x, x, x, x])  # noqa: E731
+        zero, zero3 = np.zeros(4), np.zeros((4, 3))
+        w = mech.inverse_dynamics(four(s.alpha), four(s.beta), np.concatenate([v_a, v_a, s.dalpha, v_a]),
+                                  np.concatenate([v_b, v_b, s.dbeta, v_b]),
+                                  np.concatenate([zero, acc_a, s.ddalpha, zero]),
+                                  np.concatenate([zero, acc_b, s.ddbeta, zero]), p,
+                                  f_ext=np.concatenate([s.f_ext, s.f_ext, s.f_ext, zero3]),
+                                  n_ext=np.concatenate([s.n_ext, s.n_ext, s.n_ext, zero3]),
+                                  gravity=four(s.gravity), check=False)
         frac = np.ones(4)
         if self.dynamics_limit:
             frac = np.minimum(_admissible_fraction(w.F[:4], w.F[4:8], act.screw_force_max),
                               _admissible_fraction(w.M[:4], w.M[4:8], act.drive_torque_max))
         acc_a, acc_b = frac * acc_a, frac * acc_b
+        # the servos' feed-forward: the model's efforts for the reference motion, without the wheel
+        # load (feeding the measured load forward would close a loop with no restoring force)
+        self._feedforward = (w.F[12:] + frac * (w.F[4:8] - w.F[:4]), w.M[12:] + frac * (w.M[4:8] - w.M[:4]))
         q_a = q_a + v_a * T + 0.5 * acc_a * T * T
         q_b = q_b + v_b * T + 0.5 * acc_b * T * T
         v_a, v_b = v_a + acc_a * T, v_b + acc_b * T
@@ -202,7 +208,7 @@ class LegCommander:
         v_a = np.where(q_a_c != q_a, 0.0, v_a)
         v_b = np.where(q_b_c != q_b, 0.0, v_b)
         self._ref = (q_a_c, q_b_c, v_a, v_b)
-        return q_a_c, q_b_c, frac, np.stack([w.F[8:], w.M[8:]], axis=-1)
+        return q_a_c, q_b_c, frac, np.stack([w.F[8:12], w.M[8:12]], axis=-1)
 
     @property
     def reference(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -232,7 +238,8 @@ class LegCommander:
         l1, gamma = mech.inverse_kinematics(a_c, b_c, self.params, check=False)
         r = self.robot
         self._ctrl_from = self._ctrl_to  # the previous set-point, without its lead
-        self._ctrl_to = np.concatenate([l1, gamma])
+        F_ff, M_ff = self._feedforward
+        self._ctrl_to = np.concatenate([l1 + F_ff / self.act.screw_kp, gamma + M_ff / self.act.drive_kp])
         return LegReport(
             attitude=np.stack([s.alpha, s.beta], axis=-1),
             attitude_cmd=np.stack([a_c, b_c], axis=-1),
@@ -244,7 +251,10 @@ class LegCommander:
         """Write the set-points ``progress`` (0..1] of the way through the control period.
 
         A PD servo tracking a ramp lags it by ``kv / kp * v``; the set-point is led by that much
-        (velocity feed-forward), so the servo's damping acts on the tracking error only.
+        (velocity feed-forward), so the servo's damping acts on the tracking error only. The
+        set-points also carry the Newton–Euler effort of the reference motion without the wheel
+        load, ``F / kp`` and ``M / kp`` (effort feed-forward): at zero tracking error the servos push
+        what the leg's own gravity and inertia need; the wheel load is taken by the servo stiffness.
         """
         r = self.robot
         delta = self._ctrl_to - self._ctrl_from

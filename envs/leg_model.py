@@ -139,6 +139,8 @@ def add_leg(spec: mujoco.MjSpec, parent: mujoco.MjsBody, params: LegParams, pref
                           contype=0, conaffinity=0, rgba=grey)
         platform.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, p.h, 0, -p.r, p.h], size=[rad, 0, 0],
                           contype=0, conaffinity=0, rgba=grey)
+        base.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, 0, -p.R, 0], size=[rad, 0, 0],
+                      contype=0, conaffinity=0, rgba=grey, mass=0)  # the static platform's post, O to A1
         cylinder.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, 0, 0, p.l1_min],
                           size=[1.5 * rad, 0, 0], contype=0, conaffinity=0, rgba=blue)
         piston.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, -(p.l1_max - p.l1_min), 0, 0, 0],

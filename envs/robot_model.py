@@ -90,13 +90,15 @@ def build_robot_spec(params: RobotParams | None = None, *, fixed_trunk: bool = F
         n = LegNames.with_prefix(f"{name}_")
         screw = spec.add_actuator(name=f"{name}_screw", target=n.l1, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         screw.set_to_position(kp=a.screw_kp, kv=a.screw_kv)
-        screw.ctrlrange = [leg.l1_min, leg.l1_max]
+        # the set-point carries the effort feed-forward F / kp beyond the stroke (leg_command)
+        screw.ctrlrange = [leg.l1_min - a.screw_force_max / a.screw_kp, leg.l1_max + a.screw_force_max / a.screw_kp]
         screw.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
         screw.forcerange = [-a.screw_force_max, a.screw_force_max]
         screw.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
         drive = spec.add_actuator(name=f"{name}_drive", target=n.beta, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         drive.set_to_position(kp=a.drive_kp, kv=a.drive_kv)
-        drive.ctrlrange = list(leg.beta_limits)
+        lead = a.drive_torque_max / a.drive_kp
+        drive.ctrlrange = [leg.beta_limits[0] - lead, leg.beta_limits[1] + lead]
         drive.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
         drive.forcerange = [-a.drive_torque_max, a.drive_torque_max]
         drive.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE

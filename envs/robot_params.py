@@ -64,16 +64,17 @@ class LegGeometry:
 
     R: float = 0.10
     """|OA1|, m: the RUPR screw's base joint sits R above the hip."""
-    r: float = 0.03
-    """|PB1|, m: the screw meets the platform r above the wheel axle."""
+    r: float = 0.13
+    """|PB1|, m: the screw meets the platform's bracket r from the axle, outside the tyre
+    (r > wheel radius), so the screw passes over the wheel."""
     h: float = 0.25
     """|OP|, m: hip to wheel centre (2.5 wheel radii)."""
-    l1_min: float = 0.17
+    l1_min: float = 0.18
     """Screw fully retracted (A1 to B1), m."""
     l1_max: float = 0.32
     """Screw fully extended, m (stroke 0.15 m)."""
-    alpha_limits: tuple[float, float] = (-0.7, 1.0)
-    """U8 hinge range about X, rad: -0.7 presses the wheel down, +1.0 lifts it."""
+    alpha_limits: tuple[float, float] = (-0.7, 0.95)
+    """U8 hinge range about X, rad: -0.7 presses the wheel down, +0.95 lifts it."""
     beta_limits: tuple[float, float] = (-0.7, 0.7)
     """U8 hinge range about the rotated Y (the RUPU motor angle gamma), rad."""
     chain_joint_limit: float = 1.2
@@ -253,4 +254,5 @@ class RobotParams:
         """Height of the hips above flat ground at the stance attitude, m (wheel rim touching)."""
         a = self.stance_alpha
         # lowest rim point of a wheel whose axle is tilted by |alpha| from horizontal
-        return -self.geometry.h * math.sin(a) + self.wheel.radius * math.cos(a)
+        w = self.wheel
+        return -self.geometry.h * math.sin(a) + w.radius * math.cos(a) + 0.5 * w.width * abs(math.sin(a))

@@ -15,7 +15,7 @@ import numpy as np
 
 MAX_BLOCKS = 6
 """Box geoms reserved in the model for terrain blocks."""
-_PARK_Z = -10.0
+_PARK_Z = -1.0
 
 
 @dataclass(frozen=True)
@@ -82,30 +82,49 @@ class Terrain:
 
 
 def add_terrain_geoms(spec: mujoco.MjSpec, friction: float = 1.0) -> None:
-    """Floor plane and ``MAX_BLOCKS`` parked box geoms named ``block0``…"""
+    """Floor plane and ``MAX_BLOCKS`` parked blocks: static bodies ``block{i}`` with one box geom each.
+
+    Each block is its own body so that moving and resizing it after compilation only touches
+    that body's one-node collision bounding tree (:func:`apply_terrain` updates it).
+    """
     spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
                             friction=[friction, 0.005, 0.0001], material="grid")
     for i in range(MAX_BLOCKS):
-        spec.worldbody.add_geom(name=f"block{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.5, 0.5, 0.05],
-                                pos=[0, 0, _PARK_Z - i], friction=[friction, 0.005, 0.0001],
-                                rgba=[0.55, 0.45, 0.35, 1])
+        body = spec.worldbody.add_body(name=f"block{i}", pos=_parked(i))
+        body.add_geom(name=f"block{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(_PARKED_SIZE),
+                      friction=[friction, 0.005, 0.0001], rgba=[0.55, 0.45, 0.35, 1])
+
+
+_PARKED_SIZE = (0.05, 0.05, 0.05)
+
+
+def _parked(i: int) -> list[float]:
+    # under the floor, close to the scene so it does not inflate the model's extent
+    return [0.0, 0.2 * i, _PARK_Z]
 
 
 def apply_terrain(model: mujoco.MjModel, terrain: Terrain) -> None:
-    """Place the terrain's blocks in a compiled model (in place) and set frictions."""
+    """Place the terrain's blocks in a compiled model (in place) and set frictions.
+
+    Updates geom size, bounding radius and box, and the block body's collision bounding tree, which
+    MuJoCo computes at compile time and its mid-phase collision filter relies on.
+    """
     floor = model.geom("floor").id
     model.geom_friction[floor, 0] = terrain.friction
     for i in range(MAX_BLOCKS):
         g = model.geom(f"block{i}").id
+        body = model.body(f"block{i}").id
         model.geom_friction[g, 0] = terrain.friction
         if i < len(terrain.blocks):
             b = terrain.blocks[i]
             size = np.array([(b.x_end - b.x_start) / 2, b.width / 2, b.height / 2])
             pos = np.array([(b.x_start + b.x_end) / 2, 0.0, b.height / 2])
         else:
-            size = np.array([0.5, 0.5, 0.05])
-            pos = np.array([0.0, 0.0, _PARK_Z - i])
+            size, pos = np.array(_PARKED_SIZE), np.array(_parked(i))
+        model.body_pos[body] = pos
         model.geom_size[g] = size
-        model.geom_pos[g] = pos
         model.geom_rbound[g] = np.linalg.norm(size)
         model.geom_aabb[g] = np.concatenate([np.zeros(3), size])
+        if model.body_bvhnum[body] != 1:
+            raise RuntimeError(f"terrain block body {i} should have a one-node bounding tree")
+        model.bvh_aabb[model.body_bvhadr[body]] = np.concatenate([np.zeros(3), size])

@@ -272,6 +272,25 @@ def test_ten_thousand_random_commands_stay_sane():
     assert worst_gap < 5e-3
 
 
+@pytest.mark.parametrize("height", [0.08, 0.15])
+def test_steps_are_solid(height):
+    """A slab carries the robot, and a step stops a robot that drives into it with locked legs."""
+    rm, d, cmd = make(terrain=Terrain.step_down(distance=2.0, height=height))
+    rm.set_stance(d, rm.params.stance_alpha, trunk_xyz=(0.0, 0.0, rm.params.nominal_ride_height + height + 0.01))
+    cmd.reset(d)
+    for _ in range(int(1.0 / cmd.dt)):
+        cmd.step(d, rm.params.stance_alpha, 0.0, FRAME_SKIP)
+    assert d.qpos[2] == pytest.approx(rm.params.nominal_ride_height + height, abs=0.01)
+    # a wall far higher than a wheel: driving into it, the robot stops at it
+    rm, d, cmd = make(terrain=Terrain.step_up(distance=0.6, height=0.5))
+    d.ctrl[rm.act_diff] = 10.0
+    for _ in range(int(3.0 / cmd.dt)):
+        cmd.step(d, rm.params.stance_alpha, 0.0, FRAME_SKIP)
+    front_rim = d.site_xpos[rm.site_p[:2], 0].max() + rm.params.wheel.radius
+    assert front_rim == pytest.approx(0.6, abs=0.02)
+    assert d.qpos[2] < 0.5
+
+
 def test_step_terrain_is_where_it_is_asked():
     rm, d, _ = make(terrain=Terrain.step_up(distance=1.0, height=0.12, length=2.0))
     g = rm.model.geom("block0").id

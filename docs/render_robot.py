@@ -12,8 +12,7 @@ on the step (``--out``) and a close-up of one front leg's closed chain (``--clos
 ``robot_leg_closeup.png`` next to ``--out``). It prints the settled state (trunk pose, wheel
 contacts, loop-closure gaps).
 
-Only the rendering is tuned here (camera, light, scene scale); the model's dynamics are as built,
-except for the terrain-collision workaround in :func:`build_scene`.
+Only the rendering is tuned here (camera, light, scene scale); the model's dynamics are as built.
 """
 
 from __future__ import annotations
@@ -50,14 +49,8 @@ SETTLE_TIME = 0.3
 WIDTH, HEIGHT = 960, 720
 
 
-def build_scene(settle_time: float = SETTLE_TIME, *, midphase_workaround: bool = True
-                ) -> tuple[RobotModel, mujoco.MjData, Terrain]:
-    """The robot before a step, posed for climbing and settled for ``settle_time`` s.
-
-    ``midphase_workaround``: ``apply_terrain`` moves the block geoms after compiling but leaves the
-    world body's bounding-volume tree where the blocks were parked (under the floor), so MuJoCo's
-    midphase never pairs a wheel with a step; disabling the midphase makes the steps solid.
-    """
+def build_scene(settle_time: float = SETTLE_TIME) -> tuple[RobotModel, mujoco.MjData, Terrain]:
+    """The robot before a step, posed for climbing and settled for ``settle_time`` s."""
     probe = RobotModel.build()
     P = probe.params
     # front wheels' leading rim at the stance attitude (wheel centre x + radius)
@@ -67,8 +60,6 @@ def build_scene(settle_time: float = SETTLE_TIME, *, midphase_workaround: bool =
     terrain = Terrain.step_up(front_rim + STEP_GAP, STEP_HEIGHT, friction=P.wheel.friction)
 
     robot = RobotModel.build(P, terrain)
-    if midphase_workaround:
-        robot.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_MIDPHASE
     data = mujoco.MjData(robot.model)
     alpha = np.array([FRONT_ALPHA, FRONT_ALPHA, P.stance_alpha, P.stance_alpha])
     beta = robot.side * np.array([FRONT_SWING, FRONT_SWING, 0.0, 0.0])

@@ -96,6 +96,8 @@ class LegCommander:
         self.dt = float(control_dt)
         self.dynamics_limit = dynamics_limit
         self._force = np.zeros(6)
+        self._wheel_of_geom = np.full(robot.model.ngeom, -1)
+        self._wheel_of_geom[robot.wheel_geoms] = np.arange(4)
         self._g_world = np.asarray(robot.model.opt.gravity, dtype=float)
         # kv / kp / T per servo: the set-point lead per unit of set-point change in one period
         self._lead = np.repeat([self.act.screw_kv / self.act.screw_kp / self.dt,
@@ -110,18 +112,28 @@ class LegCommander:
         g = np.einsum("lji,j->li", R, self._g_world)
         f = np.zeros((4, 3))
         n = np.zeros((4, 3))
-        P = data.site_xpos[r.site_p]
-        for i in range(data.ncon):
-            con = data.contact[i]
-            for sign, geom in ((-1.0, con.geom1), (1.0, con.geom2)):
-                hit = np.nonzero(r.wheel_geoms == geom)[0]
-                if hit.size:
-                    mujoco.mj_contactForce(m, data, i, self._force)
-                    # contact frame rows: normal, tangents; the force acts on geom2, minus on geom1
-                    fw = sign * (con.frame.reshape(3, 3).T @ self._force[:3])
-                    leg = hit[0]
-                    f[leg] += fw
-                    n[leg] += np.cross(con.pos - P[leg], fw)
+        ncon = data.ncon
+        if ncon:
+            geoms = data.contact.geom[:ncon]
+            # leg index of each contact side (-1: not a wheel); the force acts on geom2, minus on geom1
+            side = self._wheel_of_geom[geoms]
+            rows = np.nonzero((side >= 0).any(axis=1))[0]
+            if rows.size:
+                local = np.empty((rows.size, 3))
+                for k, i in enumerate(rows):
+                    mujoco.mj_contactForce(m, data, int(i), self._force)
+                    local[k] = self._force[:3]
+                frames = data.contact.frame[rows].reshape(-1, 3, 3)
+                fw = np.einsum("kji,kj->ki", frames, local)  # contact frame rows: normal, tangents
+                pos = data.contact.pos[rows]
+                P = data.site_xpos[r.site_p]
+                for col, sign in ((0, -1.0), (1, 1.0)):
+                    legs = side[rows, col]
+                    on = legs >= 0
+                    if on.any():
+                        fl = sign * fw[on]
+                        np.add.at(f, legs[on], fl)
+                        np.add.at(n, legs[on], np.cross(pos[on] - P[legs[on]], fl))
         # the wheel drive's torque on the wheel reacts on the platform about the platform z axis
         tau = data.qfrc_actuator[r.dof_wheel] + data.qfrc_passive[r.dof_wheel]
         ez = data.xmat[r.platform_bodies].reshape(4, 3, 3)[:, :, 2]

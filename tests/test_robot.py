@@ -169,12 +169,10 @@ def test_effort_check_catches_a_wrong_model():
     rm, d, cmd = make(fixed_trunk=True)
     wrong = cmd.params.replace(m=1.3 * cmd.params.m)
     cmd.params = wrong
-    errs = []
     for _ in range(25):
         report = cmd.step(d, rm.params.stance_alpha, 0.0, FRAME_SKIP)
-        errs.append(np.abs(report.actuator_force[:, 0] - report.actuator_force_model[:, 0]).max()
-                    / np.abs(report.actuator_force[:, 0]).max())
-    assert errs[-1] > 0.10
+    sim, model = report.actuator_force[:, 0], report.actuator_force_model[:, 0]
+    assert np.abs(sim - model).max() > 0.10 * np.abs(sim).max()
 
 
 def test_dynamics_limit_keeps_the_predicted_efforts_inside_the_motor_limits():

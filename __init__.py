@@ -7,3 +7,13 @@ Sub-packages:
 """
 
 __version__ = "0.1.0"
+
+from gymnasium import registry as _registry
+from gymnasium.envs.registration import register as _register
+
+_MAX_EPISODE_STEPS = {"StepClimb": 500, "Turn": 500}  # 10 s at the default 50 Hz control
+
+for _task, _module in (("StepClimb", "step_climb:StepClimbEnv"), ("Turn", "turn:TurnEnv")):
+    if f"WheelLeg/{_task}-v0" not in _registry:  # importing twice (e.g. under another name) is harmless
+        _register(id=f"WheelLeg/{_task}-v0", entry_point=f"wheelleg.envs.{_module}",
+                  max_episode_steps=_MAX_EPISODE_STEPS[_task])

@@ -22,6 +22,10 @@ from wheelleg.envs.robot_params import RobotParams
 from wheelleg.envs.terrain import Terrain, add_terrain_geoms, apply_terrain
 
 
+ROBOT_GEOM_GROUP = 1
+"""Geom group of every robot geom; the floor and the terrain blocks are in group 0 (so a ray cast
+with ``geomgroup`` 0 only sees the ground)."""
+
 STAND_HEIGHT = 1.0
 """Trunk height, m, of the fixed-trunk ("on a stand") model."""
 
@@ -102,6 +106,8 @@ def build_robot_spec(params: RobotParams | None = None, *, fixed_trunk: bool = F
         drive.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
         drive.forcerange = [-a.drive_torque_max, a.drive_torque_max]
         drive.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    for geom in trunk.find_all(mujoco.mjtObj.mjOBJ_GEOM):
+        geom.group = ROBOT_GEOM_GROUP
     for pair in ("front", "rear"):
         tendon = spec.add_tendon(name=f"{pair}_diff")
         for side in ("l", "r"):

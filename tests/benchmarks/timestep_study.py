@@ -1,7 +1,7 @@
 """Timestep and solver study: does the chosen physics step (0.002 s, implicitfast, loop solref
 0.004) hold up against a fine reference, and what do the alternatives cost or break?
 
-Run from the repository root (one process, about a minute or two):
+Run from the repository root (one process, about a minute):
 
     .venv/bin/python tests/benchmarks/timestep_study.py
 
@@ -12,7 +12,11 @@ Not a pytest test (pytest collects only ``test_*.py``). Every setting keeps the 
 * timestep 0.0005 (the reference), 0.001, 0.002 (chosen), 0.004, 0.005 s with the default solver
   (``implicitfast``, loop-closure solref (0.004, 1.0));
 * at 0.002 s: integrator ``euler``; loop solref (0.02, 1.0) (MuJoCo's default stiffness);
-* at 0.004 s: loop solref (0.008, 1.0) (the same "time constant = 2 timesteps" rule).
+* at 0.004 s: loop solref (0.008, 1.0) (the same "time constant = 2 timesteps" rule);
+* an extra row at 0.004 s with ``euler``, to see where the integrator choice starts to matter.
+
+Scenario B is also run once at 0.00025 s to show how far the 0.0005 s reference itself is from
+converged (the "reference check" line).
 
 MuJoCo clamps a solref time constant to at least 2 timesteps (``refsafe``, on by default), so at
 0.004 and 0.005 s the default solref 0.004 is in effect 0.008 and 0.010 s: the "eff. solref"
@@ -34,15 +38,21 @@ B. *step climb*: legs held at the stance by the pipeline, both differentials at 
 C. *wall clock* of scenario A: ``steps/s`` is physics steps per second of time spent inside
    ``mj_step`` alone; ``sim-s/wall-s`` is simulated seconds per wall second of the whole scenario
    (command pipeline, set-point ramps and ``mj_step``; the study's own bookkeeping - loop gap,
-   warning and NaN checks - is timed separately and left out).
+   warning and NaN checks - is timed separately and left out); ``phys sim-s/s`` is steps/s times
+   the timestep. Fastest of ``TIMING_REPEATS`` runs of A.
 
 A run is marked ``diverged`` when it raises, when its state turns non-finite, when MuJoCo flags
 a bad qpos / qvel / qacc (it then resets the state by itself), or when some |qvel| exceeds
 ``QVEL_BLOWUP``; its row shows what was measured up to that point.
 
-The conclusion line picks the largest timestep whose run passes: no divergence and no warnings in
-A or B, A gap < ``GAP_LIMIT_MM``, B deviation < ``DEVIATION_LIMIT_MM``, and the same climb outcome
-as the reference.
+Two conclusion lines each pick the largest timestep whose runs pass: no divergence and no
+warnings in A or B, A gap < ``GAP_LIMIT_MM``, the same climb outcome as the reference, and
+
+* *brief*: B deviation (trunk distance at the same instants) < ``DEVIATION_LIMIT_MM``;
+* *shape*: B dz (height error at the same instants) and B path (distance between the two trunk
+  paths in the x-z plane, timing left out) both < ``DEVIATION_LIMIT_MM``. The same-instant
+  deviation is almost all along-track: each wheel's impact on the step edge costs a little
+  timestep-dependent forward progress, which the run then carries as a constant lag.
 """
 
 from __future__ import annotations
@@ -86,6 +96,9 @@ B_STEP_HEIGHT = 0.10
 """Step height, m."""
 GAP_LIMIT_MM = 1.0
 DEVIATION_LIMIT_MM = 5.0
+TIMING_REPEATS = 2
+"""Scenario A is run this many times per setting; the wall-clock columns are the fastest run
+(the runs are deterministic: the other columns are the same in each)."""
 QVEL_BLOWUP = 1.0e4
 """|qvel| above this (rad/s or m/s) counts as divergence."""
 
@@ -126,6 +139,7 @@ SETTINGS = (
     Setting("dt 2 ms, euler", 0.002, integrator="euler"),
     Setting("dt 2 ms, solref 0.02", 0.002, loop_solref=(0.02, 1.0)),
     Setting("dt 4 ms, solref 0.008", 0.004, loop_solref=(0.008, 1.0)),
+    Setting("dt 4 ms, euler (extra)", 0.004, integrator="euler"),
 )
 
 
@@ -213,6 +227,8 @@ def _run(setting: Setting, terrain: Terrain, n_control: int, commands, *, record
                 if not np.isfinite(res.max_gap_m):
                     res.diverged = "non-finite loop gap"
             if res.diverged:
+                # MuJoCo's reset on a bad state also set data.time back to 0
+                res.sim_time = (k + 1) * n_sub * m.opt.timestep
                 break
             if record_trunk:
                 trunk.append((data.qpos[0], data.qpos[2]))
@@ -260,14 +276,30 @@ def scenario_b(setting: Setting) -> RunResult:
                 record_trunk=True, step_edge=(B_STEP_DISTANCE, B_STEP_HEIGHT))
 
 
-def deviation_mm(run: RunResult, ref: RunResult) -> float | None:
-    """Largest trunk (x, z) distance from the reference at the same control steps, mm."""
+def _overlap_path_distance(p: np.ndarray, q: np.ndarray) -> float:
+    """Largest distance from the points of path ``p`` (within ``q``'s x range) to polyline ``q``."""
+    p = p[(p[:, 0] >= q[:, 0].min()) & (p[:, 0] <= q[:, 0].max())]
+    if len(p) == 0 or len(q) < 2:
+        return float("nan")
+    a, ab = q[:-1], q[1:] - q[:-1]
+    t = np.einsum("ijk,jk->ij", p[:, None, :] - a[None], ab) / np.maximum(np.einsum("jk,jk->j", ab, ab), 1e-300)
+    foot = a[None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None]
+    return float(np.max(np.min(np.linalg.norm(foot - p[:, None, :], axis=2), axis=1)))
+
+
+def trajectory_errors(run: RunResult, ref: RunResult) -> tuple[float, float, float] | None:
+    """Trunk (x, z) errors against the reference, mm: (largest distance at the same control
+    instants, largest |z| difference at the same instants, largest distance between the two
+    paths in the x-z plane where their x ranges overlap - the climb's shape regardless of timing)."""
     if run.trunk_xz is None or ref.trunk_xz is None or run.diverged or ref.diverged:
         return None
     n = min(len(run.trunk_xz), len(ref.trunk_xz))
-    if n == 0:
+    if n < 2:
         return None
-    return 1e3 * float(np.max(np.linalg.norm(run.trunk_xz[:n] - ref.trunk_xz[:n], axis=1)))
+    p, q = run.trunk_xz[:n], ref.trunk_xz[:n]
+    d = p - q
+    path = max(_overlap_path_distance(p, q), _overlap_path_distance(q, p))
+    return 1e3 * float(np.max(np.linalg.norm(d, axis=1))), 1e3 * float(np.max(np.abs(d[:, 1]))), 1e3 * path
 
 
 def effective_solref(setting: Setting) -> float:
@@ -276,14 +308,41 @@ def effective_solref(setting: Setting) -> float:
     return max(tc, 2 * setting.timestep)
 
 
+REFERENCE_CHECK = Setting("dt 0.25 ms (B only)", 0.00025)
+"""Half the reference timestep, run on scenario B only, to show how far the reference itself is
+from converged."""
+
+
+def _passes(a: RunResult, b: RunResult, errors, ref_b: RunResult, *, shape: bool) -> bool:
+    """The pass criteria; ``shape``: judge B by the z and path errors instead of the same-instant one."""
+    if a.diverged or b.diverged or a.warnings or b.warnings or errors is None:
+        return False
+    if not 1e3 * a.max_gap_m < GAP_LIMIT_MM or (b.climb_time is None) != (ref_b.climb_time is None):
+        return False
+    dev, dz, path = errors
+    return (dz < DEVIATION_LIMIT_MM and path < DEVIATION_LIMIT_MM) if shape else dev < DEVIATION_LIMIT_MM
+
+
+def _conclusion(label: str, results, key: int) -> None:
+    passing = [r for r in results[1:] if r[key]]
+    if not passing:
+        print(f"CONCLUSION ({label}): no setting other than the reference passes.")
+        return
+    dt_best = max(r[0].timestep for r in passing)
+    best = ", ".join(f"'{r[0].name}'" for r in passing if r[0].timestep == dt_best)
+    failing = ", ".join(f"'{r[0].name}'" for r in results[1:] if not r[key]) or "none"
+    print(f"CONCLUSION ({label}): largest passing timestep {dt_best} s: {best}; failing: {failing}.")
+
+
 def main() -> None:
     if hasattr(os, "sched_setaffinity"):
         try:
             os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
         except OSError:
             pass
+    load = " ".join(f"{x:.2f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "n/a"
     print(f"mujoco {mujoco.__version__}, numpy {np.__version__}, python {platform.python_version()}, "
-          f"{platform.machine()}; control period {CONTROL_DT} s")
+          f"{platform.machine()}, load average {load}; control period {CONTROL_DT} s")
     d = RobotParams().sim
     print(f"default solver: integrator {d.integrator}, iterations {d.iterations}, loop solref {d.loop_solref}, "
           f"loop solimp {d.loop_solimp}")
@@ -295,63 +354,79 @@ def main() -> None:
     for s in SETTINGS:
         print(f"  running {s.name} ...", file=sys.stderr, flush=True)
         a = scenario_a(s, sequence)
-        b = scenario_b(s)
-        rows.append((s, a, b))
+        for _ in range(TIMING_REPEATS - 1):
+            again = scenario_a(s, sequence)
+            if (again.max_gap_m, again.max_qvel, again.sim_time) != (a.max_gap_m, a.max_qvel, a.sim_time):
+                print(f"  note: scenario A of '{s.name}' is not deterministic", file=sys.stderr)
+            if again.wall_total - again.wall_bookkeeping < a.wall_total - a.wall_bookkeeping:
+                a.wall_total, a.wall_bookkeeping = again.wall_total, again.wall_bookkeeping
+            a.wall_physics = min(a.wall_physics, again.wall_physics)
+        rows.append((s, a, scenario_b(s)))
+    print(f"  running {REFERENCE_CHECK.name} ...", file=sys.stderr, flush=True)
+    fine_b = scenario_b(REFERENCE_CHECK)
     ref_b = rows[0][2]
 
-    def fmt(x, spec, missing="n/a"):
-        return missing if x is None else format(x, spec)
+    def fmt(x, spec):
+        return "n/a" if x is None or not np.isfinite(x) else format(x, spec)
 
     header = (f"{'setting':<22} {'timestep':>8} {'sub':>3} {'integrator':>12} {'eff.solref':>10} "
-              f"{'A gap mm':>9} {'A warnings':>12} {'A max|qvel|':>11} {'B dev mm':>9} {'B climbed':>10} "
-              f"{'B gap mm':>9} {'steps/s':>8} {'sim-s/wall-s':>12}  status")
+              f"{'A gap mm':>9} {'A warnings':>10} {'A max|qvel|':>11} {'B dev mm':>9} {'B dz mm':>8} "
+              f"{'B path mm':>9} {'B climbed':>9} {'B gap mm':>8} {'steps/s':>8} {'phys sim-s/s':>12} {'sim-s/wall-s':>12}  status")
     print(header)
     print("-" * len(header))
     results = []
     for s, a, b in rows:
         p = s.params().sim
-        dev = deviation_mm(b, ref_b)
+        err = trajectory_errors(b, ref_b)
+        dev, dz, path = err if err is not None else (None, None, None)
         climbed = f"{b.climb_time:.2f} s" if b.climb_time is not None else "no"
         wall = a.wall_total - a.wall_bookkeeping
         rate = a.physics_steps / a.wall_physics if a.wall_physics > 0 else None
         speed = a.sim_time / wall if wall > 0 and a.sim_time > 0 else None
         status = "; ".join(f"{tag} diverged: {r.diverged} at t={r.sim_time:.2f} s"
                            for tag, r in (("A", a), ("B", b)) if r.diverged) or "ok"
-        warn_b = b.warning_text()
-        if warn_b != "0":
-            status += f"; B warnings {warn_b}"
+        if b.warnings:
+            status += f"; B warnings {b.warning_text()}"
         print(f"{s.name:<22} {s.timestep:>8.4f} {s.n_substeps:>3d} {p.integrator:>12} {effective_solref(s):>10.3f} "
-              f"{1e3 * a.max_gap_m:>9.3f} {a.warning_text():>12} {a.max_qvel:>11.1f} {fmt(dev, '9.3f'):>9} "
-              f"{climbed:>10} {1e3 * b.max_gap_m:>9.3f} {fmt(rate, '8.0f'):>8} {fmt(speed, '12.2f'):>12}  {status}")
-        ok = (not a.diverged and not b.diverged and not a.warnings and not b.warnings
-              and 1e3 * a.max_gap_m < GAP_LIMIT_MM and dev is not None and dev < DEVIATION_LIMIT_MM
-              and (b.climb_time is None) == (ref_b.climb_time is None))
-        results.append((s, a, b, dev, speed, ok))
+              f"{1e3 * a.max_gap_m:>9.3f} {a.warning_text():>10} {a.max_qvel:>11.1f} {fmt(dev, '9.2f'):>9} "
+              f"{fmt(dz, '8.2f'):>8} {fmt(path, '9.2f'):>9} {climbed:>9} {1e3 * b.max_gap_m:>8.3f} "
+              f"{fmt(rate, '8.0f'):>8} {fmt(rate and rate * s.timestep, '12.1f'):>12} {fmt(speed, '12.2f'):>12}  {status}")
+        results.append((s, a, b, err, speed, _passes(a, b, err, ref_b, shape=False),
+                        _passes(a, b, err, ref_b, shape=True)))
 
     print()
-    print("largest |qvel| per setting (scenario A, dof): "
+    print("columns: A gap = largest loop-closure gap over every physics step of A; B dev = largest trunk (x, z) "
+          "distance from the reference at the same control instants; B dz = its z part; B path = largest distance "
+          "between the two trunk paths in the x-z plane (timing left out); B climbed = when trunk and all wheels "
+          "are up on the step; eff.solref = loop time constant after MuJoCo's clamp to >= 2 timesteps; steps/s and phys sim-s/s = time inside "
+          f"mj_step alone, sim-s/wall-s = whole scenario A incl. the command pipeline (fastest of {TIMING_REPEATS} runs).")
+    print("largest |qvel| (scenario A, dof): "
           + ", ".join(f"{s.name}: {a.max_qvel:.1f} ({a.max_qvel_dof})" for s, a, *_ in results))
-    ref_name = SETTINGS[0].name
-    print(f"B deviation: largest distance of the trunk (x, z) from the '{ref_name}' run at the same "
-          f"control instants; B climbed: time at which trunk and all wheels are up on the step.")
-    print(f"pass criteria: no divergence or warnings in A and B, A gap < {GAP_LIMIT_MM} mm, "
-          f"B deviation < {DEVIATION_LIMIT_MM} mm, same climb outcome as the reference.")
-    passing = [r for r in results[1:] if r[5]]
-    if passing:
-        dt_best = max(r[0].timestep for r in passing)
-        best = [r for r in passing if r[0].timestep == dt_best]
-        names = ", ".join(f"'{r[0].name}' (B dev {r[3]:.2f} mm, A gap {1e3 * r[1].max_gap_m:.3f} mm, "
-                          f"{r[4]:.1f} sim-s/wall-s)" for r in best)
-        print(f"CONCLUSION: largest passing timestep {dt_best} s: {names}.")
+    err = trajectory_errors(ref_b, fine_b)
+    if err is not None:
+        print(f"reference check: B of '{SETTINGS[0].name}' against '{REFERENCE_CHECK.name}': dev {err[0]:.2f} mm, "
+              f"dz {err[1]:.2f} mm, path {err[2]:.2f} mm; climbed at "
+              f"{fmt(ref_b.climb_time, '.2f')} / {fmt(fine_b.climb_time, '.2f')} s.")
     else:
-        print("CONCLUSION: no setting other than the reference passes the criteria.")
-    failing = [f"'{r[0].name}'" for r in results[1:] if not r[5]]
-    print(f"  failing: {', '.join(failing) or 'none'}.")
+        print(f"reference check: '{REFERENCE_CHECK.name}' or the reference diverged ({fine_b.diverged or ref_b.diverged}).")
+    for i, (s, a, b, *_) in enumerate(results):
+        for t, a2, b2, *_ in results[:i]:
+            if (b.trunk_xz is not None and b2.trunk_xz is not None and b.trunk_xz.shape == b2.trunk_xz.shape
+                    and np.array_equal(b.trunk_xz, b2.trunk_xz) and a.max_gap_m == a2.max_gap_m
+                    and a.max_qvel == a2.max_qvel):
+                print(f"'{s.name}' reproduces '{t.name}' exactly (A gap, A qvel and the B trajectory are equal).")
+    print(f"criteria (brief): no divergence or warnings in A and B, A gap < {GAP_LIMIT_MM} mm, B dev < "
+          f"{DEVIATION_LIMIT_MM} mm, same climb outcome as the reference.")
+    _conclusion("brief: B dev", results, 5)
+    print(f"criteria (shape): the same, with B dz < {DEVIATION_LIMIT_MM} mm and B path < {DEVIATION_LIMIT_MM} mm "
+          f"in place of B dev (the along-track lag that the edge impacts leave is not counted).")
+    _conclusion("shape: B dz and B path", results, 6)
     chosen = next(r for r in results if r[0].name.endswith("(chosen)"))
     ref_speed = results[0][4]
     if chosen[4] and ref_speed:
-        print(f"  chosen setting {chosen[0].timestep} s is {chosen[4] / ref_speed:.1f}x the reference's speed; "
-              f"it {'passes' if chosen[5] else 'FAILS'} the criteria.")
+        print(f"chosen setting {chosen[0].timestep} s runs scenario A at {chosen[4] / ref_speed:.1f}x the reference's "
+              f"speed; it {'passes' if chosen[5] else 'fails'} the brief criteria and "
+              f"{'passes' if chosen[6] else 'fails'} the shape criteria.")
 
 
 if __name__ == "__main__":

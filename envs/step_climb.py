@@ -1,0 +1,133 @@
+"""``WheelLeg/StepClimb-v0``: climb onto a step ahead.
+
+A step of height drawn from ``step_height_range`` (m; the default 0.05–0.20 m is 0.5–2 wheel
+radii) stands at a distance drawn from ``step_distance_range`` ahead of the robot. Success: the
+trunk and all four wheels on top of the step, past its edge. The episode ends on success, on a
+fall (trunk touches anything, or tilts past ``fall_tilt_rad``) and on a diverging simulation; the
+time limit (``max_episode_steps`` of the registration) truncates it.
+
+The difficulty can change between episodes: ``env.unwrapped.set_step_height_range((lo, hi))``
+(e.g. from a curriculum callback, also through ``VecEnv.env_method``) or
+``reset(options={"step_height_range": (lo, hi)})`` for one episode;
+``reset(options={"step_height": h, "step_distance": d})`` fixes both exactly.
+
+Command (2 values appended to the base observation): the step height (m) and the distance of its
+edge ahead of the front wheels' centres (m).
+
+Reward, summed from named terms (each in ``info`` as ``reward_<name>``):
+
+* ``progress``: ``progress_weight`` × forward trunk speed (m/s), capped at ``max_speed``;
+* ``climb``: ``climb_weight`` × the rise of the lowest wheel centre above its start (m), per step
+  gained, so it pays for getting wheels up;
+* ``success``: ``success_reward`` once, on success;
+* ``fall``: ``-fall_penalty`` once, on a fall;
+* ``effort``: ``-effort_weight`` × mean squared screw and RUPU efforts over their limits;
+* ``action_rate``: ``-action_rate_weight`` × mean squared change of the action.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from wheelleg.envs.leg_command import LegReport
+from wheelleg.envs.terrain import Terrain
+from wheelleg.envs.wheelleg_env import WheelLegEnv
+
+
+class StepClimbEnv(WheelLegEnv):
+    """Climb a step. See the module docstring for the task, the reward and the options.
+
+    Args:
+        step_height_range: (low, high) step height, m.
+        step_distance_range: (low, high) distance of the step edge ahead of the front wheels, m.
+        progress_weight: weight of the forward-speed term, per m/s.
+        max_speed: forward speed above which progress is not paid, m/s.
+        climb_weight: weight of the wheel-rise term, per m gained.
+        success_reward: paid once on success.
+        fall_penalty: charged once on a fall.
+        effort_weight: weight of the mean squared normalised actuator effort.
+        action_rate_weight: weight of the mean squared action change.
+        **kwargs: :class:`~wheelleg.envs.wheelleg_env.WheelLegEnv` arguments.
+    """
+
+    command_size = 2
+
+    def __init__(
+        self,
+        step_height_range: tuple[float, float] = (0.05, 0.20),
+        step_distance_range: tuple[float, float] = (0.15, 0.5),
+        progress_weight: float = 1.0,
+        max_speed: float = 0.8,
+        climb_weight: float = 20.0,
+        success_reward: float = 20.0,
+        fall_penalty: float = 10.0,
+        effort_weight: float = 0.1,
+        action_rate_weight: float = 0.05,
+        **kwargs,
+    ):
+        self.set_step_height_range(step_height_range)
+        lo, hi = step_distance_range
+        if not 0.05 <= lo <= hi:
+            raise ValueError(f"step_distance_range must be (low, high) with 0.05 <= low <= high, got {step_distance_range}")
+        self.step_distance_range = (float(lo), float(hi))
+        self.weights = dict(progress=progress_weight, climb=climb_weight, success=success_reward,
+                            fall=fall_penalty, effort=effort_weight, action_rate=action_rate_weight)
+        self.max_speed = float(max_speed)
+        self.step_height = 0.0
+        self.step_edge_x = 0.0
+        super().__init__(**kwargs)
+
+    def set_step_height_range(self, step_height_range: tuple[float, float]) -> None:
+        """Change the range step heights are drawn from (m), from the next reset on."""
+        lo, hi = (float(x) for x in step_height_range)
+        if not 0.0 < lo <= hi:
+            raise ValueError(f"step_height_range must be (low, high) with 0 < low <= high (m), got {step_height_range}")
+        self.step_height_range = (lo, hi)
+
+    def _sample_task(self, options: dict[str, Any]) -> Terrain:
+        rng = self.np_random
+        lo, hi = options.get("step_height_range", self.step_height_range)
+        self.step_height = float(options.get("step_height", rng.uniform(lo, hi)))
+        dist = float(options.get("step_distance", rng.uniform(*self.step_distance_range)))
+        # the front wheel centres sit at x = hip_x at the stance (beta = 0)
+        self.step_edge_x = self.params.trunk.hip_x + self.wheel_radius + dist
+        self._min_wheel_z0 = None
+        return Terrain.step_up(self.step_edge_x, self.step_height, friction=self.params.wheel.friction)
+
+    def _command(self) -> np.ndarray:
+        front = self.data.site_xpos[self.robot.site_p[:2], 0].max()
+        return np.array([self.step_height, self.step_edge_x - front])
+
+    def _on_top(self) -> bool:
+        d, r, p = self.data, self.robot, self.params
+        wheels = d.site_xpos[r.site_p]
+        trunk = d.xpos[r.trunk_body]
+        edge, h = self.step_edge_x, self.step_height
+        return bool(np.all(wheels[:, 0] > edge + p.wheel.radius) and np.all(wheels[:, 2] > h)
+                    and trunk[0] - p.trunk.length / 2 > edge and trunk[2] > h)
+
+    def _rewards(self, report: LegReport, action: np.ndarray, fell: bool):
+        w, d = self.weights, self.data
+        wheel_z = d.site_xpos[self.robot.site_p][:, 2]
+        lowest = float(wheel_z.min())
+        if self._min_wheel_z0 is None:
+            self._min_wheel_z0 = self._best_lowest = lowest
+        gained = max(0.0, lowest - self._best_lowest)
+        self._best_lowest = max(self._best_lowest, lowest)
+        forward = float(np.clip(d.qvel[0], -self.max_speed, self.max_speed))
+        success = self._on_top()
+        eff = report.actuator_force / np.array([self.params.actuators.screw_force_max,
+                                                self.params.actuators.drive_torque_max])
+        rewards = {
+            "progress": w["progress"] * forward * self.dt,
+            "climb": w["climb"] * gained,
+            "success": w["success"] * float(success),
+            "fall": -w["fall"] * float(fell and not success),
+            "effort": -w["effort"] * float(np.mean(eff ** 2)) * self.dt,
+            "action_rate": -w["action_rate"] * float(np.mean((action - self._prev_action) ** 2)) * self.dt,
+        }
+        extra = {"is_success": success, "step_height_m": self.step_height,
+                 "step_height_wheel_radii": self.step_height / self.wheel_radius}
+        return rewards, success, extra

@@ -1,0 +1,161 @@
+"""``WheelLeg/Turn-v0``: turn on the spot, on as small a radius as possible.
+
+Each episode commands a yaw change of magnitude drawn from ``turn_angle_range`` (rad, up to a full
+turn, 2π) in a random direction (or ``reset(options={"turn_angle": a})``, signed, + = left /
+counter-clockwise). Success: the commanded yaw change reached with the trunk centre still inside a
+circle of ``success_radius`` m around its start. The robot steers by swinging its wheels (beta
+turns a wheel's axle) and driving the two differentials.
+
+Command (2 values appended to the base observation): the yaw change still to go (rad, signed) and
+the trunk's distance from its start (m).
+
+``info`` adds ``yaw_change`` (rad, unwrapped), ``yaw_rate_rad_s`` (trunk yaw rate), and
+``turn_radius_m``: the radius of the least-squares circle through the trunk's path since the reset
+(0 until the path spans 1 mm; :class:`PathCircle`).
+
+Reward terms (each in ``info`` as ``reward_<name>``):
+
+* ``turn``: ``turn_weight`` × yaw gained towards the target this step (rad), capped at the target;
+* ``drift``: ``-drift_weight`` × squared distance of the trunk from its start (m²), per second;
+* ``success``: ``success_reward`` once, on success;
+* ``fall``: ``-fall_penalty`` once, on a fall;
+* ``effort``, ``action_rate``: as in StepClimb.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from wheelleg.envs.leg_command import LegReport
+from wheelleg.envs.terrain import Terrain
+from wheelleg.envs.wheelleg_env import WheelLegEnv
+
+
+class PathCircle:
+    """Least-squares (Kåsa) circle through a growing 2-D path, from running sums (O(1) per point).
+
+    Points are taken relative to the first one. The fit solves ``[x y 1] p = x² + y²`` in the
+    least-squares sense; the centre is ``p[:2] / 2`` and the radius ``sqrt(p[2] + |centre|²)``.
+    """
+
+    def __init__(self, origin, min_span: float = 1e-3):
+        self.origin = np.asarray(origin, dtype=float).copy()
+        self.min_span = min_span
+        self.AtA = np.zeros((3, 3))
+        self.Atb = np.zeros(3)
+        self.lo = np.zeros(2)
+        self.hi = np.zeros(2)
+        self.add(self.origin)
+
+    def add(self, point) -> None:
+        x, y = np.asarray(point, dtype=float) - self.origin
+        a = np.array([x, y, 1.0])
+        self.AtA += np.outer(a, a)
+        self.Atb += a * (x * x + y * y)
+        self.lo = np.minimum(self.lo, (x, y))
+        self.hi = np.maximum(self.hi, (x, y))
+
+    def radius(self) -> float:
+        """Radius of the fitted circle, m (0 while the path spans less than ``min_span``; inf if straight)."""
+        if (self.hi - self.lo).max() < self.min_span or self.AtA[2, 2] < 3:
+            return 0.0
+        try:
+            p = np.linalg.solve(self.AtA, self.Atb)
+        except np.linalg.LinAlgError:
+            return float("inf")
+        c = p[:2] / 2
+        return float(np.sqrt(max(p[2] + c @ c, 0.0)))
+
+
+def path_radius(points, min_span: float = 1e-3) -> float:
+    """Radius of the least-squares circle through 2-D points, m (see :class:`PathCircle`)."""
+    pts = np.asarray(points, dtype=float)
+    circle = PathCircle(pts[0], min_span)
+    for q in pts[1:]:
+        circle.add(q)
+    return circle.radius()
+
+
+class TurnEnv(WheelLegEnv):
+    """Turn by a commanded yaw on a small radius. See the module docstring.
+
+    Args:
+        turn_angle_range: (low, high) magnitude of the commanded yaw change, rad (high <= 2π).
+        success_radius: the trunk centre must stay within this distance of its start, m.
+        turn_weight: per rad of yaw gained towards the target.
+        drift_weight: per m² of squared distance from the start, per second.
+        success_reward: paid once on success.
+        fall_penalty: charged once on a fall.
+        effort_weight: weight of the mean squared normalised actuator effort.
+        action_rate_weight: weight of the mean squared action change.
+        **kwargs: :class:`~wheelleg.envs.wheelleg_env.WheelLegEnv` arguments.
+    """
+
+    command_size = 2
+
+    def __init__(
+        self,
+        turn_angle_range: tuple[float, float] = (np.pi / 2, 2 * np.pi),
+        success_radius: float = 0.15,
+        turn_weight: float = 2.0,
+        drift_weight: float = 20.0,
+        success_reward: float = 20.0,
+        fall_penalty: float = 10.0,
+        effort_weight: float = 0.1,
+        action_rate_weight: float = 0.05,
+        **kwargs,
+    ):
+        lo, hi = (float(x) for x in turn_angle_range)
+        if not 0.0 < lo <= hi <= 2 * np.pi + 1e-9:
+            raise ValueError(f"turn_angle_range must be (low, high) with 0 < low <= high <= 2π, got {turn_angle_range}")
+        self.turn_angle_range = (lo, hi)
+        self.success_radius = float(success_radius)
+        self.weights = dict(turn=turn_weight, drift=drift_weight, success=success_reward, fall=fall_penalty,
+                            effort=effort_weight, action_rate=action_rate_weight)
+        self.turn_angle = 0.0
+        super().__init__(**kwargs)
+
+    def _sample_task(self, options: dict[str, Any]) -> Terrain:
+        rng = self.np_random
+        if "turn_angle" in options:
+            self.turn_angle = float(options["turn_angle"])
+        else:
+            self.turn_angle = float(rng.choice([-1.0, 1.0]) * rng.uniform(*self.turn_angle_range))
+        self._best_progress = 0.0
+        self._circle = None
+        return Terrain.flat(self.params.wheel.friction)
+
+    def _command(self) -> np.ndarray:
+        return np.array([self.turn_angle - self.yaw_change, self._distance()])
+
+    def _distance(self) -> float:
+        return float(np.linalg.norm(self.data.qpos[:2] - self._start_xy))
+
+    def _rewards(self, report: LegReport, action: np.ndarray, fell: bool):
+        w = self.weights
+        if self._circle is None:
+            self._circle = PathCircle(self._start_xy)
+        self._circle.add(self.data.qpos[:2])
+        sign = np.sign(self.turn_angle) or 1.0
+        progress = min(sign * self.yaw_change, abs(self.turn_angle))
+        gained = max(0.0, progress - self._best_progress)
+        self._best_progress = max(self._best_progress, progress)
+        dist = self._distance()
+        success = bool(progress >= abs(self.turn_angle) and dist <= self.success_radius)
+        eff = report.actuator_force / np.array([self.params.actuators.screw_force_max,
+                                                self.params.actuators.drive_torque_max])
+        rewards = {
+            "turn": w["turn"] * gained,
+            "drift": -w["drift"] * dist * dist * self.dt,
+            "success": w["success"] * float(success),
+            "fall": -w["fall"] * float(fell and not success),
+            "effort": -w["effort"] * float(np.mean(eff ** 2)) * self.dt,
+            "action_rate": -w["action_rate"] * float(np.mean((action - self._prev_action) ** 2)) * self.dt,
+        }
+        R = self.data.xmat[self.robot.trunk_body].reshape(3, 3)
+        extra = {"is_success": success, "yaw_change": self.yaw_change, "turn_angle": self.turn_angle,
+                 "yaw_rate_rad_s": float((R @ self.data.qvel[3:6])[2]),
+                 "turn_radius_m": self._circle.radius(), "distance_from_start_m": dist}
+        return rewards, success, extra

@@ -1,0 +1,345 @@
+"""Shared base of the wheelleg Gymnasium tasks: spaces, leg command pipeline, sensing, rendering.
+
+The tasks (:mod:`wheelleg.envs.step_climb`, :mod:`wheelleg.envs.turn`) add their terrain, command,
+reward terms and termination. Everything follows Gymnasium's MuJoCo v5 environments: reward weights
+are constructor kwargs, every reward component is in ``info``, ``frame_skip``,
+``default_camera_config``, ``reset_noise_scale``, ``render_mode``, ``width``/``height``.
+
+Action, ``Box(-1, 1, (10,), float32)``:
+
+============  ==========================================================================
+index         meaning (legs in the order fl, fr, rl, rr)
+============  ==========================================================================
+0, 2, 4, 6    lift of leg i: -1..1 maps linearly onto ``alpha_limits`` (+ lifts the wheel)
+1, 3, 5, 7    swing of leg i: -1..1 maps onto ``beta_limits``; + swings the wheel forward
+              on every leg (beta = side * swing, side = +1 left, -1 right)
+8, 9          front and rear differential: -1..1 maps onto ± ``wheel_speed_max`` (rad/s of
+              the carrier, i.e. the mean forward wheel speed)
+============  ==========================================================================
+
+The leg targets go through :class:`~wheelleg.envs.leg_command.LegCommander` (feasible set ->
+speed and Newton–Euler dynamics limits -> inverse kinematics -> servos). Out-of-range actions are
+clipped (and counted in ``info["action_clipped"]``); NaN or inf raise ``ValueError``.
+
+Observation, a flat ``Box`` of float64 (the tasks append their command):
+
+=====================  =======  ===========================================================
+name                   size     units
+=====================  =======  ===========================================================
+gravity                3        unit vector of gravity in the trunk frame
+angular_velocity       3        trunk, rad/s, trunk frame
+linear_velocity        3        trunk, m/s, trunk frame
+attitude               8        (lift alpha, swing side*beta) per leg, rad
+attitude_rate          8        their rates, rad/s
+wheel_speed            4        forward wheel spin per leg, rad/s
+effort                 8        (F / F_max, M / M_max) per leg, simulated
+previous_action        10       the last action after clipping
+terrain                4 x 3    ground height minus the wheel-centre height at 0.1, 0.2, 0.3 m
+                                ahead of each wheel (world x), m
+command                task     see the task
+=====================  =======  ===========================================================
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from wheelleg.envs.leg_command import LegCommander, LegReport
+from wheelleg.envs.robot_model import RobotModel
+from wheelleg.envs.robot_params import RobotParams
+from wheelleg.envs.terrain import Terrain, apply_terrain
+
+TERRAIN_LOOKAHEAD_M = (0.1, 0.2, 0.3)
+"""Where the terrain is sampled ahead of each wheel, m."""
+
+DEFAULT_CAMERA_CONFIG = {
+    "type": mujoco.mjtCamera.mjCAMERA_TRACKING,
+    "trackbodyid": 1,  # the trunk: the first body after the world
+    "distance": 2.2,
+    "elevation": -20.0,
+    "azimuth": 135.0,
+}
+
+_INSTABILITY_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                         mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL)
+
+BASE_OBS_SIZE = 3 + 3 + 3 + 8 + 8 + 4 + 8 + 10 + 4 * len(TERRAIN_LOOKAHEAD_M)
+
+
+def _quat_to_yaw(q: np.ndarray) -> float:
+    w, x, y, z = q
+    return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
+class WheelLegEnv(gym.Env):
+    """Base class; use :class:`~wheelleg.envs.step_climb.StepClimbEnv` or :class:`~wheelleg.envs.turn.TurnEnv`.
+
+    Args:
+        frame_skip: physics steps per control step (default 10: 50 Hz control at 2 ms).
+        robot_params: the robot; default ``RobotParams()``.
+        reset_noise_scale: scale of the uniform noise on the initial attitudes (rad) and trunk
+            position (m, times 0.1).
+        observation_noise_scale: standard deviation of Gaussian noise added to the observation
+            (in its units; 0 disables).
+        dynamics_limit: apply the Newton–Euler effort limit in the leg command pipeline.
+        fall_tilt_rad: tilt of the trunk's up axis from vertical that counts as a fall (as does the
+            trunk touching the floor).
+        default_camera_config, render_mode, width, height, camera_id, camera_name, visual_options:
+            as in Gymnasium's MuJoCo environments; the default camera follows the trunk.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 50}
+
+    command_size = 0
+
+    def __init__(
+        self,
+        frame_skip: int = 10,
+        robot_params: RobotParams | None = None,
+        reset_noise_scale: float = 0.02,
+        observation_noise_scale: float = 0.0,
+        dynamics_limit: bool = True,
+        fall_tilt_rad: float = 1.0,
+        default_camera_config: dict[str, Any] | None = None,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera_id: int | None = None,
+        camera_name: str | None = None,
+        visual_options: dict[int, bool] | None = None,
+    ):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
+        if frame_skip < 1:
+            raise ValueError(f"frame_skip must be >= 1, got {frame_skip}")
+        self.params = robot_params or RobotParams()
+        self.frame_skip = int(frame_skip)
+        self.reset_noise_scale = float(reset_noise_scale)
+        self.observation_noise_scale = float(observation_noise_scale)
+        self.fall_tilt_rad = float(fall_tilt_rad)
+        self.robot = RobotModel.build(self.params)
+        self.model = self.robot.model
+        self.data = mujoco.MjData(self.model)
+        self.dt = self.frame_skip * self.model.opt.timestep
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+        self.commander = LegCommander(self.robot, self.dt, dynamics_limit=dynamics_limit)
+        self.terrain = Terrain.flat(self.params.wheel.friction)
+        self.wheel_radius = self.params.wheel.radius
+        """Wheel radius, m."""
+
+        leg = self.params.leg
+        self._alpha_lo, self._alpha_hi = leg.alpha_limits
+        self._beta_lo, self._beta_hi = leg.beta_limits
+        self._side = self.robot.side
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(10,), dtype=np.float32)
+        n = BASE_OBS_SIZE + self.command_size
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
+
+        self.render_mode = render_mode
+        self.width, self.height = width, height
+        cam = dict(DEFAULT_CAMERA_CONFIG if default_camera_config is None else default_camera_config)
+        if cam.get("trackbodyid") == 1:
+            cam["trackbodyid"] = self.robot.trunk_body
+        self._camera = (cam, camera_id, camera_name, visual_options or {})
+        self._renderer = None
+        self._floor_geom = self.model.geom("floor").id
+        self._prev_action = np.zeros(10)
+        self._last_obs = np.zeros(n)
+        self._timing = {"physics_s": 0.0, "total_s": 0.0, "steps": 0}
+
+    # ------------------------------------------------------------------ hooks for the tasks
+    def _sample_task(self, options: dict[str, Any]) -> Terrain:
+        """Choose the episode's terrain and command; return the terrain."""
+        return Terrain.flat(self.params.wheel.friction)
+
+    def _command(self) -> np.ndarray:
+        return np.zeros(0)
+
+    def _rewards(self, report: LegReport, action: np.ndarray, fell: bool
+                 ) -> tuple[dict[str, float], bool, dict[str, Any]]:
+        """Weighted reward components, whether the task ended (success or failure), extra info."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ Gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        self.terrain = self._sample_task(options)
+        apply_terrain(self.model, self.terrain)
+        mujoco.mj_resetData(self.model, self.data)
+        rng, s = self.np_random, self.reset_noise_scale
+        p = self.params
+        alpha = p.stance_alpha + rng.uniform(-s, s, 4)
+        beta = rng.uniform(-s, s, 4)
+        z = p.nominal_ride_height + self.terrain.start_height() + 0.005
+        xy = rng.uniform(-s, s, 2) * 0.1
+        self.robot.set_stance(self.data, alpha, beta, trunk_xyz=(xy[0], xy[1], z))
+        self.commander.reset(self.data)
+        self._prev_action = np.zeros(10)
+        self._start_xy = self.data.qpos[:2].copy()
+        self._start_yaw = _quat_to_yaw(self.data.qpos[3:7])
+        self._yaw_unwrapped = self._start_yaw
+        self._last_report = None
+        obs = self._observation()
+        self._last_obs = obs
+        return obs, self._info_base(None, clipped=0)
+
+    def step(self, action):
+        t0 = time.perf_counter()
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (10,):
+            raise ValueError(f"action must have shape (10,), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action has NaN or inf entries: {a.tolist()}")
+        clipped = int(np.count_nonzero((a < -1.0) | (a > 1.0)))
+        a = np.clip(a, -1.0, 1.0)
+
+        alpha = self._alpha_lo + 0.5 * (a[0:8:2] + 1.0) * (self._alpha_hi - self._alpha_lo)
+        swing = self._beta_lo + 0.5 * (a[1:8:2] + 1.0) * (self._beta_hi - self._beta_lo)
+        d = self.data
+        d.ctrl[self.robot.act_diff] = a[8:10] * self.params.actuators.wheel_speed_max
+        report = self.commander.command(d, alpha, self._side * swing)
+        t1 = time.perf_counter()
+        diverged = False
+        try:
+            self.commander.advance(d, self.frame_skip)
+        except mujoco.FatalError:  # pragma: no cover - MuJoCo raises on hard failures only
+            diverged = True
+        t2 = time.perf_counter()
+        # MuJoCo resets the state itself when it blows up, and leaves a warning
+        diverged = diverged or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))) \
+            or any(d.warning[w].number > 0 for w in _INSTABILITY_WARNINGS)
+        self._last_report = report
+        if diverged:
+            # keep the last good observation; the episode ends here
+            info = self._info_base(report, clipped)
+            info["diverged"] = True
+            self._account(t0, t1, t2)
+            return self._last_obs.copy(), 0.0, True, False, info
+
+        self._track_yaw()
+        obs = self._observation(a)
+        fell = self._fallen()
+        rewards, task_done, extra = self._rewards(report, a, fell)
+        terminated = bool(task_done or fell)
+        reward = float(sum(rewards.values()))
+        self._prev_action = a
+        self._last_obs = obs
+        info = self._info_base(report, clipped)
+        info.update({f"reward_{k}": v for k, v in rewards.items()})
+        info.update(extra)
+        info["fell"] = fell
+        self._account(t0, t1, t2)
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, terminated, False, info
+
+    def _account(self, t0, t1, t2):
+        t3 = time.perf_counter()
+        self._timing["physics_s"] += t2 - t1
+        self._timing["total_s"] += t3 - t0
+        self._timing["steps"] += 1
+
+    # ------------------------------------------------------------------ sensing
+    def _observation(self, action: np.ndarray | None = None) -> np.ndarray:
+        d, r = self.data, self.robot
+        R = d.xmat[r.trunk_body].reshape(3, 3)  # trunk -> world
+        gravity = R.T @ np.array([0.0, 0.0, -1.0])
+        ang = d.qvel[3:6]  # free joint angular velocity: already in the trunk frame
+        lin = R.T @ d.qvel[0:3]
+        alpha = d.qpos[r.qpos_alpha]
+        swing = self._side * d.qpos[r.qpos_beta]
+        dalpha = d.qvel[r.dof_alpha]
+        dswing = self._side * d.qvel[r.dof_beta]
+        wheel = self._side * d.qvel[r.dof_wheel]
+        act = self.params.actuators
+        effort = np.stack([d.actuator_force[r.act_screw] / act.screw_force_max,
+                           d.actuator_force[r.act_drive] / act.drive_torque_max], axis=-1).ravel()
+        att = np.stack([alpha, swing], axis=-1).ravel()
+        rate = np.stack([dalpha, dswing], axis=-1).ravel()
+        prev = self._prev_action if action is None else action
+        obs = np.concatenate([gravity, ang, lin, att, rate, wheel, effort, prev, self._terrain_ahead(),
+                              self._command()])
+        if self.observation_noise_scale > 0:
+            obs = obs + self.np_random.normal(0.0, self.observation_noise_scale, obs.shape)
+        return obs
+
+    def _terrain_ahead(self) -> np.ndarray:
+        """Ground height minus wheel-centre height ahead of each wheel (4 x 3), from the terrain's shape."""
+        P = self.data.site_xpos[self.robot.site_p]
+        x = P[:, 0:1] + np.asarray(TERRAIN_LOOKAHEAD_M)[None, :]
+        y = np.repeat(P[:, 1:2], len(TERRAIN_LOOKAHEAD_M), axis=1)
+        return (self.terrain.height_at(x, y) - P[:, 2:3]).ravel()
+
+    def _track_yaw(self) -> None:
+        yaw = _quat_to_yaw(self.data.qpos[3:7])
+        step = (yaw - self._yaw_unwrapped + np.pi) % (2 * np.pi) - np.pi
+        self._yaw_unwrapped += step
+
+    @property
+    def yaw_change(self) -> float:
+        """Unwrapped yaw change since the reset, rad (+ = counter-clockwise)."""
+        return self._yaw_unwrapped - self._start_yaw
+
+    def _fallen(self) -> bool:
+        d, r = self.data, self.robot
+        up_z = d.xmat[r.trunk_body].reshape(3, 3)[2, 2]
+        if up_z < np.cos(self.fall_tilt_rad):
+            return True
+        ncon = d.ncon
+        if ncon:  # the trunk box touching the floor is a fall (resting on a step's edge is not)
+            g = d.contact.geom[:ncon]
+            t, f = r.trunk_geom, self._floor_geom
+            return bool(np.any(((g[:, 0] == t) & (g[:, 1] == f)) | ((g[:, 1] == t) & (g[:, 0] == f))))
+        return False
+
+    def _info_base(self, report: LegReport | None, clipped: int) -> dict[str, Any]:
+        d = self.data
+        zeros = np.zeros((4, 2))
+        if report is None:
+            att = np.stack([d.qpos[self.robot.qpos_alpha], d.qpos[self.robot.qpos_beta]], axis=-1)
+            report = LegReport(att, att.copy(), zeros, zeros, np.ones(4), np.zeros(4, bool))
+        return {
+            "attitude": report.attitude,
+            "attitude_cmd": report.attitude_cmd,
+            "actuator_force": report.actuator_force,
+            "actuator_force_model": report.actuator_force_model,
+            "x_position": float(d.qpos[0]),
+            "y_position": float(d.qpos[1]),
+            "z_position": float(d.qpos[2]),
+            "yaw": _quat_to_yaw(d.qpos[3:7]),
+            "action_clipped": clipped,
+            "diverged": False,
+            "is_success": False,
+        }
+
+    # ------------------------------------------------------------------ rendering
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode= to gymnasium.make")
+            return None
+        if self._renderer is None:
+            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+            cam, camera_id, camera_name, vopt = self._camera
+            self._renderer = MujocoRenderer(self.model, self.data, cam, self.width, self.height,
+                                            camera_id=camera_id, camera_name=camera_name, visual_options=vopt)
+        return self._renderer.render(self.render_mode)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ------------------------------------------------------------------ diagnostics
+    def timing(self) -> dict[str, float]:
+        """Wall time spent per step so far: physics (mj_step) and total, seconds."""
+        n = max(self._timing["steps"], 1)
+        return {"physics_s_per_step": self._timing["physics_s"] / n,
+                "total_s_per_step": self._timing["total_s"] / n, "steps": self._timing["steps"]}

@@ -1,0 +1,217 @@
+"""The Gymnasium environments: registration, API checkers, spaces, determinism, robustness, rendering."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+import wheelleg  # noqa: F401  (registers the ids)
+from wheelleg.envs.turn import PathCircle
+from wheelleg.envs.wheelleg_env import BASE_OBS_SIZE, TERRAIN_LOOKAHEAD_M
+
+IDS = ["WheelLeg/StepClimb-v0", "WheelLeg/Turn-v0"]
+INFO_SHAPES = {"attitude": (4, 2), "attitude_cmd": (4, 2), "actuator_force": (4, 2), "actuator_force_model": (4, 2)}
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_check_env(env_id):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(env_id)
+    check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_sb3_check_env(env_id):
+    from stable_baselines3.common.env_checker import check_env
+
+    env = gym.make(env_id)
+    check_env(env, warn=True)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_spaces_and_info(env_id):
+    env = gym.make(env_id)
+    assert env.action_space == gym.spaces.Box(-1, 1, (10,), np.float32)
+    assert env.spec.max_episode_steps == 500
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (BASE_OBS_SIZE + env.unwrapped.command_size,)
+    for _ in range(3):
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    for key, shape in INFO_SHAPES.items():
+        assert np.shape(info[key]) == shape, key
+    for key in ("is_success", "x_position", "y_position", "yaw"):
+        assert key in info
+    parts = [k for k in info if k.startswith("reward_")]
+    assert len(parts) >= 4
+    assert reward == pytest.approx(sum(info[k] for k in parts))
+    # gravity in the trunk frame is the first observation: a unit vector pointing down-ish
+    assert np.linalg.norm(obs[:3]) == pytest.approx(1.0)
+    assert obs[2] < -0.9
+    env.close()
+
+
+def test_fresh_interpreter_make_with_module_prefix():
+    code = ("import gymnasium as gym; e = gym.make('wheelleg:WheelLeg/StepClimb-v0'); "
+            "o, _ = e.reset(seed=0); print(o.shape[0], e.unwrapped.wheel_radius)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={**os.environ, "MUJOCO_GL": "egl"})
+    n, radius = out.stdout.split()
+    assert int(n) == BASE_OBS_SIZE + 2 and float(radius) == pytest.approx(0.1)
+
+
+def test_make_vec_and_subproc_workers():
+    envs = gym.make_vec("WheelLeg/Turn-v0", num_envs=2, vectorization_mode="sync")
+    obs, _ = envs.reset(seed=3)
+    assert obs.shape == (2, BASE_OBS_SIZE + 2)
+    envs.step(envs.action_space.sample())
+    envs.close()
+
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    venv = make_vec_env("wheelleg:WheelLeg/StepClimb-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv,
+                        vec_env_kwargs={"start_method": "forkserver"})
+    obs = venv.reset()
+    obs, rew, done, infos = venv.step(np.zeros((2, 10), np.float32))
+    assert obs.shape == (2, BASE_OBS_SIZE + 2) and len(infos) == 2
+    heights = venv.env_method("set_step_height_range", (0.1, 0.1))
+    assert heights == [None, None]
+    venv.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_same_seed_same_episode_bit_for_bit(env_id):
+    def rollout():
+        env = gym.make(env_id)
+        obs, _ = env.reset(seed=123)
+        env.action_space.seed(7)
+        trace = [obs]
+        for _ in range(40):
+            obs, r, term, trunc, _ = env.step(env.action_space.sample())
+            trace.append(np.append(obs, r))
+            if term or trunc:
+                obs, _ = env.reset()
+                trace.append(obs)
+        env.close()
+        return trace
+
+    a, b = rollout(), rollout()
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    # and another seed gives another episode
+    env = gym.make(env_id)
+    o1, _ = env.reset(seed=123)
+    o2, _ = env.reset(seed=124)
+    assert not np.array_equal(o1, o2)
+
+
+def test_bad_actions():
+    env = gym.make("WheelLeg/StepClimb-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="NaN or inf"):
+        env.step(np.array([np.nan] + [0.0] * 9, np.float32))
+    with pytest.raises(ValueError, match="NaN or inf"):
+        env.step(np.array([0.0] * 9 + [np.inf], np.float32))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(8, np.float32))
+    _, _, _, _, info = env.step(np.array([3.0, -2.0] + [0.0] * 8, np.float32))
+    assert info["action_clipped"] == 2
+    _, _, _, _, info = env.step(np.zeros(10, np.float32))
+    assert info["action_clipped"] == 0
+
+
+def test_diverging_simulation_ends_the_episode_with_a_flag():
+    env = gym.make("WheelLeg/StepClimb-v0")
+    obs0, _ = env.reset(seed=0)
+    u = env.unwrapped
+    u.data.qvel[:] = 1e12  # blow the state up
+    obs, reward, terminated, truncated, info = env.step(np.zeros(10, np.float32))
+    assert terminated and info["diverged"]
+    assert np.all(np.isfinite(obs))
+
+
+def test_step_climb_difficulty_and_command():
+    env = gym.make("WheelLeg/StepClimb-v0", step_height_range=(0.08, 0.08))
+    u = env.unwrapped
+    obs, _ = env.reset(seed=0)
+    assert u.step_height == pytest.approx(0.08)
+    assert obs[-2] == pytest.approx(0.08)
+    obs, _ = env.reset(options={"step_height_range": (0.15, 0.15)})
+    assert u.step_height == pytest.approx(0.15)
+    obs, _ = env.reset(options={"step_height": 0.12, "step_distance": 0.3})
+    assert u.step_height == pytest.approx(0.12) and obs[-1] == pytest.approx(0.3 + u.wheel_radius, abs=0.02)
+    u.set_step_height_range((0.05, 0.06))
+    env.reset()
+    assert 0.05 <= u.step_height <= 0.06
+    with pytest.raises(ValueError, match="step_height_range"):
+        u.set_step_height_range((0.1, 0.05))
+    # the terrain observation sees the step ahead, and agrees with a ray cast in MuJoCo
+    env.reset(options={"step_height": 0.12, "step_distance": 0.05})
+    terrain = u._terrain_ahead().reshape(4, len(TERRAIN_LOOKAHEAD_M))
+    P = u.data.site_xpos[u.robot.site_p]
+    geomid = np.zeros(1, np.int32)
+    for leg in range(4):
+        for j, ahead in enumerate(TERRAIN_LOOKAHEAD_M):
+            start = np.array([P[leg, 0] + ahead, P[leg, 1], 2.0])
+            ground_only = np.array([1, 0, 0, 0, 0, 0], np.uint8)  # geom group 0: floor and blocks
+            dist = mujoco.mj_ray(u.model, u.data, start, np.array([0, 0, -1.0]), ground_only, 1, -1, geomid)
+            ground = 2.0 - dist
+            assert terrain[leg, j] == pytest.approx(ground - P[leg, 2], abs=1e-9)
+    assert terrain[:2].max() == pytest.approx((0.12 - P[:2, 2]).max(), abs=1e-9)  # the front wheels see the step
+
+
+def test_step_climb_success_and_fall_are_detected():
+    env = gym.make("WheelLeg/StepClimb-v0")
+    u = env.unwrapped
+    env.reset(seed=0, options={"step_height": 0.05, "step_distance": 0.2})
+    # place the robot on top of the step, past its edge: success on the next step
+    u.robot.set_stance(u.data, u.params.stance_alpha,
+                       trunk_xyz=(u.step_edge_x + 0.6, 0.0, u.params.nominal_ride_height + 0.05 + 0.002))
+    u.commander.reset(u.data)
+    _, reward, terminated, _, info = env.step(np.zeros(10, np.float32))
+    assert info["is_success"] and terminated and info["reward_success"] > 0
+    # flip the trunk: a fall
+    env.reset(seed=1)
+    u.data.qpos[3:7] = [0.0, 1.0, 0.0, 0.0]
+    u.data.qpos[2] = 0.5
+    _, _, terminated, _, info = env.step(np.zeros(10, np.float32))
+    assert terminated and info["fell"] and not info["is_success"] and info["reward_fall"] < 0
+
+
+def test_turn_info_and_radius():
+    # the circle fit recovers a known radius and gives 0 for no motion
+    t = np.linspace(0, 1.5, 50)
+    c = PathCircle([0.3, 0.0])
+    for ti in t[1:]:
+        c.add([0.3 * np.cos(ti), 0.3 * np.sin(ti)])
+    assert c.radius() == pytest.approx(0.3, rel=1e-9)
+    assert PathCircle([1.0, 2.0]).radius() == 0.0
+    env = gym.make("WheelLeg/Turn-v0")
+    obs, _ = env.reset(seed=0, options={"turn_angle": np.pi})
+    assert obs[-2] == pytest.approx(np.pi)
+    _, _, _, _, info = env.step(np.zeros(10, np.float32))
+    for key in ("yaw", "yaw_change", "yaw_rate_rad_s", "turn_radius_m", "distance_from_start_m"):
+        assert np.isfinite(info[key])
+
+
+@pytest.mark.parametrize("mode", ["rgb_array", "depth_array"])
+def test_headless_rendering(mode):
+    env = gym.make("WheelLeg/StepClimb-v0", render_mode=mode, width=160, height=120)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape[:2] == (120, 160)
+    if mode == "rgb_array":
+        assert frame.shape[2] == 3 and frame.std() > 5  # not a blank image
+    else:
+        assert np.ptp(frame) > 0
+    env.close()

@@ -649,9 +649,19 @@ def _small_batch(alpha, beta, da, db, dda, ddb, g, f, n):
     (a big batch, NaN, odd shapes) returns None and takes the checked array path, which also
     produces the error messages.
     """
+    rates = (alpha, beta, da, db, dda, ddb)
+    if type(alpha) is np.ndarray and alpha.ndim == 1 and alpha.size <= SCALAR_BATCH_MAX:
+        # the common case (a batch of legs, one array per quantity): one column_stack
+        size = alpha.size
+        vec, mat = (size,), (size, 3)
+        if (all(type(x) is np.ndarray and x.shape == vec for x in rates)
+                and all(type(v) is np.ndarray and v.shape == mat for v in (g, f, n))):
+            rows = np.column_stack((*rates, g, f, n))
+            if np.isfinite(rows).all():
+                return vec, rows.tolist(), alpha, beta
+            return None
     try:
-        rates = np.broadcast_arrays(alpha, beta, da, db, dda, ddb)
-        shape = np.broadcast_shapes(rates[0].shape, np.shape(g)[:-1],
+        shape = np.broadcast_shapes(*(np.shape(x) for x in rates), np.shape(g)[:-1],
                                     () if f is None else np.shape(f)[:-1], () if n is None else np.shape(n)[:-1])
     except ValueError:
         return None
@@ -668,19 +678,17 @@ def _small_batch(alpha, beta, da, db, dda, ddb, g, f, n):
         rows[..., 12:15] = n
     if not np.isfinite(rows).all():
         return None
-    return shape, rows.reshape(size, 15).tolist(), rates[0], rates[1]
+    return shape, rows.reshape(size, 15).tolist(), rows[..., 0], rows[..., 1]
 
 
 def _inverse_dynamics_loop(shape, rows, p: LegParams) -> LegWrench:
     """The same equations as the array path, one leg at a time on Python floats (:func:`_leg_float`)."""
     c = p._float_constants
     out = [_leg_float(*row, c) for row in rows]
-    tol = 1e-9 * p.h1
-    if any(abs(o[4]) < tol for o in out):
+    if out and min(abs(o[8]) for o in out) < 1e-9 * p.h1:
         raise ValueError("leg pose is singular for the dynamics (B1 force not determined)")
-    F, M, lam, nA1, _ = zip(*out) if out else ((), (), (), (), ())
-    return LegWrench(F=np.reshape(F, shape), M=np.reshape(M, shape), f_B1=np.reshape(lam, shape + (3,)),
-                     n_A1=np.reshape(nA1, shape + (3,)))
+    out = np.array(out).reshape(shape + (9,))
+    return LegWrench(F=out[..., 0], M=out[..., 1], f_B1=out[..., 2:5], n_A1=out[..., 5:8])
 
 
 def _leg_float(alpha, beta, da, db, dda, ddb, gx, gy, gz, fx, fy, fz, nx, ny, nz, c):
@@ -688,7 +696,7 @@ def _leg_float(alpha, beta, da, db, dda, ddb, gx, gy, gz, fx, fy, fz, nx, ny, nz
 
     The same equations, unrolled: about 3x faster than the component-tuple code on floats, and
     the hot path of the environment (4-12 legs per control step). ``c`` is
-    ``LegParams._float_constants``. Returns (F, M, lam (3), n_A1 (3), det).
+    ``LegParams._float_constants``. Returns (F, M, lam x, y, z, n_A1 x, y, z, det / l1²).
     """
     (h, r, R, e1, m1, e2, m2, mp, cp, arm_s, arm_d,
      I00, I01, I02, I11, I12, I22, J00, J01, J02, J11, J12, J22) = c
@@ -810,8 +818,8 @@ def _leg_float(alpha, beta, da, db, dda, ddb, gx, gy, gz, fx, fy, fz, nx, ny, nz
     bxB_z = -eyy * Bx
     M = Qy * eyy + Qz * eyz - (lx * bxB_x + ly * bxB_y + lz * bxB_z) + arm_d * ddb
     F = m2 * ((a2x - gx) * Sx + (a2y - gy) * Sy + (a2z - gz) * Sz) + lx * Sx + ly * Sy + lz * Sz + arm_s * l1dd
-    n_A1 = (Lx + dy * lz - dz * ly, Ly + dz * lx - dx * lz, Lz + dx * ly - dy * lx)
-    return F, M, (lx, ly, lz), n_A1, det / (l1 * l1)
+    return (F, M, lx, ly, lz, Lx + dy * lz - dz * ly, Ly + dz * lx - dx * lz, Lz + dx * ly - dy * lx,
+            det / (l1 * l1))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -148,11 +148,16 @@ class ActuatorParams:
 class SimParams:
     timestep: float = 0.002
     """Physics step, s (see the README for the measurement that chose it)."""
-    integrator: str = "implicitfast"
-    """MuJoCo integrator: implicit in the servo dampings, which are stiff on the light screw."""
+    integrator: str = "euler"
+    """MuJoCo integrator. Measured (tests/benchmarks/timestep_study.py): at 2 ms Euler keeps the
+    loop gap at 0.19 mm against implicitfast's 0.36 mm and tracks the 0.5 ms reference closer; the
+    servo dampings are far inside Euler's limit because the motors' reflected inertias (armature)
+    make the joints heavy. implicitfast only pays at 4 ms and above."""
     iterations: int = 50
     loop_solref: tuple[float, float] = (0.004, 1.0)
-    """solref of the B1 loop closure (time constant 2 timesteps, critical damping)."""
+    """solref of the B1 loop closure: time constant 4 ms (2 timesteps, the least MuJoCo accepts;
+    it raises smaller ones to 2 timesteps), critical damping. MuJoCo's default 0.02 s opened the
+    loop by 2.5 mm under random commands (timestep_study.py)."""
     loop_solimp: tuple[float, float, float] = (0.99, 0.999, 0.001)
     """solimp of the B1 loop closure (near-rigid)."""
 

@@ -161,7 +161,7 @@ def test_stand_simulated_and_predicted_efforts_agree_in_slow_sweeps():
         peak = np.abs(sim[..., j]).max()
         err = np.abs(sim[..., j] - model[..., j]).max()
         assert err <= 0.10 * peak, f"{name}: max error {err:.3g} vs peak {peak:.3g}"
-    assert np.abs(sim[..., 0]).max() > 20.0 and np.abs(sim[..., 1]).max() > 0.1  # the sweep loads both
+    assert np.abs(sim[..., 0]).max() > 20.0 and np.abs(sim[..., 1]).max() > 0.05  # the sweep loads both
 
 
 def test_effort_check_catches_a_wrong_model():

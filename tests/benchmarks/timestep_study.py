@@ -1,4 +1,4 @@
-"""Timestep and solver study: does the chosen physics step (0.002 s, implicitfast, loop solref
+"""Timestep and solver study: does the chosen physics step (0.002 s, Euler, loop solref
 0.004) hold up against a fine reference, and what do the alternatives cost or break?
 
 Run from the repository root (one process, about a minute):
@@ -10,10 +10,10 @@ Not a pytest test (pytest collects only ``test_*.py``). Every setting keeps the 
 ``LegCommander(robot, n_substeps * timestep)``. Settings (everything else ``RobotParams()``):
 
 * timestep 0.0005 (the reference), 0.001, 0.002 (chosen), 0.004, 0.005 s with the default solver
-  (``implicitfast``, loop-closure solref (0.004, 1.0));
-* at 0.002 s: integrator ``euler``; loop solref (0.02, 1.0) (MuJoCo's default stiffness);
+  (``euler``, loop-closure solref (0.004, 1.0));
+* at 0.002 s: integrator ``implicitfast``; loop solref (0.02, 1.0) (MuJoCo's default stiffness);
 * at 0.004 s: loop solref (0.008, 1.0) (the same "time constant = 2 timesteps" rule);
-* an extra row at 0.004 s with ``euler``, to see where the integrator choice starts to matter.
+* an extra row at 0.004 s with ``implicitfast``, to see where the integrator choice starts to matter.
 
 Scenario B is also run once at 0.00025 s to show how far the 0.0005 s reference itself is from
 converged (the "reference check" line).
@@ -136,10 +136,10 @@ SETTINGS = (
     Setting("dt 2 ms (chosen)", 0.002),
     Setting("dt 4 ms", 0.004),
     Setting("dt 5 ms", 0.005),
-    Setting("dt 2 ms, euler", 0.002, integrator="euler"),
+    Setting("dt 2 ms, implicitfast", 0.002, integrator="implicitfast"),
     Setting("dt 2 ms, solref 0.02", 0.002, loop_solref=(0.02, 1.0)),
     Setting("dt 4 ms, solref 0.008", 0.004, loop_solref=(0.008, 1.0)),
-    Setting("dt 4 ms, euler (extra)", 0.004, integrator="euler"),
+    Setting("dt 4 ms, implicitfast", 0.004, integrator="implicitfast"),
 )
 
 

@@ -95,9 +95,7 @@ class LegCommander:
         self.act = robot.params.actuators
         self.dt = float(control_dt)
         self.dynamics_limit = dynamics_limit
-        self._force = np.zeros(6)
-        self._wheel_of_geom = np.full(robot.model.ngeom, -1)
-        self._wheel_of_geom[robot.wheel_geoms] = np.arange(4)
+        self._wheel_root = robot.model.body_rootid[robot.wheel_bodies]
         self._g_world = np.asarray(robot.model.opt.gravity, dtype=float)
         # kv / kp / T per servo: the set-point lead per unit of set-point change in one period
         self._lead = np.repeat([self.act.screw_kv / self.act.screw_kp / self.dt,
@@ -110,30 +108,13 @@ class LegCommander:
         r, m = self.robot, self.robot.model
         R = data.xmat[r.base_bodies].reshape(4, 3, 3)  # leg frame {A} -> world
         g = np.einsum("lji,j->li", R, self._g_world)
-        f = np.zeros((4, 3))
-        n = np.zeros((4, 3))
-        ncon = data.ncon
-        if ncon:
-            geoms = data.contact.geom[:ncon]
-            # leg index of each contact side (-1: not a wheel); the force acts on geom2, minus on geom1
-            side = self._wheel_of_geom[geoms]
-            rows = np.nonzero((side >= 0).any(axis=1))[0]
-            if rows.size:
-                local = np.empty((rows.size, 3))
-                for k, i in enumerate(rows):
-                    mujoco.mj_contactForce(m, data, int(i), self._force)
-                    local[k] = self._force[:3]
-                frames = data.contact.frame[rows].reshape(-1, 3, 3)
-                fw = np.einsum("kji,kj->ki", frames, local)  # contact frame rows: normal, tangents
-                pos = data.contact.pos[rows]
-                P = data.site_xpos[r.site_p]
-                for col, sign in ((0, -1.0), (1, 1.0)):
-                    legs = side[rows, col]
-                    on = legs >= 0
-                    if on.any():
-                        fl = sign * fw[on]
-                        np.add.at(f, legs[on], fl)
-                        np.add.at(n, legs[on], np.cross(pos[on] - P[legs[on]], fl))
+        # the ground's wrench on each wheel: MuJoCo's external force on the body (contacts), given
+        # at the subtree centre of mass of its tree, moved to the wheel centre P
+        mujoco.mj_rnePostConstraint(m, data)
+        cf = data.cfrc_ext[r.wheel_bodies]
+        P = data.site_xpos[r.site_p]
+        f = cf[:, 3:]
+        n = cf[:, :3] + np.cross(data.subtree_com[self._wheel_root] - P, f)
         # the wheel drive's torque on the wheel reacts on the platform about the platform z axis
         tau = data.qfrc_actuator[r.dof_wheel] + data.qfrc_passive[r.dof_wheel]
         ez = data.xmat[r.platform_bodies].reshape(4, 3, 3)[:, :, 2]
@@ -182,10 +163,10 @@ class LegCommander:
         p, act, T = self.params, self.act, self.dt
         q_a, q_b, v_a, v_b = self._ref
         da, db = alpha_t - q_a, beta_t - q_b
-        l1_now, _ = mech.inverse_kinematics(q_a, q_b, p, check=False)
-        l1_t, _ = mech.inverse_kinematics(alpha_t, beta_t, p, check=False)
+        l1_now = mech.chain_length(q_a, q_b, p)
+        l1_t = mech.chain_length(alpha_t, beta_t, p)
         tau = max(act.attitude_time_constant, T)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             rate = np.minimum(1.0, np.minimum(act.screw_speed_max * tau / np.abs(l1_t - l1_now),
                                               act.drive_speed_max * tau / np.abs(db)))
         rate = np.nan_to_num(rate, nan=1.0)
@@ -247,7 +228,7 @@ class LegCommander:
         s = self.measure(data)
         a_t, b_t, clipped = self.clamp_to_feasible(alpha_target, beta_target, self._ref[0], self._ref[1])
         a_c, b_c, frac, predicted = self.limit_step(s, a_t, b_t)
-        l1, gamma = mech.inverse_kinematics(a_c, b_c, self.params, check=False)
+        l1, gamma = mech.chain_length(a_c, b_c, self.params), b_c
         r = self.robot
         self._ctrl_from = self._ctrl_to  # the previous set-point, without its lead
         F_ff, M_ff = self._feedforward

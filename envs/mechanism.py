@@ -55,6 +55,7 @@ __all__ = [
     "b1_position",
     "inverse_kinematics",
     "forward_kinematics",
+    "chain_length",
     "chain_kinematics",
     "inverse_dynamics",
     "feasibility",
@@ -365,6 +366,14 @@ def inverse_kinematics(alpha, beta, params: LegParams, *, check: bool = True) ->
         feasibility(alpha, beta, params).raise_if_infeasible()
     l1 = np.sqrt(_l1_squared(np.cos(alpha), np.sin(alpha), np.cos(beta), params))
     return l1, beta.copy()
+
+
+def chain_length(alpha, beta, params: LegParams) -> np.ndarray:
+    """The RUPR chain length l1 of :func:`inverse_kinematics`, m, without any validation.
+
+    For hot loops whose attitudes are already known to be finite (the leg command pipeline).
+    """
+    return np.sqrt(_l1_squared(np.cos(alpha), np.sin(alpha), np.cos(beta), params))
 
 
 def forward_kinematics(l1, gamma, params: LegParams, *, check: bool = True) -> tuple[np.ndarray, np.ndarray]:

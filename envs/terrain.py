@@ -8,7 +8,8 @@ down is a block the robot starts on; a course is several blocks.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 
 import mujoco
 import numpy as np
@@ -67,14 +68,18 @@ class Terrain:
         blocks = tuple(Block(first + i * tread, first + (i + 1) * tread, h, width) for i, h in enumerate(heights) if h > 0)
         return cls(blocks, friction)
 
+    @cached_property
+    def _block_arrays(self) -> np.ndarray:
+        """(4, n) array of x_start, x_end, height, half width of the blocks."""
+        return np.array([[b.x_start, b.x_end, b.height, b.width / 2] for b in self.blocks]).T.reshape(4, -1)
+
     def height_at(self, x, y=0.0) -> np.ndarray:
-        """Ground height at world (x, y), m (vectorised)."""
-        x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
-        z = np.zeros_like(x)
-        for b in self.blocks:
-            inside = (x >= b.x_start) & (x <= b.x_end) & (np.abs(y) <= b.width / 2)
-            z = np.where(inside, np.maximum(z, b.height), z)
-        return z
+        """Ground height at world (x, y), m (vectorised over x and y)."""
+        x = np.asarray(x, float)[..., None]
+        y = np.asarray(y, float)[..., None]
+        x0, x1, h, hw = self._block_arrays
+        inside = (x >= x0) & (x <= x1) & (np.abs(y) <= hw)
+        return np.max(np.where(inside, h, 0.0), axis=-1, initial=0.0)
 
     def start_height(self) -> float:
         """Ground height under the robot's start (x = 0), m."""

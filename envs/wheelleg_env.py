@@ -10,14 +10,15 @@ Action, ``Box(-1, 1, (10,), float32)``:
 ============  ==========================================================================
 index         meaning (legs in the order fl, fr, rl, rr)
 ============  ==========================================================================
-0, 2, 4, 6    lift of leg i: -1..1 maps linearly onto ``alpha_limits`` (+ lifts the wheel)
-1, 3, 5, 7    swing of leg i: -1..1 maps onto ``beta_limits``; + swings the wheel forward
-              on every leg (beta = side * swing, side = +1 left, -1 right)
+0, 2, 4, 6    lift of leg i: -1, 0, 1 map onto the low end of ``alpha_limits``, the stance
+              ``stance_alpha`` and the high end, linearly in between (+ lifts the wheel)
+1, 3, 5, 7    swing of leg i: -1, 0, 1 map onto the ends of ``beta_limits`` and 0; + swings
+              the wheel forward on every leg (beta = side * swing, side = +1 left, -1 right)
 8, 9          front and rear differential: -1..1 maps onto ± ``wheel_speed_max`` (rad/s of
               the carrier, i.e. the mean forward wheel speed)
 ============  ==========================================================================
 
-The leg targets go through :class:`~wheelleg.envs.leg_command.LegCommander` (feasible set ->
+The zero action is the standing robot with its wheels still. The leg targets go through :class:`~wheelleg.envs.leg_command.LegCommander` (feasible set ->
 speed and Newton–Euler dynamics limits -> inverse kinematics -> servos). Out-of-range actions are
 clipped (and counted in ``info["action_clipped"]``); NaN or inf raise ``ValueError``.
 
@@ -200,8 +201,8 @@ class WheelLegEnv(gym.Env):
         clipped = int(np.count_nonzero((a < -1.0) | (a > 1.0)))
         a = np.clip(a, -1.0, 1.0)
 
-        alpha = self._alpha_lo + 0.5 * (a[0:8:2] + 1.0) * (self._alpha_hi - self._alpha_lo)
-        swing = self._beta_lo + 0.5 * (a[1:8:2] + 1.0) * (self._beta_hi - self._beta_lo)
+        alpha = self._from_unit(a[0:8:2], self._alpha_lo, self.params.stance_alpha, self._alpha_hi)
+        swing = self._from_unit(a[1:8:2], self._beta_lo, 0.0, self._beta_hi)
         d = self.data
         d.ctrl[self.robot.act_diff] = a[8:10] * self.params.actuators.wheel_speed_max
         report = self.commander.command(d, alpha, self._side * swing)
@@ -239,6 +240,11 @@ class WheelLegEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return obs, reward, terminated, False, info
+
+    @staticmethod
+    def _from_unit(u: np.ndarray, lo: float, mid: float, hi: float) -> np.ndarray:
+        """Piecewise-linear map of [-1, 0, 1] onto [lo, mid, hi]."""
+        return mid + np.where(u >= 0.0, u * (hi - mid), u * (mid - lo))
 
     def _account(self, t0, t1, t2):
         t3 = time.perf_counter()

@@ -1,0 +1,83 @@
+"""Training and evaluation commands: a short run writes a complete run folder that evaluate loads."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+
+from wheelleg.training import evaluate, train
+
+SHORT = ["n_timesteps=2048", "n_envs=2", "n_steps=512", "batch_size=256", "eval_freq=1024", "eval_episodes=1",
+         "checkpoint_freq=1024"]
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory) -> Path:
+    run = tmp_path_factory.mktemp("runs") / "step_climb_short"
+    train.main(["--task", "step_climb", "--seed", "3", "--run-dir", str(run), "--no-progress-bar", "--set", *SHORT,
+                "env_kwargs.step_height_range=[0.05, 0.06]"])
+    return run
+
+
+def test_short_run_writes_a_complete_folder(short_run):
+    for name in ("model.zip", "vecnormalize.pkl", "config.yml", "progress.csv", "learning_curve.png", "eval.json"):
+        assert (short_run / name).is_file(), name
+    assert list((short_run / "checkpoints").glob("step_*/model.zip"))
+    config = yaml.safe_load((short_run / "config.yml").read_text())
+    assert config["env_id"] == "WheelLeg/StepClimb-v0" and config["seed"] == 3
+    assert config["n_timesteps"] == 2048 and config["env_kwargs"]["step_height_range"] == [0.05, 0.06]
+    assert config["training"]["env_steps"] >= 2048
+    summary = json.loads((short_run / "eval.json").read_text())
+    assert summary["episodes"] == config["eval_episodes"] and 0.0 <= summary["success_rate"] <= 1.0
+
+
+def test_evaluate_loads_the_run_and_writes_json(short_run, tmp_path):
+    out = tmp_path / "eval.json"
+    evaluate.main([str(short_run), "--episodes", "2", "--seed", "5", "--json", str(out),
+                   "--env-kwargs", '{"step_height_range": [0.08, 0.08]}'])
+    summary = json.loads(out.read_text())
+    for key in ("success_rate", "episodes", "mean_return", "step_height_m", "step_height_wheel_radii"):
+        assert key in summary
+    assert summary["episodes"] == 2
+    assert summary["step_height_m"] == pytest.approx(0.08)
+    assert summary["step_height_wheel_radii"] == pytest.approx(0.8)
+    # the same seed gives the same evaluation
+    again = evaluate.evaluate_dir(short_run, episodes=2, seed=5, env_kwargs={"step_height_range": [0.08, 0.08]})
+    assert again["mean_return"] == pytest.approx(summary["mean_return"], rel=0, abs=0)
+
+
+def test_resume_continues_from_the_checkpoint(short_run):
+    train.main(["--resume", str(short_run), "--no-progress-bar", "--set", "n_timesteps=3072"])
+    config = yaml.safe_load((short_run / "config.yml").read_text())
+    assert config["training"]["env_steps"] >= 3072
+
+
+def test_a_policy_for_another_environment_is_refused(short_run, tmp_path):
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    for name in ("model.zip", "vecnormalize.pkl"):
+        (bad / name).write_bytes((short_run / name).read_bytes())
+    config = yaml.safe_load((short_run / "config.yml").read_text())
+    config["observation_shape"] = [99]
+    (bad / "config.yml").write_text(yaml.safe_dump(config))
+    with pytest.raises(evaluate.PolicyMismatch, match="observation_shape"):
+        evaluate.load_policy(bad)
+    # a policy saved by another version of the environment
+    config = yaml.safe_load((short_run / "config.yml").read_text())
+    config["wheelleg_version"] = "0.0.1"
+    (bad / "config.yml").write_text(yaml.safe_dump(config))
+    with pytest.raises(evaluate.PolicyMismatch, match="wheelleg_version"):
+        evaluate.load_policy(bad)
+    with pytest.raises(SystemExit, match="not a policy folder"):
+        evaluate.load_policy(tmp_path)
+
+
+def test_config_overrides():
+    config = train.apply_overrides(train.load_config("turn"), ["n_envs=3", "env_kwargs.success_radius=0.2"])
+    assert config["n_envs"] == 3 and config["env_kwargs"]["success_radius"] == 0.2
+    with pytest.raises(SystemExit):
+        train.apply_overrides(config, ["no_equals_sign"])
+    assert train._policy_kwargs("dict(log_std_init=-1.0, net_arch=dict(pi=[8], vf=[8]))")["log_std_init"] == -1.0

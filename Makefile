@@ -1,5 +1,5 @@
 # Set-up and the two commands of the README. Each target creates .venv on first use.
-#   make run    the main job (today: reproduce the paper's figures and time the leg model)
+#   make run    the main job: train PPO on StepClimb on the CPU, then evaluate the policy
 #   make test   the whole test suite
 PYTHON ?= python3
 VENV ?= .venv
@@ -17,13 +17,20 @@ $(VENV)/.installed: pyproject.toml
 
 setup: $(VENV)/.installed
 
-run: paper bench
+RUN_DIR ?= runs/step_climb_s0
+
+run: $(VENV)/.installed
+	$(PY) -m wheelleg.training.train --task step_climb --run-dir $(RUN_DIR)
+	$(PY) -m wheelleg.training.evaluate $(RUN_DIR) --episodes 100 --seed 1000 --json $(RUN_DIR)/eval_100.json
 
 paper: $(VENV)/.installed
 	$(PY) docs/paper_figures.py --out docs/figures
 
 bench: $(VENV)/.installed
 	$(PY) tests/benchmarks/bench_mechanism.py
+	$(PY) tests/benchmarks/bench_physics.py --steps 10000
+	$(PY) tests/benchmarks/bench_env.py --steps 3000
+	$(PY) tests/benchmarks/timestep_study.py
 
 test: $(VENV)/.installed
 	$(PY) -m pytest -q

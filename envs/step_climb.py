@@ -118,15 +118,10 @@ class StepClimbEnv(WheelLegEnv):
         self._best_lowest = max(self._best_lowest, lowest)
         forward = float(np.clip(d.qvel[0], -self.max_speed, self.max_speed))
         success = self._on_top()
-        eff = report.actuator_force / np.array([self.params.actuators.screw_force_max,
-                                                self.params.actuators.drive_torque_max])
         rewards = {
             "progress": w["progress"] * forward * self.dt,
             "climb": w["climb"] * gained,
-            "success": w["success"] * float(success),
-            "fall": -w["fall"] * float(fell and not success),
-            "effort": -w["effort"] * float(np.mean(eff ** 2)) * self.dt,
-            "action_rate": -w["action_rate"] * float(np.mean((action - self._prev_action) ** 2)) * self.dt,
+            **self._shared_rewards(report, action, success, fell),
         }
         extra = {"is_success": success, "step_height_m": self.step_height,
                  "step_height_wheel_radii": self.step_height / self.wheel_radius}

@@ -144,15 +144,10 @@ class TurnEnv(WheelLegEnv):
         self._best_progress = max(self._best_progress, progress)
         dist = self._distance()
         success = bool(progress >= abs(self.turn_angle) and dist <= self.success_radius)
-        eff = report.actuator_force / np.array([self.params.actuators.screw_force_max,
-                                                self.params.actuators.drive_torque_max])
         rewards = {
             "turn": w["turn"] * gained,
             "drift": -w["drift"] * dist * dist * self.dt,
-            "success": w["success"] * float(success),
-            "fall": -w["fall"] * float(fell and not success),
-            "effort": -w["effort"] * float(np.mean(eff ** 2)) * self.dt,
-            "action_rate": -w["action_rate"] * float(np.mean((action - self._prev_action) ** 2)) * self.dt,
+            **self._shared_rewards(report, action, success, fell),
         }
         R = self.data.xmat[self.robot.trunk_body].reshape(3, 3)
         extra = {"is_success": success, "yaw_change": self.yaw_change, "turn_angle": self.turn_angle,

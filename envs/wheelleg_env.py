@@ -150,6 +150,8 @@ class WheelLegEnv(gym.Env):
         self._camera = (cam, camera_id, camera_name, visual_options or {})
         self._renderer = None
         self._floor_geom = self.model.geom("floor").id
+        act = self.params.actuators
+        self._effort_scale = np.array([act.screw_force_max, act.drive_torque_max])
         self._prev_action = np.zeros(10)
         self._last_obs = np.zeros(n)
         self._timing = {"physics_s": 0.0, "total_s": 0.0, "steps": 0}
@@ -166,6 +168,17 @@ class WheelLegEnv(gym.Env):
                  ) -> tuple[dict[str, float], bool, dict[str, Any]]:
         """Weighted reward components, whether the task ended (success or failure), extra info."""
         raise NotImplementedError
+
+    def _shared_rewards(self, report: LegReport, action: np.ndarray, success: bool, fell: bool) -> dict[str, float]:
+        """The terms every task has: ``success``, ``fall``, ``effort``, ``action_rate`` (weights in ``self.weights``)."""
+        w = self.weights
+        eff = report.actuator_force / self._effort_scale
+        return {
+            "success": w["success"] * float(success),
+            "fall": -w["fall"] * float(fell and not success),
+            "effort": -w["effort"] * float(np.mean(eff ** 2)) * self.dt,
+            "action_rate": -w["action_rate"] * float(np.mean((action - self._prev_action) ** 2)) * self.dt,
+        }
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):

@@ -81,3 +81,38 @@ def test_config_overrides():
     with pytest.raises(SystemExit):
         train.apply_overrides(config, ["no_equals_sign"])
     assert train._policy_kwargs("dict(log_std_init=-1.0, net_arch=dict(pi=[8], vf=[8]))")["log_std_init"] == -1.0
+
+
+def test_export_matches_predict(short_run, tmp_path):
+    import gymnasium as gym
+    import numpy as np
+    import torch
+
+    from wheelleg.training.export import export_policy
+
+    path = export_policy(short_run, tmp_path / "policy.pt2")
+    deployed = torch.export.load(str(path)).module()
+    model, norm, config, kwargs = evaluate.load_policy(short_run)
+    env = gym.make(config["env_id"], **kwargs)
+    obs = [env.reset(seed=0)[0]]
+    for _ in range(20):
+        obs.append(env.step(env.action_space.sample())[0])
+    obs = np.array(obs)
+    expected, _ = model.predict(norm.normalize_obs(obs), deterministic=True)
+    got = deployed(torch.as_tensor(obs, dtype=torch.float32)).detach().numpy()
+    np.testing.assert_allclose(got, expected, atol=1e-5)
+    one = deployed(torch.as_tensor(obs[:1], dtype=torch.float32)).detach().numpy()  # a batch of one works too
+    np.testing.assert_allclose(one, expected[:1], atol=1e-5)
+
+
+def test_rl_zoo_trains_the_registered_env(tmp_path):
+    import subprocess
+    import sys
+
+    pytest.importorskip("rl_zoo3")
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "WheelLeg/StepClimb-v0",
+           "--gym-packages", "wheelleg", "--conf-file", "wheelleg.training.rl_zoo", "-n", "512",
+           "--hyperparams", "n_envs:1", "n_steps:256", "batch_size:64", "--eval-freq", "-1",
+           "--vec-env", "dummy", "--log-folder", str(tmp_path)]
+    subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=300)
+    assert list(tmp_path.glob("ppo/WheelLeg-StepClimb-v0_*/WheelLeg-StepClimb-v0.zip"))

@@ -4,7 +4,10 @@
 differentials driving forward; the robot meets a step and either rolls up it or not. The highest
 step it climbs is the baseline of the StepClimb task.
 
-Run ``python -m wheelleg.policies.scripted`` to print the table of step heights and outcomes.
+``steering_turn``: four-wheel steering (front wheels swung one way, rear the other) at a constant
+wheel speed; the trunk drives a circle whose radius is the baseline of the Turn task.
+
+Run ``python -m wheelleg.policies.scripted step`` or ``... turn`` to print their tables.
 """
 
 from __future__ import annotations
@@ -72,20 +75,82 @@ def highest_step_legs_locked(heights, **kwargs) -> tuple[float, list[ClimbResult
     return best, results
 
 
+@dataclass(frozen=True)
+class TurnResult:
+    swing_rad: float
+    wheel_speed: float
+    turn_radius_m: float
+    """Radius of the least-squares circle through the trunk centre's path."""
+    yaw_rate_rad_s: float
+    """Mean yaw rate over the run."""
+
+
+def steering_turn(swing: float, wheel_speed: float = 6.0, duration: float = 6.0,
+                  params: RobotParams | None = None) -> TurnResult:
+    """Four-wheel steering: front wheels swung ``swing`` rad forward-left, rear ones the opposite,
+    legs at the stance, both differentials at ``wheel_speed`` rad/s; the trunk drives a circle."""
+    from wheelleg.envs.turn import PathCircle
+
+    robot = RobotModel.build(params)
+    data = mujoco.MjData(robot.model)
+    robot.set_stance(data, robot.params.stance_alpha)
+    cmd = LegCommander(robot, FRAME_SKIP * robot.model.opt.timestep)
+    cmd.reset(data)
+    # swinging a wheel turns its axle (the leg axis): the front pair steers left, the rear right
+    steer = np.array([swing, swing, -swing, -swing])
+    beta = robot.side * np.where(robot.side > 0, steer, -steer)
+    data.ctrl[robot.act_diff] = wheel_speed
+    circle = None
+    yaw0 = None
+    while data.time < duration:
+        cmd.step(data, robot.params.stance_alpha, beta, FRAME_SKIP)
+        if data.time > 1.0:  # after the start-up transient
+            q = data.qpos[3:7]
+            yaw = np.arctan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
+            if circle is None:
+                circle, yaw0, t0, last = PathCircle(data.qpos[:2]), yaw, data.time, yaw
+                turned = 0.0
+            else:
+                circle.add(data.qpos[:2])
+                turned += (yaw - last + np.pi) % (2 * np.pi) - np.pi
+                last = yaw
+    return TurnResult(swing, wheel_speed, circle.radius(), abs(turned) / (data.time - t0))
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--heights", type=float, nargs="+",
-                        default=[round(0.01 * i, 2) for i in range(2, 21)], help="step heights, m")
-    parser.add_argument("--wheel-speed", type=float, default=8.0, help="differential speed, rad/s")
+    sub = parser.add_subparsers(dest="baseline", required=True)
+    step = sub.add_parser("step", help="legs locked, driving into steps")
+    step.add_argument("--heights", type=float, nargs="+",
+                      default=[round(0.01 * i, 2) for i in range(2, 21)], help="step heights, m")
+    step.add_argument("--wheel-speed", type=float, default=8.0, help="differential speed, rad/s")
+    turn = sub.add_parser("turn", help="four-wheel steering at the swing limits")
+    turn.add_argument("--swings", type=float, nargs="+", default=[0.2, 0.3, 0.4, 0.5, 0.6, 0.7], help="rad")
+    turn.add_argument("--wheel-speed", type=float, default=6.0, help="differential speed, rad/s")
     args = parser.parse_args(argv)
-    radius = RobotParams().wheel.radius
-    best, results = highest_step_legs_locked(sorted(args.heights), wheel_speed=args.wheel_speed)
-    print(f"legs locked at the stance, driving at {args.wheel_speed} rad/s (wheel radius {radius} m)")
-    print(f"{'step m':>7} {'radii':>6} {'climbed':>8} {'time s':>7} {'max pitch deg':>14}")
-    for r in results:
-        print(f"{r.step_height_m:7.3f} {r.step_height_m / radius:6.2f} {str(r.climbed):>8} {r.time_s:7.2f} "
-              f"{np.degrees(r.max_pitch_rad):14.1f}")
-    print(f"highest step climbed: {best:.3f} m = {best / radius:.2f} wheel radii")
+    P = RobotParams()
+    if args.baseline == "step":
+        radius = P.wheel.radius
+        best, results = highest_step_legs_locked(sorted(args.heights), wheel_speed=args.wheel_speed)
+        print(f"legs locked at the stance, driving at {args.wheel_speed} rad/s (wheel radius {radius} m)")
+        print(f"{'step m':>7} {'radii':>6} {'climbed':>8} {'time s':>7} {'max pitch deg':>14}")
+        for r in results:
+            print(f"{r.step_height_m:7.3f} {r.step_height_m / radius:6.2f} {str(r.climbed):>8} {r.time_s:7.2f} "
+                  f"{np.degrees(r.max_pitch_rad):14.1f}")
+        print(f"highest step climbed: {best:.3f} m = {best / radius:.2f} wheel radii")
+    else:
+        print(f"four-wheel steering, both differentials at {args.wheel_speed} rad/s "
+              f"(trunk length {P.trunk.length} m)")
+        print(f"{'swing rad':>9} {'radius m':>9} {'trunk lengths':>14} {'yaw rate rad/s':>15}")
+        best = None
+        for sw in args.swings:
+            r = steering_turn(sw, args.wheel_speed)
+            print(f"{sw:9.2f} {r.turn_radius_m:9.3f} {r.turn_radius_m / P.trunk.length:14.2f} {r.yaw_rate_rad_s:15.2f}")
+            if r.yaw_rate_rad_s >= 0.5 and (best is None or r.turn_radius_m < best.turn_radius_m):
+                best = r
+        if best:
+            print(f"smallest radius at >= 0.5 rad/s: {best.turn_radius_m:.3f} m = "
+                  f"{best.turn_radius_m / P.trunk.length:.2f} trunk lengths ({best.yaw_rate_rad_s:.2f} rad/s)")
 
 
 if __name__ == "__main__":

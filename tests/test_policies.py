@@ -1,0 +1,29 @@
+"""The policies shipped in policies/: they load, run, and climb a modest step."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from wheelleg.training import evaluate
+
+POLICIES = Path(__file__).resolve().parents[1] / "policies"
+
+
+def shipped(task: str) -> Path:
+    path = POLICIES / task
+    if not (path / "model.zip").exists():
+        pytest.skip(f"no shipped policy in {path} (see the open training issue)")
+    return path
+
+
+def test_step_climb_policy_climbs_a_modest_step():
+    summary = evaluate.evaluate_dir(shipped("step_climb"), episodes=5, seed=777,
+                                    env_kwargs={"step_height_range": [0.08, 0.08]})
+    assert summary["success_rate"] >= 0.8, summary["per_episode"]
+
+
+def test_turn_policy_loads_and_runs():
+    summary = evaluate.evaluate_dir(shipped("turn"), episodes=1, seed=777)
+    assert summary["episodes"] == 1 and "turn_radius_m" in summary

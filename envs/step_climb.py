@@ -29,11 +29,22 @@ from __future__ import annotations
 
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from wheelleg.envs.leg_command import LegReport
+from wheelleg.envs.robot_model import RobotModel
 from wheelleg.envs.terrain import Terrain
 from wheelleg.envs.wheelleg_env import WheelLegEnv
+
+
+def on_top_of_step(robot: RobotModel, data: mujoco.MjData, edge_x: float, height: float) -> bool:
+    """The success test: trunk and all four wheels past the step's edge (at ``edge_x``, m) and up on it."""
+    p = robot.params
+    wheels = data.site_xpos[robot.site_p]
+    trunk = data.xpos[robot.trunk_body]
+    return bool(np.all(wheels[:, 0] > edge_x + p.wheel.radius) and np.all(wheels[:, 2] > height)
+                and trunk[0] - p.trunk.length / 2 > edge_x and trunk[2] > height)
 
 
 class StepClimbEnv(WheelLegEnv):
@@ -100,14 +111,6 @@ class StepClimbEnv(WheelLegEnv):
         front = self.data.site_xpos[self.robot.site_p[:2], 0].max()
         return np.array([self.step_height, self.step_edge_x - front])
 
-    def _on_top(self) -> bool:
-        d, r, p = self.data, self.robot, self.params
-        wheels = d.site_xpos[r.site_p]
-        trunk = d.xpos[r.trunk_body]
-        edge, h = self.step_edge_x, self.step_height
-        return bool(np.all(wheels[:, 0] > edge + p.wheel.radius) and np.all(wheels[:, 2] > h)
-                    and trunk[0] - p.trunk.length / 2 > edge and trunk[2] > h)
-
     def _rewards(self, report: LegReport, action: np.ndarray, fell: bool):
         w, d = self.weights, self.data
         wheel_z = d.site_xpos[self.robot.site_p][:, 2]
@@ -117,7 +120,7 @@ class StepClimbEnv(WheelLegEnv):
         gained = max(0.0, lowest - self._best_lowest)
         self._best_lowest = max(self._best_lowest, lowest)
         forward = float(np.clip(d.qvel[0], -self.max_speed, self.max_speed))
-        success = self._on_top()
+        success = on_top_of_step(self.robot, self.data, self.step_edge_x, self.step_height)
         rewards = {
             "progress": w["progress"] * forward * self.dt,
             "climb": w["climb"] * gained,

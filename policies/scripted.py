@@ -21,6 +21,7 @@ import numpy as np
 from wheelleg.envs.leg_command import LegCommander
 from wheelleg.envs.robot_model import RobotModel
 from wheelleg.envs.robot_params import RobotParams
+from wheelleg.envs.step_climb import on_top_of_step
 from wheelleg.envs.terrain import Terrain
 
 FRAME_SKIP = 10
@@ -34,15 +35,6 @@ class ClimbResult:
     time_s: float
     """Time to get all four wheels and the trunk past the edge (or the time limit)."""
     max_pitch_rad: float
-
-
-def on_top_of_step(robot: RobotModel, data: mujoco.MjData, edge_x: float, height: float) -> bool:
-    """Trunk and all four wheels past the step's edge and up on it."""
-    p = robot.params
-    wheels = data.site_xpos[robot.site_p]
-    trunk = data.xpos[robot.trunk_body]
-    return bool(np.all(wheels[:, 0] > edge_x + p.wheel.radius) and np.all(wheels[:, 2] > height)
-                and trunk[0] - p.trunk.length / 2 > edge_x and trunk[2] > height)
 
 
 def legs_locked_step_climb(height: float, wheel_speed: float = 8.0, distance: float = 0.5,

@@ -77,7 +77,7 @@ from wheelleg.envs.leg_command import LegCommander  # noqa: E402
 from wheelleg.envs.robot_model import RobotModel  # noqa: E402
 from wheelleg.envs.robot_params import RobotParams  # noqa: E402
 from wheelleg.envs.terrain import Terrain  # noqa: E402
-from wheelleg.policies.scripted import on_top_of_step  # noqa: E402
+from wheelleg.envs.step_climb import on_top_of_step  # noqa: E402
 
 CONTROL_DT = 0.02
 """Control period of every setting, s."""

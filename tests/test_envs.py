@@ -41,7 +41,7 @@ def test_sb3_check_env(env_id):
 def test_spaces_and_info(env_id):
     env = gym.make(env_id)
     assert env.action_space == gym.spaces.Box(-1, 1, (10,), np.float32)
-    assert env.spec.max_episode_steps == 500
+    assert env.spec.max_episode_steps == {"WheelLeg/StepClimb-v0": 500, "WheelLeg/Turn-v0": 750}[env_id]
     obs, info = env.reset(seed=0)
     assert obs.shape == (BASE_OBS_SIZE + env.unwrapped.command_size,)
     for _ in range(3):

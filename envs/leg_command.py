@@ -39,7 +39,7 @@ class LegState(NamedTuple):
     ddalpha: np.ndarray
     ddbeta: np.ndarray
     gravity: np.ndarray
-    """(4, 3) m/s²: gravity minus the hip's acceleration (the leg frame is not inertial)."""
+    """(4, 3) m/s²."""
     f_ext: np.ndarray
     """(4, 3) N: ground contact force on the wheel, acting at P."""
     n_ext: np.ndarray
@@ -96,7 +96,7 @@ class LegCommander:
         self.dt = float(control_dt)
         self.dynamics_limit = dynamics_limit
         self._wheel_root = robot.model.body_rootid[robot.wheel_bodies]
-        self._acc6 = np.zeros((4, 6))
+        self._g_world = np.asarray(robot.model.opt.gravity, dtype=float)
         # kv / kp / T per servo: the set-point lead per unit of set-point change in one period
         self._lead = np.repeat([self.act.screw_kv / self.act.screw_kp / self.dt,
                                 self.act.drive_kv / self.act.drive_kp / self.dt], 4)
@@ -107,17 +107,10 @@ class LegCommander:
     def measure(self, data: mujoco.MjData) -> LegState:
         r, m = self.robot, self.robot.model
         R = data.xmat[r.base_bodies].reshape(4, 3, 3)  # leg frame {A} -> world
-        mujoco.mj_rnePostConstraint(m, data)  # body accelerations and external forces
-        # the Newton-Euler model is of a leg on a fixed base: a hip that accelerates is the same as
-        # gravity minus that acceleration. MuJoCo's body accelerations carry -gravity already (an
-        # accelerometer's reading), so the effective gravity is minus the hip's acceleration.
-        # (The trunk's rotation is left out.)
-        acc = self._acc6
-        for i, body in enumerate(r.base_bodies):
-            mujoco.mj_objectAcceleration(m, data, mujoco.mjtObj.mjOBJ_BODY, int(body), acc[i], 0)
-        g = -np.einsum("lji,lj->li", R, acc[:, 3:])
+        g = np.einsum("lji,j->li", R, self._g_world)
         # the ground's wrench on each wheel: MuJoCo's external force on the body (contacts), given
         # at the subtree centre of mass of its tree, moved to the wheel centre P
+        mujoco.mj_rnePostConstraint(m, data)
         cf = data.cfrc_ext[r.wheel_bodies]
         P = data.site_xpos[r.site_p]
         f = cf[:, 3:]

@@ -39,7 +39,9 @@ class LegState(NamedTuple):
     ddalpha: np.ndarray
     ddbeta: np.ndarray
     gravity: np.ndarray
-    """(4, 3) m/s²."""
+    """(4, 3) m/s²: gravity in each leg frame. The model is of a leg on a fixed base: the trunk's
+    own acceleration and rotation are left out (feeding the hip's measured acceleration in, which
+    spikes in wheel impacts, lowered a trained policy's 0.18 m climb rate from 8 to 7 in 10)."""
     f_ext: np.ndarray
     """(4, 3) N: ground contact force on the wheel, acting at P."""
     n_ext: np.ndarray

@@ -116,3 +116,18 @@ def test_rl_zoo_trains_the_registered_env(tmp_path):
            "--vec-env", "dummy", "--log-folder", str(tmp_path)]
     subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=300)
     assert list(tmp_path.glob("ppo/WheelLeg-StepClimb-v0_*/WheelLeg-StepClimb-v0.zip"))
+
+
+def test_same_seed_same_run(tmp_path):
+    import torch
+    from stable_baselines3 import PPO
+
+    tiny = ["n_timesteps=256", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=2", "eval_freq=0",
+            "eval_episodes=1", "checkpoint_freq=100000"]
+    params = []
+    for name in ("a", "b"):
+        train.main(["--task", "turn", "--seed", "11", "--run-dir", str(tmp_path / name), "--no-progress-bar",
+                    "--set", *tiny])
+        params.append(PPO.load(tmp_path / name / "model.zip", device="cpu").policy.state_dict())
+    for key in params[0]:
+        assert torch.equal(params[0][key], params[1][key]), key

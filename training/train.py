@@ -210,7 +210,8 @@ def plot_learning_curve(run_dir: Path) -> Path | None:
         ax.set_xlabel("environment steps")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
     s = series("curriculum/step_height_max_m")
     if s is not None:
         twin = axes[1].twinx()

@@ -1,0 +1,59 @@
+"""The capability of a step-climbing policy: the highest step it climbs with >= 90 % success.
+
+    python -m wheelleg.training.capability POLICY_DIR [--episodes 100] [--seed 5000]
+        [--heights 0.10 0.12 ...] [--json OUT]
+
+For each step height (m, ascending) it runs ``--episodes`` episodes of StepClimb at exactly that
+height with :func:`wheelleg.training.evaluate.evaluate_dir` (seeds ``seed`` .. ``seed + episodes
+- 1``: use seeds the policy was not trained on) and prints the success rate. The capability is the
+highest height at which the rate is at least ``--bar`` (0.9) and at every lower height tried.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from wheelleg.training.evaluate import evaluate_dir
+
+
+def step_capability(policy_dir, heights, episodes: int = 100, seed: int = 5000, bar: float = 0.9):
+    """(highest height passing the bar with every lower one, per-height rows)."""
+    rows, best, unbroken = [], 0.0, True
+    for h in sorted(heights):
+        s = evaluate_dir(policy_dir, episodes, seed, env_kwargs={"step_height_range": [h, h]})
+        rows.append({"step_height_m": h, "step_height_wheel_radii": s["step_height_wheel_radii"],
+                     "success_rate": s["success_rate"], "mean_return": s["mean_return"]})
+        print(f"  {h:6.3f} m  {s['step_height_wheel_radii']:5.2f} radii  success {s['success_rate']:.2f}", flush=True)
+        unbroken = unbroken and s["success_rate"] >= bar
+        if unbroken:
+            best = h
+    return best, rows
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("policy_dir")
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=5000)
+    parser.add_argument("--bar", type=float, default=0.9)
+    parser.add_argument("--heights", type=float, nargs="+", default=[0.10, 0.12, 0.14, 0.15, 0.16, 0.18, 0.20])
+    parser.add_argument("--json")
+    args = parser.parse_args(argv)
+    print(f"{args.policy_dir}: {args.episodes} episodes per height from seed {args.seed}")
+    best, rows = step_capability(args.policy_dir, args.heights, args.episodes, args.seed, args.bar)
+    from wheelleg.envs.robot_params import RobotParams
+
+    radius = RobotParams().wheel.radius
+    print(f"highest step with >= {args.bar:.0%} success: {best:.3f} m = {best / radius:.2f} wheel radii")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"policy_dir": str(args.policy_dir), "episodes": args.episodes,
+                                               "seed": args.seed, "bar": args.bar, "highest_step_m": best,
+                                               "highest_step_wheel_radii": best / radius, "heights": rows},
+                                              indent=2))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -131,3 +131,20 @@ def test_same_seed_same_run(tmp_path):
         params.append(PPO.load(tmp_path / name / "model.zip", device="cpu").policy.state_dict())
     for key in params[0]:
         assert torch.equal(params[0][key], params[1][key]), key
+
+
+def test_capability_table(short_run, tmp_path):
+    from wheelleg.training import capability
+
+    out = tmp_path / "cap.json"
+    capability.main([str(short_run), "--episodes", "2", "--heights", "0.05", "0.06", "--json", str(out)])
+    result = json.loads(out.read_text())
+    assert [r["step_height_m"] for r in result["heights"]] == [0.05, 0.06]
+    rates = [r["success_rate"] for r in result["heights"]]
+    # the highest step is the last height of the unbroken run of passes
+    expected = 0.0
+    for h, r in zip((0.05, 0.06), rates):
+        if r < 0.9:
+            break
+        expected = h
+    assert result["highest_step_m"] == expected

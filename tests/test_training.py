@@ -26,6 +26,7 @@ def test_short_run_writes_a_complete_folder(short_run):
     for name in ("model.zip", "vecnormalize.pkl", "config.yml", "progress.csv", "learning_curve.png", "eval.json"):
         assert (short_run / name).is_file(), name
     assert list((short_run / "checkpoints").glob("step_*/model.zip"))
+    assert all((c / "config.yml").exists() for c in (short_run / "checkpoints").glob("step_*"))
     config = yaml.safe_load((short_run / "config.yml").read_text())
     assert config["env_id"] == "WheelLeg/StepClimb-v0" and config["seed"] == 3
     assert config["n_timesteps"] == 2048 and config["env_kwargs"]["step_height_range"] == [0.05, 0.06]

@@ -115,6 +115,7 @@ def _callbacks(config, run_dir: Path, eval_env_fn):
             path.mkdir(parents=True, exist_ok=True)
             self.model.save(path / "model.zip")
             self.model.get_vec_normalize_env().save(str(path / "vecnormalize.pkl"))
+            (path / "config.yml").write_text((run_dir / "config.yml").read_text())  # evaluate loads a checkpoint too
             (path / "state.json").write_text(json.dumps(
                 {"num_timesteps": self.num_timesteps, "curriculum": curriculum.state()}))
             return path

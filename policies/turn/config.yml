@@ -1,0 +1,31 @@
+env_id: WheelLeg/Turn-v0
+n_envs: 4
+n_timesteps: 500000
+policy: MlpPolicy
+n_steps: 512
+batch_size: 256
+n_epochs: 5
+gamma: 0.99
+gae_lambda: 0.95
+learning_rate: 0.0003
+clip_range: 0.2
+ent_coef: 0.0
+vf_coef: 0.5
+max_grad_norm: 0.5
+policy_kwargs: dict(log_std_init=-1.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))
+normalize: true
+env_kwargs: {}
+curriculum: null
+eval_freq: 50000
+eval_episodes: 20
+checkpoint_freq: 100000
+seed: 0
+wheelleg_version: 0.1.0
+observation_shape:
+- 61
+action_shape:
+- 10
+training:
+  env_steps: 501760
+  wall_minutes_this_session: 17.36
+  final_step_height_range: null

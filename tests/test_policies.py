@@ -27,3 +27,9 @@ def test_step_climb_policy_climbs_a_modest_step():
 def test_turn_policy_loads_and_runs():
     summary = evaluate.evaluate_dir(shipped("turn"), episodes=1, seed=777)
     assert summary["episodes"] == 1 and "turn_radius_m" in summary
+
+
+def test_evaluate_writes_a_video(tmp_path):
+    out = tmp_path / "climb.mp4"
+    evaluate.main([str(shipped("step_climb")), "--episodes", "1", "--seed", "7", "--video", str(out)])
+    assert out.stat().st_size > 10_000

@@ -37,14 +37,20 @@ class ClimbResult:
     max_pitch_rad: float
 
 
-def legs_locked_step_climb(height: float, wheel_speed: float = 8.0, distance: float = 0.5,
-                           time_limit: float = 8.0, params: RobotParams | None = None) -> ClimbResult:
-    """Drive at ``wheel_speed`` (rad/s, both differentials) into a step of ``height`` m, legs locked."""
-    robot = RobotModel.build(params, Terrain.step_up(distance=distance, height=height))
+def standing_robot(params: RobotParams | None = None, terrain: Terrain | None = None):
+    """(robot, data, commander): the robot at its stance, the commander reset on it."""
+    robot = RobotModel.build(params, terrain)
     data = mujoco.MjData(robot.model)
     robot.set_stance(data, robot.params.stance_alpha)
     cmd = LegCommander(robot, FRAME_SKIP * robot.model.opt.timestep)
     cmd.reset(data)
+    return robot, data, cmd
+
+
+def legs_locked_step_climb(height: float, wheel_speed: float = 8.0, distance: float = 0.5,
+                           time_limit: float = 8.0, params: RobotParams | None = None) -> ClimbResult:
+    """Drive at ``wheel_speed`` (rad/s, both differentials) into a step of ``height`` m, legs locked."""
+    robot, data, cmd = standing_robot(params, Terrain.step_up(distance=distance, height=height))
     data.ctrl[robot.act_diff] = wheel_speed
     pitch = 0.0
     while data.time < time_limit:
@@ -83,11 +89,7 @@ def steering_turn(swing: float, wheel_speed: float = 6.0, duration: float = 6.0,
     legs at the stance, both differentials at ``wheel_speed`` rad/s; the trunk drives a circle."""
     from wheelleg.envs.turn import PathCircle
 
-    robot = RobotModel.build(params)
-    data = mujoco.MjData(robot.model)
-    robot.set_stance(data, robot.params.stance_alpha)
-    cmd = LegCommander(robot, FRAME_SKIP * robot.model.opt.timestep)
-    cmd.reset(data)
+    robot, data, cmd = standing_robot(params)
     # swinging a wheel turns its axle (the leg axis): the front pair steers left, the rear right
     steer = np.array([swing, swing, -swing, -swing])
     beta = robot.side * np.where(robot.side > 0, steer, -steer)

@@ -25,6 +25,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
+from wheelleg.envs import leg_kernel
 from wheelleg.envs import mechanism as mech
 from wheelleg.envs.robot_model import RobotModel
 
@@ -85,13 +86,22 @@ class LegCommander:
         control_dt: control period, s (the environment's ``frame_skip * timestep``).
         dynamics_limit: apply step 3 (on by default).
         max_lag: rad, how far the reference attitude may run ahead of the measured one.
+        compiled: run each control step through the compiled kernel of
+            :mod:`~wheelleg.envs.leg_kernel` (default); False runs the numpy methods below
+            (:meth:`measure`, :meth:`clamp_to_feasible`, :meth:`limit_step`), the same algorithm
+            written step by step, which the kernel is tested against.
 
     Call :meth:`reset` after every state reset, then :meth:`step` (or :meth:`command` and
-    :meth:`apply`) once per control period.
+    :meth:`advance`) once per control period.
     """
 
-    def __init__(self, robot: RobotModel, control_dt: float, dynamics_limit: bool = True, max_lag: float = 0.15):
+    CLAMP_ITERATIONS = 12
+    """Bisection steps of the feasible-set clamp (2^-12 of the way back to the reference)."""
+
+    def __init__(self, robot: RobotModel, control_dt: float, dynamics_limit: bool = True, max_lag: float = 0.15,
+                 compiled: bool = True):
         self.robot = robot
+        self.compiled = bool(compiled)
         self.max_lag = max_lag
         self.params = robot.params.leg
         self.act = robot.params.actuators
@@ -102,6 +112,9 @@ class LegCommander:
         # kv / kp / T per servo: the set-point lead per unit of set-point change in one period
         self._lead = np.repeat([self.act.screw_kv / self.act.screw_kp / self.dt,
                                 self.act.drive_kv / self.act.drive_kp / self.dt], 4)
+        self._kernel_constants = leg_kernel.constants(self.params, self.act, self.dt, max_lag, dynamics_limit,
+                                                      self._g_world)
+        self._kernel_indices = leg_kernel.indices(robot)
         l1_0, _ = mech.inverse_kinematics(0.0, 0.0, self.params, check=False)
         self._ctrl_from = self._ctrl_to = np.concatenate([np.full(4, l1_0), np.zeros(4)])
 
@@ -128,7 +141,7 @@ class LegCommander:
                         v[r.dof_beta].copy(), a[r.dof_alpha].copy(), a[r.dof_beta].copy(), g, f, n)
 
     # ------------------------------------------------------------------ limits
-    def clamp_to_feasible(self, alpha, beta, anchor_alpha, anchor_beta, iterations: int = 12):
+    def clamp_to_feasible(self, alpha, beta, anchor_alpha, anchor_beta, iterations: int = CLAMP_ITERATIONS):
         """Targets clipped into the joint ranges, then pulled back towards the anchor until feasible."""
         p = self.params
         a = np.clip(alpha, *p.alpha_limits)
@@ -202,7 +215,7 @@ class LegCommander:
         q_b_c = np.clip(q_b, s.beta - lag, s.beta + lag)
         v_a = np.where(q_a_c != q_a, 0.0, v_a)
         v_b = np.where(q_b_c != q_b, 0.0, v_b)
-        self._ref = (q_a_c, q_b_c, v_a, v_b)
+        self._ref = np.array([q_a_c, q_b_c, v_a, v_b])
         return q_a_c, q_b_c, frac, np.stack([w.F[8:12], w.M[8:12]], axis=-1)
 
     @property
@@ -214,19 +227,21 @@ class LegCommander:
     def reset(self, data: mujoco.MjData) -> None:
         """Start the reference and the set-point ramps from the current state (after a state reset)."""
         r = self.robot
-        self._ctrl_to = np.concatenate([data.ctrl[r.act_screw], data.ctrl[r.act_drive]])
+        self._ctrl_to = np.concatenate([data.act[r.setpoint_screw], data.act[r.setpoint_drive]])
         q, v = data.qpos, data.qvel
-        self._ref = (q[r.qpos_alpha].copy(), q[r.qpos_beta].copy(), v[r.dof_alpha].copy(), v[r.dof_beta].copy())
+        self._ref = np.array([q[r.qpos_alpha], q[r.qpos_beta], v[r.dof_alpha], v[r.dof_beta]])
 
     def command(self, data: mujoco.MjData, alpha_target, beta_target) -> LegReport:
-        """Run the pipeline for targets (4,) rad; the servo set-points go to :meth:`apply`.
+        """Run the pipeline for targets (4,) rad; the servo set-points go to :meth:`advance`.
 
         The screw and RUPU set-points are ramped from their current values to the new ones over
-        the control period (call :meth:`apply` before each physics substep), so the position
-        servos track a moving set-point instead of a jump.
+        the control period (:meth:`advance`, or :meth:`start_period` before stepping the physics
+        yourself), so the position servos track a moving set-point instead of a jump.
         """
         alpha_target = np.broadcast_to(np.asarray(alpha_target, float), (4,))
         beta_target = np.broadcast_to(np.asarray(beta_target, float), (4,))
+        if self.compiled:
+            return self._command_compiled(data, alpha_target, beta_target)
         s = self.measure(data)
         a_t, b_t, clipped = self.clamp_to_feasible(alpha_target, beta_target, self._ref[0], self._ref[1])
         a_c, b_c, frac, predicted = self.limit_step(s, a_t, b_t)
@@ -242,10 +257,31 @@ class LegCommander:
             actuator_force_model=predicted, step_fraction=frac, clipped=clipped,
         )
 
-    def apply(self, data: mujoco.MjData, progress: float) -> None:
-        """Write the set-points ``progress`` (0..1] of the way through the control period.
+    def _command_compiled(self, data: mujoco.MjData, alpha_target, beta_target) -> LegReport:
+        k = leg_kernel
+        mujoco.mj_rnePostConstraint(self.robot.model, data)  # fills cfrc_ext, the wheel loads
+        out = np.empty((4, k.N_OUT))
+        if not k.command_kernel(self._kernel_constants, self.params._float_constants, self._kernel_indices,
+                                data.xmat, data.cfrc_ext, data.site_xpos, data.subtree_com, data.qfrc_actuator,
+                                data.qfrc_passive, data.qpos, data.qvel, data.qacc, data.actuator_force,
+                                np.ascontiguousarray(alpha_target), np.ascontiguousarray(beta_target),
+                                self._ref, out, self.CLAMP_ITERATIONS):
+            raise ValueError("leg pose is singular for the dynamics (B1 force not determined)")
+        self._ctrl_from = self._ctrl_to
+        self._ctrl_to = np.concatenate([out[:, k.OUT_CTRL_SCREW], out[:, k.OUT_CTRL_DRIVE]])
+        return LegReport(
+            attitude=out[:, k.OUT_ALPHA:k.OUT_BETA + 1], attitude_cmd=out[:, k.OUT_ALPHA_CMD:k.OUT_BETA_CMD + 1],
+            actuator_force=out[:, k.OUT_F_SIM:k.OUT_M_SIM + 1],
+            actuator_force_model=out[:, k.OUT_F_MODEL:k.OUT_M_MODEL + 1],
+            step_fraction=out[:, k.OUT_FRACTION], clipped=out[:, k.OUT_CLIPPED] != 0.0,
+        )
 
-        A PD servo tracking a ramp lags it by ``kv / kp * v``; the set-point is led by that much
+    def start_period(self, data: mujoco.MjData, n_substeps: int) -> None:
+        """Set up the servo set-point ramps for the next ``n_substeps`` physics steps.
+
+        The set-points (``data.act``) ramp from their previous values to the new ones
+        (:meth:`command`) at a constant rate (``data.ctrl``), which MuJoCo integrates. A PD
+        servo tracking a ramp lags it by ``kv / kp * v``; the set-point is led by that much
         (velocity feed-forward), so the servo's damping acts on the tracking error only. The
         set-points also carry the Newton–Euler effort of the reference motion without the wheel
         load, ``F / kp`` and ``M / kp`` (effort feed-forward): at zero tracking error the servos push
@@ -253,9 +289,12 @@ class LegCommander:
         """
         r = self.robot
         delta = self._ctrl_to - self._ctrl_from
-        c = self._ctrl_from + progress * delta + self._lead * delta
-        data.ctrl[r.act_screw] = c[:4]
-        data.ctrl[r.act_drive] = c[4:]
+        start = self._ctrl_from + self._lead * delta
+        rate = delta / (n_substeps * self.robot.model.opt.timestep)
+        data.act[r.setpoint_screw] = start[:4]
+        data.act[r.setpoint_drive] = start[4:]
+        data.ctrl[r.act_screw] = rate[:4]
+        data.ctrl[r.act_drive] = rate[4:]
 
     def step(self, data: mujoco.MjData, alpha_target, beta_target, n_substeps: int) -> LegReport:
         """Command, then advance the physics ``n_substeps`` steps with ramped set-points."""
@@ -265,7 +304,5 @@ class LegCommander:
 
     def advance(self, data: mujoco.MjData, n_substeps: int) -> None:
         """Advance the physics one control period in ``n_substeps`` steps, ramping the set-points."""
-        m = self.robot.model
-        for k in range(1, n_substeps + 1):
-            self.apply(data, k / n_substeps)
-            mujoco.mj_step(m, data)
+        self.start_period(data, n_substeps)
+        mujoco.mj_step(self.robot.model, data, nstep=n_substeps)

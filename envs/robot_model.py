@@ -93,17 +93,25 @@ def build_robot_spec(params: RobotParams | None = None, *, fixed_trunk: bool = F
     for name in P.LEG_NAMES:
         n = LegNames.with_prefix(f"{name}_")
         screw = spec.add_actuator(name=f"{name}_screw", target=n.l1, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        screw.set_to_position(kp=a.screw_kp, kv=a.screw_kv)
+        # position servos whose set-point is an activation that integrates ctrl (a set-point
+        # rate): the pipeline ramps it across a control period without a Python call per
+        # substep; actearly applies each substep's ramped value, as a set-point written
+        # before the substep would be
+        screw.set_to_intvelocity(kp=a.screw_kp, kv=a.screw_kv)
+        screw.actearly = True
         # the set-point carries the effort feed-forward F / kp beyond the stroke (leg_command)
-        screw.ctrlrange = [leg.l1_min - a.screw_force_max / a.screw_kp, leg.l1_max + a.screw_force_max / a.screw_kp]
-        screw.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        screw.actrange = [leg.l1_min - a.screw_force_max / a.screw_kp, leg.l1_max + a.screw_force_max / a.screw_kp]
+        screw.actlimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        screw.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
         screw.forcerange = [-a.screw_force_max, a.screw_force_max]
         screw.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
         drive = spec.add_actuator(name=f"{name}_drive", target=n.beta, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        drive.set_to_position(kp=a.drive_kp, kv=a.drive_kv)
+        drive.set_to_intvelocity(kp=a.drive_kp, kv=a.drive_kv)
+        drive.actearly = True
         lead = a.drive_torque_max / a.drive_kp
-        drive.ctrlrange = [leg.beta_limits[0] - lead, leg.beta_limits[1] + lead]
-        drive.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        drive.actrange = [leg.beta_limits[0] - lead, leg.beta_limits[1] + lead]
+        drive.actlimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        drive.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
         drive.forcerange = [-a.drive_torque_max, a.drive_torque_max]
         drive.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
     for geom in trunk.find_all(mujoco.mjtObj.mjOBJ_GEOM):
@@ -156,6 +164,10 @@ class RobotModel:
         self.act_screw = np.array([m.actuator(f"{n}_screw").id for n in legs])
         self.act_drive = np.array([m.actuator(f"{n}_drive").id for n in legs])
         self.act_diff = np.array([m.actuator("front_diff").id, m.actuator("rear_diff").id])
+        self.setpoint_screw = m.actuator_actadr[self.act_screw]
+        """Index into ``data.act`` of each screw servo's set-point (l1, m); its ctrl is the set-point rate."""
+        self.setpoint_drive = m.actuator_actadr[self.act_drive]
+        """Index into ``data.act`` of each RUPU servo's set-point (gamma, rad); its ctrl is the rate."""
         self.trunk_body = m.body("trunk").id
         self.wheel_geoms = np.array([m.geom(f"{n}_wheel").id for n in legs])
         self.wheel_bodies = np.array([m.body(f"{n}_wheel").id for n in legs])
@@ -173,7 +185,8 @@ class RobotModel:
     def set_stance(self, data: mujoco.MjData, alpha, beta=0.0, trunk_xyz=None, trunk_quat=(1, 0, 0, 0)) -> None:
         """Put every leg at an attitude with its loop closed (chain coordinates from the IK).
 
-        ``alpha``, ``beta``: scalars or 4 values, rad. Sets ctrl so the servos hold the pose.
+        ``alpha``, ``beta``: scalars or 4 values, rad. Sets the servo set-points (``data.act``) to
+        the pose and their rates and the differentials' speeds (``data.ctrl``) to zero.
         """
         from wheelleg.envs import mechanism as mech
 
@@ -192,8 +205,10 @@ class RobotModel:
             data.qpos[0:3] = xyz
             data.qpos[3:7] = trunk_quat
         data.qvel[:] = 0.0
-        data.ctrl[self.act_screw] = k.l1
-        data.ctrl[self.act_drive] = beta
+        data.act[self.setpoint_screw] = k.l1
+        data.act[self.setpoint_drive] = beta
+        data.ctrl[self.act_screw] = 0.0
+        data.ctrl[self.act_drive] = 0.0
         data.ctrl[self.act_diff] = 0.0
         mujoco.mj_forward(self.model, data)
 

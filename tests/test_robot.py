@@ -131,8 +131,8 @@ def test_stand_reaches_commanded_attitudes_across_the_workspace():
         a, b = random_feasible(rm.params.leg, rng)
         for _ in range(int(0.5 / cmd.dt)):
             report = cmd.command(d, a, b)
-            for k in range(1, FRAME_SKIP + 1):
-                cmd.apply(d, k / FRAME_SKIP)
+            cmd.start_period(d, FRAME_SKIP)
+            for _ in range(FRAME_SKIP):
                 mujoco.mj_step(rm.model, d)
                 worst_gap = max(worst_gap, rm.loop_gap(d).max())
         reached = np.stack([d.qpos[rm.qpos_alpha], d.qpos[rm.qpos_beta]], axis=-1)
@@ -215,6 +215,38 @@ def test_infeasible_targets_are_clamped_into_the_feasible_set():
 
 
 # ------------------------------------------------------------------------------ on the floor
+
+@pytest.mark.parametrize("dynamics_limit", [True, False])
+def test_compiled_pipeline_matches_the_numpy_pipeline(dynamics_limit):
+    """The compiled kernel (leg_kernel) against the step-by-step numpy methods, on the same states:
+    driving into a step with targets beyond the feasible set, so the clamp, the rate and effort
+    limits and the wheel loads all take part."""
+    rm, d, fast = make(terrain=Terrain.step_up(0.45, 0.12))
+    fast = LegCommander(rm, fast.dt, dynamics_limit=dynamics_limit)
+    slow = LegCommander(rm, fast.dt, dynamics_limit=dynamics_limit, compiled=False)
+    fast.reset(d)
+    rng = np.random.default_rng(3)
+    P = rm.params
+    seen = dict(clipped=0, limited=0)
+    for k in range(400):
+        if k % 5 == 0:
+            a = rng.uniform(*P.leg.alpha_limits, 4) * 1.3
+            b = rng.uniform(*P.leg.beta_limits, 4) * 1.3
+            d.ctrl[rm.act_diff] = rng.uniform(0.0, P.actuators.wheel_speed_max, 2)
+        slow._ref, slow._ctrl_to = fast._ref.copy(), fast._ctrl_to.copy()
+        expected = slow.command(d, a, b)
+        got = fast.command(d, a, b)
+        for name in expected._fields:
+            np.testing.assert_allclose(getattr(got, name), getattr(expected, name), rtol=1e-9, atol=1e-9,
+                                       err_msg=f"{name} at control step {k}")
+        np.testing.assert_allclose(fast._ref, slow._ref, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(fast._ctrl_to, slow._ctrl_to, rtol=1e-9, atol=1e-12)
+        seen["clipped"] += int(expected.clipped.sum())
+        seen["limited"] += int((expected.step_fraction < 1.0).sum())
+        fast.advance(d, FRAME_SKIP)
+    assert seen["clipped"] > 50
+    assert (seen["limited"] > 50) == dynamics_limit
+
 
 def test_stands_still_for_ten_seconds():
     rm, d, cmd = make()

@@ -194,8 +194,8 @@ def _run(setting: Setting, terrain: Terrain, n_control: int, commands, *, record
         for k in range(n_control):
             alpha_t, beta_t = commands(k, data, robot)
             cmd.command(data, alpha_t, beta_t)
-            for i in range(1, n_sub + 1):
-                cmd.apply(data, i / n_sub)
+            cmd.start_period(data, n_sub)
+            for _ in range(n_sub):
                 t0 = time.perf_counter()
                 mujoco.mj_step(m, data)
                 t1 = time.perf_counter()

@@ -78,6 +78,14 @@ def _admissible_fraction(c0: np.ndarray, c1: np.ndarray, limit: float) -> np.nda
     return np.clip(np.where(np.abs(c0) <= limit, s_hi, s_best), 0.0, 1.0)
 
 
+def _four(x) -> np.ndarray:
+    """A scalar or 4 values as a contiguous float64 array of 4."""
+    a = np.asarray(x, dtype=float)
+    if a.shape != (4,) or not a.flags.c_contiguous:
+        a = np.array(np.broadcast_to(a, (4,)))
+    return a
+
+
 class LegCommander:
     """Turns attitude targets for the four legs into actuator targets (see the module docstring).
 
@@ -238,8 +246,7 @@ class LegCommander:
         the control period (:meth:`advance`, or :meth:`start_period` before stepping the physics
         yourself), so the position servos track a moving set-point instead of a jump.
         """
-        alpha_target = np.broadcast_to(np.asarray(alpha_target, float), (4,))
-        beta_target = np.broadcast_to(np.asarray(beta_target, float), (4,))
+        alpha_target, beta_target = _four(alpha_target), _four(beta_target)
         if self.compiled:
             return self._command_compiled(data, alpha_target, beta_target)
         s = self.measure(data)
@@ -264,7 +271,7 @@ class LegCommander:
         if not k.command_kernel(self._kernel_constants, self.params._float_constants, self._kernel_indices,
                                 data.xmat, data.cfrc_ext, data.site_xpos, data.subtree_com, data.qfrc_actuator,
                                 data.qfrc_passive, data.qpos, data.qvel, data.qacc, data.actuator_force,
-                                np.ascontiguousarray(alpha_target), np.ascontiguousarray(beta_target),
+                                alpha_target, beta_target,
                                 self._ref, out, self.CLAMP_ITERATIONS):
             raise ValueError("leg pose is singular for the dynamics (B1 force not determined)")
         self._ctrl_from = self._ctrl_to

@@ -22,27 +22,14 @@ The zero action is the standing robot with its wheels still. The leg targets go 
 speed and Newton–Euler dynamics limits -> inverse kinematics -> servos). Out-of-range actions are
 clipped (and counted in ``info["action_clipped"]``); NaN or inf raise ``ValueError``.
 
-Observation, a flat ``Box`` of float64 (the tasks append their command):
-
-=====================  =======  ===========================================================
-name                   size     units
-=====================  =======  ===========================================================
-gravity                3        unit vector of gravity in the trunk frame
-angular_velocity       3        trunk, rad/s, trunk frame
-linear_velocity        3        trunk, m/s, trunk frame
-attitude               8        (lift alpha, swing side*beta) per leg, rad
-attitude_rate          8        their rates, rad/s
-wheel_speed            4        forward wheel spin per leg, rad/s
-effort                 8        (F / F_max, M / M_max) per leg, simulated
-previous_action        10       the last action after clipping
-terrain                4 x 3    ground height minus the wheel-centre height at 0.1, 0.2, 0.3 m
-                                ahead of each wheel (world x), m
-command                task     see the task
-=====================  =======  ===========================================================
+Observation, a flat ``Box`` of float64: the base observation of :mod:`wheelleg.envs.sensing`
+(``BASE_OBS_SIZE`` = 59 values; the table and the slices, ``OBSERVATION_LAYOUT``, are there),
+then the task's command.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -54,10 +41,9 @@ from gymnasium import spaces
 from wheelleg.envs.leg_command import LegCommander, LegReport
 from wheelleg.envs.robot_model import RobotModel
 from wheelleg.envs.robot_params import RobotParams
+from wheelleg.envs.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT, TERRAIN_LOOKAHEAD_M  # noqa: F401
+from wheelleg.envs import sensing
 from wheelleg.envs.terrain import Terrain, apply_terrain
-
-TERRAIN_LOOKAHEAD_M = (0.1, 0.2, 0.3)
-"""Where the terrain is sampled ahead of each wheel, m."""
 
 DEFAULT_CAMERA_CONFIG = {
     "type": mujoco.mjtCamera.mjCAMERA_TRACKING,
@@ -67,15 +53,10 @@ DEFAULT_CAMERA_CONFIG = {
     "azimuth": 135.0,
 }
 
-_INSTABILITY_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
-                         mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL)
-
-BASE_OBS_SIZE = 3 + 3 + 3 + 8 + 8 + 4 + 8 + 10 + 4 * len(TERRAIN_LOOKAHEAD_M)
-
 
 def _quat_to_yaw(q: np.ndarray) -> float:
-    w, x, y, z = q
-    return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+    w, x, y, z = q.tolist()
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
 class WheelLegEnv(gym.Env):
@@ -124,6 +105,7 @@ class WheelLegEnv(gym.Env):
         self.reset_noise_scale = float(reset_noise_scale)
         self.observation_noise_scale = float(observation_noise_scale)
         self.fall_tilt_rad = float(fall_tilt_rad)
+        self._fall_up_z = math.cos(self.fall_tilt_rad)
         self.robot = RobotModel.build(self.params)
         self.model = self.robot.model
         self.data = mujoco.MjData(self.model)
@@ -154,6 +136,12 @@ class WheelLegEnv(gym.Env):
         self._effort_scale = np.array([act.screw_force_max, act.drive_torque_max])
         self._prev_action = np.zeros(10)
         self._last_obs = np.zeros(n)
+        # live views of MjData's warning counters (mj_resetData zeroes them)
+        self._bad_state_warnings = [self.data.warning[int(w)] for w in (
+            mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)]
+        self._obs_indices = sensing.indices(self.robot)
+        self._lookahead = np.array(TERRAIN_LOOKAHEAD_M, dtype=float)
+        self._blocks = sensing.block_array(self.terrain)
         self._timing = {"physics_s": 0.0, "total_s": 0.0, "steps": 0}
 
     # ------------------------------------------------------------------ hooks for the tasks
@@ -172,12 +160,13 @@ class WheelLegEnv(gym.Env):
     def _shared_rewards(self, report: LegReport, action: np.ndarray, success: bool, fell: bool) -> dict[str, float]:
         """The terms every task has: ``success``, ``fall``, ``effort``, ``action_rate`` (weights in ``self.weights``)."""
         w = self.weights
-        eff = report.actuator_force / self._effort_scale
+        eff = (report.actuator_force / self._effort_scale).ravel()
+        change = action - self._prev_action
         return {
             "success": w["success"] * float(success),
             "fall": -w["fall"] * float(fell and not success),
-            "effort": -w["effort"] * float(np.mean(eff ** 2)) * self.dt,
-            "action_rate": -w["action_rate"] * float(np.mean((action - self._prev_action) ** 2)) * self.dt,
+            "effort": -w["effort"] * float(eff @ eff) / eff.size * self.dt,
+            "action_rate": -w["action_rate"] * float(change @ change) / change.size * self.dt,
         }
 
     # ------------------------------------------------------------------ Gymnasium API
@@ -186,6 +175,7 @@ class WheelLegEnv(gym.Env):
         options = dict(options or {})
         self.terrain = self._sample_task(options)
         apply_terrain(self.model, self.terrain)
+        self._blocks = sensing.block_array(self.terrain)
         mujoco.mj_resetData(self.model, self.data)
         rng, s = self.np_random, self.reset_noise_scale
         p = self.params
@@ -209,10 +199,11 @@ class WheelLegEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (10,):
             raise ValueError(f"action must have shape (10,), got {a.shape}")
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a).all():
             raise ValueError(f"action has NaN or inf entries: {a.tolist()}")
-        clipped = int(np.count_nonzero((a < -1.0) | (a > 1.0)))
-        a = np.clip(a, -1.0, 1.0)
+        clipped_a = np.clip(a, -1.0, 1.0)
+        clipped = int(np.count_nonzero(clipped_a != a))
+        a = clipped_a
 
         alpha = self._from_unit(a[0:8:2], self._alpha_lo, self.params.stance_alpha, self._alpha_hi)
         swing = self._from_unit(a[1:8:2], self._beta_lo, 0.0, self._beta_hi)
@@ -226,9 +217,10 @@ class WheelLegEnv(gym.Env):
         except mujoco.FatalError:  # pragma: no cover - MuJoCo raises on hard failures only
             diverged = True
         t2 = time.perf_counter()
-        # MuJoCo resets the state itself when it blows up, and leaves a warning
-        diverged = diverged or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))) \
-            or any(d.warning[w].number > 0 for w in _INSTABILITY_WARNINGS)
+        # on a bad qpos, qvel or qacc MuJoCo resets the state itself and counts a warning; the
+        # sum catches a non-finite state left by the last substep
+        diverged = (diverged or any(w.number for w in self._bad_state_warnings)
+                    or not math.isfinite(d.qpos.sum() + d.qvel.sum()))
         self._last_report = report
         if diverged:
             # keep the last good observation; the episode ends here
@@ -267,34 +259,15 @@ class WheelLegEnv(gym.Env):
 
     # ------------------------------------------------------------------ sensing
     def _observation(self, action: np.ndarray | None = None) -> np.ndarray:
-        d, r = self.data, self.robot
-        R = d.xmat[r.trunk_body].reshape(3, 3)  # trunk -> world
-        gravity = R.T @ np.array([0.0, 0.0, -1.0])
-        ang = d.qvel[3:6]  # free joint angular velocity: already in the trunk frame
-        lin = R.T @ d.qvel[0:3]
-        alpha = d.qpos[r.qpos_alpha]
-        swing = self._side * d.qpos[r.qpos_beta]
-        dalpha = d.qvel[r.dof_alpha]
-        dswing = self._side * d.qvel[r.dof_beta]
-        wheel = self._side * d.qvel[r.dof_wheel]
-        act = self.params.actuators
-        effort = np.stack([d.actuator_force[r.act_screw] / act.screw_force_max,
-                           d.actuator_force[r.act_drive] / act.drive_torque_max], axis=-1).ravel()
-        att = np.stack([alpha, swing], axis=-1).ravel()
-        rate = np.stack([dalpha, dswing], axis=-1).ravel()
-        prev = self._prev_action if action is None else action
-        obs = np.concatenate([gravity, ang, lin, att, rate, wheel, effort, prev, self._terrain_ahead(),
-                              self._command()])
+        d = self.data
+        obs = np.empty(self.observation_space.shape[0])
+        sensing.base_observation(obs, d.xmat[self.robot.trunk_body], d.qpos, d.qvel, d.actuator_force, d.site_xpos,
+                                 self._obs_indices, self._side, self._effort_scale,
+                                 self._prev_action if action is None else action, self._blocks, self._lookahead)
+        obs[BASE_OBS_SIZE:] = self._command()
         if self.observation_noise_scale > 0:
-            obs = obs + self.np_random.normal(0.0, self.observation_noise_scale, obs.shape)
+            obs += self.np_random.normal(0.0, self.observation_noise_scale, obs.shape)
         return obs
-
-    def _terrain_ahead(self) -> np.ndarray:
-        """Ground height minus wheel-centre height ahead of each wheel (4 x 3), from the terrain's shape."""
-        P = self.data.site_xpos[self.robot.site_p]
-        x = P[:, 0:1] + np.asarray(TERRAIN_LOOKAHEAD_M)[None, :]
-        y = np.repeat(P[:, 1:2], len(TERRAIN_LOOKAHEAD_M), axis=1)
-        return (self.terrain.height_at(x, y) - P[:, 2:3]).ravel()
 
     def _track_yaw(self) -> None:
         yaw = _quat_to_yaw(self.data.qpos[3:7])
@@ -308,8 +281,7 @@ class WheelLegEnv(gym.Env):
 
     def _fallen(self) -> bool:
         d, r = self.data, self.robot
-        up_z = d.xmat[r.trunk_body].reshape(3, 3)[2, 2]
-        if up_z < np.cos(self.fall_tilt_rad):
+        if d.xmat[r.trunk_body, 8] < self._fall_up_z:  # the trunk's up axis, world z component
             return True
         ncon = d.ncon
         if ncon:  # the trunk box touching the floor is a fall (resting on a step's edge is not)

@@ -13,7 +13,7 @@ import pytest
 
 import wheelleg  # noqa: F401  (registers the ids)
 from wheelleg.envs.turn import PathCircle
-from wheelleg.envs.wheelleg_env import BASE_OBS_SIZE, TERRAIN_LOOKAHEAD_M
+from wheelleg.envs.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT, TERRAIN_LOOKAHEAD_M
 
 IDS = ["WheelLeg/StepClimb-v0", "WheelLeg/Turn-v0"]
 INFO_SHAPES = {"attitude": (4, 2), "attitude_cmd": (4, 2), "actuator_force": (4, 2), "actuator_force_model": (4, 2)}
@@ -140,6 +140,40 @@ def test_diverging_simulation_ends_the_episode_with_a_flag():
     assert np.all(np.isfinite(obs))
 
 
+def test_observation_slices_read_what_the_layout_says():
+    """Every slice of the documented layout against MjData read the plain numpy way."""
+    env = gym.make("WheelLeg/StepClimb-v0")
+    u = env.unwrapped
+    env.reset(seed=4, options={"step_height": 0.1, "step_distance": 0.15})
+    rng = np.random.default_rng(0)
+    for k in range(60):
+        action = rng.uniform(-1, 1, 10).astype(np.float32)
+        obs, _, terminated, truncated, _ = env.step(action)
+        d, r, P = u.data, u.robot, u.params
+        R = d.xmat[r.trunk_body].reshape(3, 3)  # trunk -> world
+        side = r.side
+        expected = {
+            "gravity": R.T @ np.array([0.0, 0.0, -1.0]),
+            "angular_velocity": d.qvel[3:6],
+            "linear_velocity": R.T @ d.qvel[0:3],
+            "attitude": np.stack([d.qpos[r.qpos_alpha], side * d.qpos[r.qpos_beta]], axis=-1).ravel(),
+            "attitude_rate": np.stack([d.qvel[r.dof_alpha], side * d.qvel[r.dof_beta]], axis=-1).ravel(),
+            "wheel_speed": side * d.qvel[r.dof_wheel],
+            "effort": np.stack([d.actuator_force[r.act_screw] / P.actuators.screw_force_max,
+                                d.actuator_force[r.act_drive] / P.actuators.drive_torque_max], axis=-1).ravel(),
+            "previous_action": np.clip(action, -1, 1),
+        }
+        wheel = d.site_xpos[r.site_p]
+        ahead = wheel[:, :1] + np.array(TERRAIN_LOOKAHEAD_M)[None]
+        expected["terrain"] = (u.terrain.height_at(ahead, wheel[:, 1:2]) - wheel[:, 2:3]).ravel()
+        assert set(expected) == set(OBSERVATION_LAYOUT)
+        for name, sl in OBSERVATION_LAYOUT.items():
+            np.testing.assert_allclose(obs[sl], expected[name], rtol=1e-12, atol=1e-12, err_msg=name)
+        assert obs.shape == (BASE_OBS_SIZE + 2,)
+        if terminated or truncated:
+            env.reset()
+
+
 def test_step_climb_difficulty_and_command():
     env = gym.make("WheelLeg/StepClimb-v0", step_height_range=(0.08, 0.08))
     u = env.unwrapped
@@ -156,8 +190,8 @@ def test_step_climb_difficulty_and_command():
     with pytest.raises(ValueError, match="step_height_range"):
         u.set_step_height_range((0.1, 0.05))
     # the terrain observation sees the step ahead, and agrees with a ray cast in MuJoCo
-    env.reset(options={"step_height": 0.12, "step_distance": 0.05})
-    terrain = u._terrain_ahead().reshape(4, len(TERRAIN_LOOKAHEAD_M))
+    obs, _ = env.reset(options={"step_height": 0.12, "step_distance": 0.05})
+    terrain = obs[OBSERVATION_LAYOUT["terrain"]].reshape(4, len(TERRAIN_LOOKAHEAD_M))
     P = u.data.site_xpos[u.robot.site_p]
     geomid = np.zeros(1, np.int32)
     for leg in range(4):

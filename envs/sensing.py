@@ -1,0 +1,100 @@
+"""The base observation of the wheelleg tasks, read from MjData by one compiled (numba) call.
+
+Layout (:data:`OBSERVATION_LAYOUT`; legs in the order fl, fr, rl, rr), all float64:
+
+=====================  =======  ===========================================================
+name                   size     units
+=====================  =======  ===========================================================
+gravity                3        unit vector of gravity in the trunk frame
+angular_velocity       3        trunk, rad/s, trunk frame
+linear_velocity        3        trunk, m/s, trunk frame
+attitude               8        (lift alpha, swing side*beta) per leg, rad
+attitude_rate          8        their rates, rad/s
+wheel_speed            4        forward wheel spin per leg, rad/s
+effort                 8        (F / F_max, M / M_max) per leg, simulated
+previous_action        10       the last action after clipping
+terrain                4 x 3    ground height minus the wheel-centre height at 0.1, 0.2, 0.3 m
+                                ahead of each wheel (world x), m
+=====================  =======  ===========================================================
+
+The tasks append their command. ``tests/test_envs.py`` checks every slice against MjData
+read the plain numpy way, and the terrain against MuJoCo ray casts.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+TERRAIN_LOOKAHEAD_M = (0.1, 0.2, 0.3)
+"""Where the terrain is sampled ahead of each wheel, m."""
+
+OBSERVATION_LAYOUT: dict[str, slice] = {}
+"""Name -> slice of the base observation."""
+_start = 0
+for _name, _size in (("gravity", 3), ("angular_velocity", 3), ("linear_velocity", 3), ("attitude", 8),
+                     ("attitude_rate", 8), ("wheel_speed", 4), ("effort", 8), ("previous_action", 10),
+                     ("terrain", 4 * len(TERRAIN_LOOKAHEAD_M))):
+    OBSERVATION_LAYOUT[_name] = slice(_start, _start + _size)
+    _start += _size
+BASE_OBS_SIZE = _start
+"""Length of the base observation (59)."""
+
+_GRAV, _ANG, _LIN, _ATT, _RATE, _WHEEL, _EFFORT, _PREV, _TERRAIN = (
+    OBSERVATION_LAYOUT[k].start for k in ("gravity", "angular_velocity", "linear_velocity", "attitude",
+                                          "attitude_rate", "wheel_speed", "effort", "previous_action", "terrain"))
+
+# rows of the index matrix (see :func:`indices`)
+_I_QPOS_A, _I_QPOS_B, _I_DOF_A, _I_DOF_B, _I_DOF_WHEEL, _I_ACT_SCREW, _I_ACT_DRIVE, _I_SITE_P = range(8)
+
+
+def indices(robot) -> np.ndarray:
+    """Index matrix (int64, rows of four) into the MjData arrays, from a RobotModel."""
+    rows = [robot.qpos_alpha, robot.qpos_beta, robot.dof_alpha, robot.dof_beta, robot.dof_wheel,
+            robot.act_screw, robot.act_drive, robot.site_p]
+    return np.ascontiguousarray(np.array([np.asarray(r, dtype=np.int64).reshape(4) for r in rows]))
+
+
+def block_array(terrain) -> np.ndarray:
+    """(n, 4) float64: x_start, x_end, height, half width of each terrain block (m)."""
+    return np.array([[b.x_start, b.x_end, b.height, b.width / 2] for b in terrain.blocks],
+                    dtype=float).reshape(-1, 4)
+
+
+@numba.njit(cache=True)
+def ground_height(blocks, x, y):
+    """Terrain height at world (x, y), m: the highest block containing the point, else the floor (0)."""
+    h = 0.0
+    for k in range(blocks.shape[0]):
+        b = blocks[k]
+        if b[0] <= x <= b[1] and abs(y) <= b[3] and b[2] > h:
+            h = b[2]
+    return h
+
+
+@numba.njit(cache=True)
+def base_observation(out, trunk_xmat, qpos, qvel, actuator_force, site_xpos, ix, side, effort_scale,
+                     previous_action, blocks, lookahead):
+    """Fill ``out[:BASE_OBS_SIZE]`` (see the module docstring). ``trunk_xmat``: (9,) row-major
+    trunk -> world; ``ix``: :func:`indices`; ``side``: (4,) +1 left, -1 right; ``effort_scale``:
+    (F_max, M_max); ``blocks``: :func:`block_array`; ``lookahead``: m ahead of each wheel."""
+    R = trunk_xmat
+    for i in range(3):  # gravity (0, 0, -1) and the trunk velocity, in the trunk frame
+        out[_GRAV + i] = -R[6 + i]
+        out[_ANG + i] = qvel[3 + i]  # the free joint's angular velocity is already in the body frame
+        out[_LIN + i] = R[i] * qvel[0] + R[3 + i] * qvel[1] + R[6 + i] * qvel[2]
+    nl = lookahead.shape[0]
+    for leg in range(4):
+        s = side[leg]
+        out[_ATT + 2 * leg] = qpos[ix[_I_QPOS_A, leg]]
+        out[_ATT + 1 + 2 * leg] = s * qpos[ix[_I_QPOS_B, leg]]
+        out[_RATE + 2 * leg] = qvel[ix[_I_DOF_A, leg]]
+        out[_RATE + 1 + 2 * leg] = s * qvel[ix[_I_DOF_B, leg]]
+        out[_WHEEL + leg] = s * qvel[ix[_I_DOF_WHEEL, leg]]
+        out[_EFFORT + 2 * leg] = actuator_force[ix[_I_ACT_SCREW, leg]] / effort_scale[0]
+        out[_EFFORT + 1 + 2 * leg] = actuator_force[ix[_I_ACT_DRIVE, leg]] / effort_scale[1]
+        p = site_xpos[ix[_I_SITE_P, leg]]
+        for j in range(nl):
+            out[_TERRAIN + nl * leg + j] = ground_height(blocks, p[0] + lookahead[j], p[1]) - p[2]
+    for k in range(previous_action.shape[0]):
+        out[_PREV + k] = previous_action[k]

@@ -18,3 +18,10 @@ for _task, _module in (("StepClimb", "step_climb:StepClimbEnv"), ("Turn", "turn:
     if f"WheelLeg/{_task}-v0" not in _registry:  # importing twice (e.g. under another name) is harmless
         _register(id=f"WheelLeg/{_task}-v0", entry_point=f"wheelleg.envs.{_module}",
                   max_episode_steps=_MAX_EPISODE_STEPS[_task])
+
+import sys as _sys
+
+if "rl_zoo3.exp_manager" in _sys.modules:  # imported by RL Zoo (--gym-packages wheelleg)
+    from wheelleg.training import rl_zoo as _rl_zoo
+
+    _rl_zoo.install()

@@ -6,8 +6,9 @@ counter-clockwise). Success: the commanded yaw change reached with the trunk cen
 circle of ``success_radius`` m around its start. The robot steers by swinging its wheels (beta
 turns a wheel's axle) and driving the two differentials.
 
-Command (2 values appended to the base observation): the yaw change still to go (rad, signed) and
-the trunk's distance from its start (m).
+Command (3 values appended to the base observation): the yaw change still to go (rad, signed), and
+the start point seen from the trunk: its offset in the trunk's heading frame (m; x forward, y left),
+so the policy knows the way back into the circle.
 
 ``info`` adds ``yaw_change`` (rad, unwrapped), ``yaw_rate_rad_s`` (trunk yaw rate), and
 ``turn_radius_m``: the radius of the least-squares circle through the trunk's path since the reset
@@ -15,7 +16,10 @@ the trunk's distance from its start (m).
 
 Reward terms (each in ``info`` as ``reward_<name>``):
 
-* ``turn``: ``turn_weight`` × yaw gained towards the target this step (rad), capped at the target;
+* ``turn``: ``turn_weight`` × this step's change of the yaw progress towards the target (rad,
+  signed, the progress capped at the target): turning the wrong way costs what turning the right
+  way pays, so the sign of the command matters from the first episodes (paying only for gains
+  let PPO settle on turning one way whatever the command: half the turns);
 * ``drift``: ``-drift_weight`` × squared distance of the trunk from its start (m²), per second;
 * ``success``: ``success_reward`` once, on success;
 * ``fall``: ``-fall_penalty`` once, on a fall;
@@ -24,6 +28,7 @@ Reward terms (each in ``info`` as ``reward_<name>``):
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -84,7 +89,7 @@ class TurnEnv(WheelLegEnv):
     Args:
         turn_angle_range: (low, high) magnitude of the commanded yaw change, rad (high <= 2π).
         success_radius: the trunk centre must stay within this distance of its start, m.
-        turn_weight: per rad of yaw gained towards the target.
+        turn_weight: per rad of yaw progress towards the target (negative when turning away).
         drift_weight: per m² of squared distance from the start, per second.
         success_reward: paid once on success.
         fall_penalty: charged once on a fall.
@@ -93,7 +98,7 @@ class TurnEnv(WheelLegEnv):
         **kwargs: :class:`~wheelleg.envs.wheelleg_env.WheelLegEnv` arguments.
     """
 
-    command_size = 2
+    command_size = 3
 
     def __init__(
         self,
@@ -123,12 +128,14 @@ class TurnEnv(WheelLegEnv):
             self.turn_angle = float(options["turn_angle"])
         else:
             self.turn_angle = float(rng.choice([-1.0, 1.0]) * rng.uniform(*self.turn_angle_range))
-        self._best_progress = 0.0
+        self._progress = 0.0
         self._circle = None
         return Terrain.flat(self.params.wheel.friction)
 
     def _command(self) -> np.ndarray:
-        return np.array([self.turn_angle - self.yaw_change, self._distance()])
+        ox, oy = (self._start_xy - self.data.qpos[:2]).tolist()
+        c, s = math.cos(self._yaw_unwrapped), math.sin(self._yaw_unwrapped)
+        return np.array([self.turn_angle - self.yaw_change, c * ox + s * oy, c * oy - s * ox])
 
     def _distance(self) -> float:
         return float(np.linalg.norm(self.data.qpos[:2] - self._start_xy))
@@ -140,8 +147,8 @@ class TurnEnv(WheelLegEnv):
         self._circle.add(self.data.qpos[:2])
         sign = np.sign(self.turn_angle) or 1.0
         progress = min(sign * self.yaw_change, abs(self.turn_angle))
-        gained = max(0.0, progress - self._best_progress)
-        self._best_progress = max(self._best_progress, progress)
+        gained = progress - self._progress
+        self._progress = progress
         dist = self._distance()
         success = bool(progress >= abs(self.turn_angle) and dist <= self.success_radius)
         rewards = {

@@ -71,7 +71,7 @@ def test_fresh_interpreter_make_with_module_prefix():
 def test_make_vec_and_subproc_workers():
     envs = gym.make_vec("WheelLeg/Turn-v0", num_envs=2, vectorization_mode="sync")
     obs, _ = envs.reset(seed=3)
-    assert obs.shape == (2, BASE_OBS_SIZE + 2)
+    assert obs.shape == (2, BASE_OBS_SIZE + 3)
     envs.step(envs.action_space.sample())
     envs.close()
 
@@ -232,10 +232,25 @@ def test_turn_info_and_radius():
     assert PathCircle([1.0, 2.0]).radius() == 0.0
     env = gym.make("WheelLeg/Turn-v0")
     obs, _ = env.reset(seed=0, options={"turn_angle": np.pi})
-    assert obs[-2] == pytest.approx(np.pi)
+    assert obs[-3] == pytest.approx(np.pi)
     _, _, _, _, info = env.step(np.zeros(10, np.float32))
     for key in ("yaw", "yaw_change", "yaw_rate_rad_s", "turn_radius_m", "distance_from_start_m"):
         assert np.isfinite(info[key])
+    # the turn term pays yaw progress towards the commanded side and charges turning away
+    u = env.unwrapped
+    a0, w = np.zeros(10), u.weights["turn"]
+    u._progress = 0.0
+    for yaw, paid in ((-0.2, -0.2), (0.5, 0.7), (4.0, np.pi - 0.5)):  # the last one past the target: capped
+        u._yaw_unwrapped = u._start_yaw + yaw
+        assert u._rewards(u._last_report, a0, False)[0]["turn"] == pytest.approx(w * paid)
+    # the start point in the trunk's heading frame: put the trunk 0.2 m east of its start, facing
+    # north; the start (west of it) is then 0.2 m to its left (heading-frame y = +0.2)
+    u = env.unwrapped
+    x0, y0 = u._start_xy
+    u.data.qpos[0:2] = [x0 + 0.2, y0]
+    u.data.qpos[3:7] = [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]  # yaw +90 degrees
+    u._yaw_unwrapped = np.pi / 2
+    np.testing.assert_allclose(u._command()[1:], [0.0, 0.2], atol=1e-12)
 
 
 @pytest.mark.parametrize("mode", ["rgb_array", "depth_array"])

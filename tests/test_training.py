@@ -111,11 +111,14 @@ def test_rl_zoo_trains_the_registered_env(tmp_path):
     import sys
 
     pytest.importorskip("rl_zoo3")
+    # the command as written (no --conf-file): wheelleg hands RL Zoo its own hyperparameters
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "WheelLeg/StepClimb-v0",
-           "--gym-packages", "wheelleg", "--conf-file", "wheelleg.training.rl_zoo", "-n", "512",
+           "--gym-packages", "wheelleg", "-n", "512",
            "--hyperparams", "n_envs:1", "n_steps:256", "batch_size:64", "--eval-freq", "-1",
            "--vec-env", "dummy", "--log-folder", str(tmp_path)]
-    subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=300)
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=300).stdout
+    assert "Loading hyperparameters from: wheelleg.training.rl_zoo" in out
+    assert "step_height_range" in out  # from training/configs/step_climb.yml, not RL Zoo's default
     assert list(tmp_path.glob("ppo/WheelLeg-StepClimb-v0_*/WheelLeg-StepClimb-v0.zip"))
 
 

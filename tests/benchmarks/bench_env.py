@@ -6,9 +6,10 @@ Run from the repository root::
 
 A script, not a test. In one process on one core (thread pools at 1, pinned to one CPU where the
 OS allows) it steps each environment with random actions (seeded), resetting on episode end, and
-prints steps per second (best of the repeats), simulated seconds per wall second, and for the
-wheelleg tasks the split of one step into physics (``mj_step``: the ``frame_skip`` substeps) and
-the rest (leg command pipeline, sensing, reward), from the environment's own timers.
+prints steps per second (best of the repeats), simulated seconds per wall second, and the split of
+one step into physics (``mj_step``: the ``frame_skip`` substeps; Ant-v5's ``do_simulation``) and
+the rest (for wheelleg: leg command pipeline, sensing, reward), and the physics per step over
+Ant-v5's physics and over Ant-v5's whole step.
 """
 
 from __future__ import annotations
@@ -29,8 +30,33 @@ import numpy as np  # noqa: E402
 import wheelleg  # noqa: E402,F401
 
 
+def _time_physics(env: gym.Env) -> None:
+    """Give a Gymnasium MuJoCo env (Ant-v5) the same physics/total timers as wheelleg's ``timing()``."""
+    u = env.unwrapped
+    totals = {"physics_s": 0.0, "total_s": 0.0, "steps": 0}
+    do_simulation, step = u.do_simulation, u.step
+
+    def timed_simulation(*args, **kwargs):
+        t0 = time.perf_counter()
+        do_simulation(*args, **kwargs)
+        totals["physics_s"] += time.perf_counter() - t0
+
+    def timed_step(*args, **kwargs):
+        t0 = time.perf_counter()
+        out = step(*args, **kwargs)
+        totals["total_s"] += time.perf_counter() - t0
+        totals["steps"] += 1
+        return out
+
+    u.do_simulation, u.step = timed_simulation, timed_step
+    u.timing = lambda: {"physics_s_per_step": totals["physics_s"] / max(totals["steps"], 1),
+                        "total_s_per_step": totals["total_s"] / max(totals["steps"], 1)}
+
+
 def run(env_id: str, steps: int, seed: int = 0) -> tuple[float, gym.Env]:
     env = gym.make(env_id)
+    if not hasattr(env.unwrapped, "timing"):
+        _time_physics(env)
     env.reset(seed=seed)
     env.action_space.seed(seed)
     actions = [env.action_space.sample() for _ in range(steps)]
@@ -61,17 +87,22 @@ def main(argv=None) -> None:
             if sps > best[i]:
                 best[i], envs[i] = sps, env
     print(f"{'environment':<24} {'control dt s':>12} {'steps/s':>9} {'sim-s/wall-s':>13} {'vs Ant':>7} "
-          f"{'physics us':>11} {'rest us':>8}")
+          f"{'physics us':>11} {'rest us':>8} {'physics/Ant':>12} {'physics/Ant step':>18}")
     for i in ids:
         u = envs[i].unwrapped
         dt = u.dt
-        split = ""
-        if hasattr(u, "timing"):
-            t = u.timing()
-            split = f"{t['physics_s_per_step'] * 1e6:11.0f} {(t['total_s_per_step'] - t['physics_s_per_step']) * 1e6:8.0f}"
-        print(f"{i:<24} {dt:12.3f} {best[i]:9.0f} {best[i] * dt:13.1f} {best[i] / best['Ant-v5']:7.2f} {split}")
-    print("\nphysics: the frame_skip mj_step calls of one env.step; rest: everything else in env.step "
-          "(wheelleg's own timers, mean over the best repeat)")
+        t = u.timing()
+        phys = t["physics_s_per_step"]
+        rest = t["total_s_per_step"] - phys
+        if i == "Ant-v5":
+            ant_phys = phys
+        print(f"{i:<24} {dt:12.3f} {best[i]:9.0f} {best[i] * dt:13.1f} {best[i] / best['Ant-v5']:7.2f} "
+              f"{phys * 1e6:11.0f} {rest * 1e6:8.0f} {phys / ant_phys:12.2f} {phys * best['Ant-v5']:18.2f}")
+    print("\nphysics: the frame_skip mj_step calls of one env.step (Ant-v5: its do_simulation); rest: everything "
+          "else inside env.step (the environments' own timers, mean over the best repeat; Gymnasium's "
+          "wrappers are outside both). physics/Ant: physics per step over Ant-v5's; physics/Ant step: "
+          "physics per step over the whole of Ant-v5's step (wall time per step = 1 / steps/s): at or "
+          "above 1, a zero-cost pipeline still could not match Ant-v5's steps/s.")
 
 
 if __name__ == "__main__":

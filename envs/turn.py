@@ -42,36 +42,50 @@ class PathCircle:
     """Least-squares (Kåsa) circle through a growing 2-D path, from running sums (O(1) per point).
 
     Points are taken relative to the first one. The fit solves ``[x y 1] p = x² + y²`` in the
-    least-squares sense; the centre is ``p[:2] / 2`` and the radius ``sqrt(p[2] + |centre|²)``.
+    least-squares sense (normal equations, Cramer's rule on Python floats: this runs every control
+    step); the centre is ``p[:2] / 2`` and the radius ``sqrt(p[2] + |centre|²)``.
     """
 
     def __init__(self, origin, min_span: float = 1e-3):
-        self.origin = np.asarray(origin, dtype=float).copy()
+        self.origin = tuple(float(v) for v in origin)
         self.min_span = min_span
-        self.AtA = np.zeros((3, 3))
-        self.Atb = np.zeros(3)
-        self.lo = np.zeros(2)
-        self.hi = np.zeros(2)
+        # sums of x², xy, y², x, y, 1, xz, yz, z with z = x² + y²
+        self._s = [0.0] * 9
+        self._lo = [0.0, 0.0]
+        self._hi = [0.0, 0.0]
         self.add(self.origin)
 
     def add(self, point) -> None:
-        x, y = np.asarray(point, dtype=float) - self.origin
-        a = np.array([x, y, 1.0])
-        self.AtA += np.outer(a, a)
-        self.Atb += a * (x * x + y * y)
-        self.lo = np.minimum(self.lo, (x, y))
-        self.hi = np.maximum(self.hi, (x, y))
+        x, y = float(point[0]) - self.origin[0], float(point[1]) - self.origin[1]
+        z = x * x + y * y
+        s = self._s
+        s[0] += x * x
+        s[1] += x * y
+        s[2] += y * y
+        s[3] += x
+        s[4] += y
+        s[5] += 1.0
+        s[6] += x * z
+        s[7] += y * z
+        s[8] += z
+        self._lo = [min(self._lo[0], x), min(self._lo[1], y)]
+        self._hi = [max(self._hi[0], x), max(self._hi[1], y)]
 
     def radius(self) -> float:
         """Radius of the fitted circle, m (0 while the path spans less than ``min_span``; inf if straight)."""
-        if (self.hi - self.lo).max() < self.min_span or self.AtA[2, 2] < 3:
+        sxx, sxy, syy, sx, sy, n, bx, by, bz = self._s
+        if max(self._hi[0] - self._lo[0], self._hi[1] - self._lo[1]) < self.min_span or n < 3:
             return 0.0
-        try:
-            p = np.linalg.solve(self.AtA, self.Atb)
-        except np.linalg.LinAlgError:
+        # A = [[sxx, sxy, sx], [sxy, syy, sy], [sx, sy, n]] (symmetric), b = [bx, by, bz]
+        c00, c01, c02 = syy * n - sy * sy, sx * sy - sxy * n, sxy * sy - syy * sx
+        det = sxx * c00 + sxy * c01 + sx * c02
+        if det == 0.0:
             return float("inf")
-        c = p[:2] / 2
-        return float(np.sqrt(max(p[2] + c @ c, 0.0)))
+        a = (bx * c00 + by * c01 + bz * c02) / det
+        b = (bx * c01 + by * (sxx * n - sx * sx) + bz * (sxy * sx - sxx * sy)) / det
+        c = (bx * c02 + by * (sxy * sx - sxx * sy) + bz * (sxx * syy - sxy * sxy)) / det
+        cx, cy = 0.5 * a, 0.5 * b
+        return math.sqrt(max(c + cx * cx + cy * cy, 0.0))
 
 
 def path_radius(points, min_span: float = 1e-3) -> float:

@@ -230,6 +230,18 @@ def test_turn_info_and_radius():
         c.add([0.3 * np.cos(ti), 0.3 * np.sin(ti)])
     assert c.radius() == pytest.approx(0.3, rel=1e-9)
     assert PathCircle([1.0, 2.0]).radius() == 0.0
+    # noisy arcs anywhere in the plane: the running-sum fit equals numpy's least squares
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        t = np.sort(rng.uniform(0, rng.uniform(0.5, 6), 40))
+        pts = rng.uniform(-1, 1, 2) + rng.uniform(0.01, 2) * np.stack([np.cos(t), np.sin(t)], 1)
+        pts += rng.normal(0, 0.002, pts.shape)
+        c = PathCircle(pts[0])
+        for q in pts[1:]:
+            c.add(q)
+        rel = pts - pts[0]
+        p = np.linalg.lstsq(np.c_[rel, np.ones(len(rel))], (rel ** 2).sum(1), rcond=None)[0]
+        assert c.radius() == pytest.approx(np.sqrt(p[2] + p[:2] @ p[:2] / 4), rel=1e-9)
     env = gym.make("WheelLeg/Turn-v0")
     obs, _ = env.reset(seed=0, options={"turn_angle": np.pi})
     assert obs[-3] == pytest.approx(np.pi)

@@ -1,6 +1,6 @@
 env_id: WheelLeg/Turn-v0
 n_envs: 4
-n_timesteps: 500000
+n_timesteps: 2000000
 policy: MlpPolicy
 n_steps: 512
 batch_size: 256
@@ -22,10 +22,10 @@ checkpoint_freq: 100000
 seed: 0
 wheelleg_version: 0.1.0
 observation_shape:
-- 61
+- 62
 action_shape:
 - 10
 training:
-  env_steps: 501760
-  wall_minutes_this_session: 17.36
+  env_steps: 2000896
+  wall_minutes_this_session: 35.43
   final_step_height_range: null

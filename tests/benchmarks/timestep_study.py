@@ -13,7 +13,9 @@ Not a pytest test (pytest collects only ``test_*.py``). Every setting keeps the 
   (``euler``, loop-closure solref (0.004, 1.0));
 * at 0.002 s: integrator ``implicitfast``; loop solref (0.02, 1.0) (MuJoCo's default stiffness);
 * at 0.004 s: loop solref (0.008, 1.0) (the same "time constant = 2 timesteps" rule);
-* an extra row at 0.004 s with ``implicitfast``, to see where the integrator choice starts to matter.
+* extra rows at 0.004 s with ``implicitfast`` and ``RK4``, to see where the integrator choice starts
+  to matter and what accuracy at 5 substeps per control step would cost (RK4 evaluates the
+  dynamics four times per step).
 
 Scenario B is also run once at 0.00025 s to show how far the 0.0005 s reference itself is from
 converged (the "reference check" line).
@@ -140,6 +142,7 @@ SETTINGS = (
     Setting("dt 2 ms, solref 0.02", 0.002, loop_solref=(0.02, 1.0)),
     Setting("dt 4 ms, solref 0.008", 0.004, loop_solref=(0.008, 1.0)),
     Setting("dt 4 ms, implicitfast", 0.004, integrator="implicitfast"),
+    Setting("dt 4 ms, RK4", 0.004, integrator="RK4"),
 )
 
 

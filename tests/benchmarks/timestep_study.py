@@ -13,9 +13,9 @@ Not a pytest test (pytest collects only ``test_*.py``). Every setting keeps the 
   (``euler``, loop-closure solref (0.004, 1.0));
 * at 0.002 s: integrator ``implicitfast``; loop solref (0.02, 1.0) (MuJoCo's default stiffness);
 * at 0.004 s: loop solref (0.008, 1.0) (the same "time constant = 2 timesteps" rule);
-* extra rows at 0.004 s with ``implicitfast`` and ``RK4``, to see where the integrator choice starts
-  to matter and what accuracy at 5 substeps per control step would cost (RK4 evaluates the
-  dynamics four times per step).
+* extra rows at 0.004 s with ``implicitfast`` and ``RK4``, and RK4 at 3 and 2 substeps per control
+  step (0.0067, 0.010 s), to see where the integrator choice starts to matter and what accuracy
+  at fewer substeps would cost (RK4 evaluates the dynamics four times per step).
 
 Scenario B is also run once at 0.00025 s to show how far the 0.0005 s reference itself is from
 converged (the "reference check" line).
@@ -143,6 +143,8 @@ SETTINGS = (
     Setting("dt 4 ms, solref 0.008", 0.004, loop_solref=(0.008, 1.0)),
     Setting("dt 4 ms, implicitfast", 0.004, integrator="implicitfast"),
     Setting("dt 4 ms, RK4", 0.004, integrator="RK4"),
+    Setting("dt 6.7 ms, RK4", CONTROL_DT / 3, integrator="RK4"),
+    Setting("dt 10 ms, RK4", 0.010, integrator="RK4"),
 )
 
 
@@ -335,6 +337,12 @@ def _conclusion(label: str, results, key: int) -> None:
     best = ", ".join(f"'{r[0].name}'" for r in passing if r[0].timestep == dt_best)
     failing = ", ".join(f"'{r[0].name}'" for r in results[1:] if not r[key]) or "none"
     print(f"CONCLUSION ({label}): largest passing timestep {dt_best} s: {best}; failing: {failing}.")
+    timed = [r for r in passing if r[4]]
+    if timed:  # a larger step is no gain if each step costs more (RK4): rank by simulated s per wall s
+        fastest = max(timed, key=lambda r: r[4])
+        others = ", ".join(f"'{r[0].name}' {r[4]:.1f}" for r in timed if r is not fastest)
+        print(f"  fastest passing setting (scenario A sim-s/wall-s, pipeline included): '{fastest[0].name}' "
+              f"{fastest[4]:.1f}; others: {others or 'none'}.")
 
 
 def main() -> None:

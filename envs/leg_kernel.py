@@ -29,7 +29,7 @@ _leg_float = numba.njit(cache=True)(mech._leg_float)
 
 # layout of the index matrix, one row of four per quantity (see :func:`indices`)
 (_I_BASE, _I_PLATFORM, _I_WHEEL, _I_ROOT, _I_SITE_P, _I_DOF_WHEEL, _I_QPOS_A, _I_QPOS_B,
- _I_DOF_A, _I_DOF_B, _I_ACT_SCREW, _I_ACT_DRIVE, _N_INDEX) = range(13)
+ _I_DOF_A, _I_DOF_B, _I_ACT_SCREW, _I_ACT_DRIVE) = range(12)
 
 # layout of the output matrix, one row per leg
 (OUT_ALPHA, OUT_BETA, OUT_ALPHA_CMD, OUT_BETA_CMD, OUT_F_SIM, OUT_M_SIM, OUT_F_MODEL, OUT_M_MODEL,

@@ -28,6 +28,7 @@ import numpy as np
 
 TERRAIN_LOOKAHEAD_M = (0.1, 0.2, 0.3)
 """Where the terrain is sampled ahead of each wheel, m."""
+_LOOKAHEAD = np.array(TERRAIN_LOOKAHEAD_M)
 
 OBSERVATION_LAYOUT: dict[str, slice] = {}
 """Name -> slice of the base observation."""
@@ -55,12 +56,6 @@ def indices(robot) -> np.ndarray:
     return np.ascontiguousarray(np.array([np.asarray(r, dtype=np.int64).reshape(4) for r in rows]))
 
 
-def block_array(terrain) -> np.ndarray:
-    """(n, 4) float64: x_start, x_end, height, half width of each terrain block (m)."""
-    return np.array([[b.x_start, b.x_end, b.height, b.width / 2] for b in terrain.blocks],
-                    dtype=float).reshape(-1, 4)
-
-
 @numba.njit(cache=True)
 def ground_height(blocks, x, y):
     """Terrain height at world (x, y), m: the highest block containing the point, else the floor (0)."""
@@ -73,11 +68,11 @@ def ground_height(blocks, x, y):
 
 
 @numba.njit(cache=True)
-def base_observation(out, trunk_xmat, qpos, qvel, actuator_force, site_xpos, ix, side, effort_scale,
-                     previous_action, blocks, lookahead):
+def _base_observation(out, trunk_xmat, qpos, qvel, actuator_force, site_xpos, ix, side, effort_scale,
+                      previous_action, blocks, lookahead):
     """Fill ``out[:BASE_OBS_SIZE]`` (see the module docstring). ``trunk_xmat``: (9,) row-major
     trunk -> world; ``ix``: :func:`indices`; ``side``: (4,) +1 left, -1 right; ``effort_scale``:
-    (F_max, M_max); ``blocks``: :func:`block_array`; ``lookahead``: m ahead of each wheel."""
+    (F_max, M_max); ``blocks``: ``Terrain.block_array``; ``lookahead``: m ahead of each wheel."""
     R = trunk_xmat
     for i in range(3):  # gravity (0, 0, -1) and the trunk velocity, in the trunk frame
         out[_GRAV + i] = -R[6 + i]
@@ -98,3 +93,10 @@ def base_observation(out, trunk_xmat, qpos, qvel, actuator_force, site_xpos, ix,
             out[_TERRAIN + nl * leg + j] = ground_height(blocks, p[0] + lookahead[j], p[1]) - p[2]
     for k in range(previous_action.shape[0]):
         out[_PREV + k] = previous_action[k]
+
+
+def base_observation(out, data, trunk_body, ix, side, effort_scale, previous_action, terrain) -> None:
+    """Fill ``out[:BASE_OBS_SIZE]`` from MjData (see the module docstring); ``terrain`` is the
+    episode's :class:`~wheelleg.envs.terrain.Terrain`."""
+    _base_observation(out, data.xmat[trunk_body], data.qpos, data.qvel, data.actuator_force, data.site_xpos, ix,
+                      side, effort_scale, previous_action, terrain.block_array, _LOOKAHEAD)

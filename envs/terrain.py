@@ -69,15 +69,16 @@ class Terrain:
         return cls(blocks, friction)
 
     @cached_property
-    def _block_arrays(self) -> np.ndarray:
-        """(4, n) array of x_start, x_end, height, half width of the blocks."""
-        return np.array([[b.x_start, b.x_end, b.height, b.width / 2] for b in self.blocks]).T.reshape(4, -1)
+    def block_array(self) -> np.ndarray:
+        """(n, 4) float64, C-contiguous: x_start, x_end, height, half width of each block, m."""
+        return np.array([[b.x_start, b.x_end, b.height, b.width / 2] for b in self.blocks],
+                        dtype=float).reshape(-1, 4)
 
     def height_at(self, x, y=0.0) -> np.ndarray:
         """Ground height at world (x, y), m (vectorised over x and y)."""
         x = np.asarray(x, float)[..., None]
         y = np.asarray(y, float)[..., None]
-        x0, x1, h, hw = self._block_arrays
+        x0, x1, h, hw = self.block_array.T
         inside = (x >= x0) & (x <= x1) & (np.abs(y) <= hw)
         return np.max(np.where(inside, h, 0.0), axis=-1, initial=0.0)
 

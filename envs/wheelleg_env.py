@@ -140,8 +140,6 @@ class WheelLegEnv(gym.Env):
         self._bad_state_warnings = [self.data.warning[int(w)] for w in (
             mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)]
         self._obs_indices = sensing.indices(self.robot)
-        self._lookahead = np.array(TERRAIN_LOOKAHEAD_M, dtype=float)
-        self._blocks = sensing.block_array(self.terrain)
         self._timing = {"physics_s": 0.0, "total_s": 0.0, "steps": 0}
 
     # ------------------------------------------------------------------ hooks for the tasks
@@ -175,7 +173,6 @@ class WheelLegEnv(gym.Env):
         options = dict(options or {})
         self.terrain = self._sample_task(options)
         apply_terrain(self.model, self.terrain)
-        self._blocks = sensing.block_array(self.terrain)
         mujoco.mj_resetData(self.model, self.data)
         rng, s = self.np_random, self.reset_noise_scale
         p = self.params
@@ -259,11 +256,9 @@ class WheelLegEnv(gym.Env):
 
     # ------------------------------------------------------------------ sensing
     def _observation(self, action: np.ndarray | None = None) -> np.ndarray:
-        d = self.data
         obs = np.empty(self.observation_space.shape[0])
-        sensing.base_observation(obs, d.xmat[self.robot.trunk_body], d.qpos, d.qvel, d.actuator_force, d.site_xpos,
-                                 self._obs_indices, self._side, self._effort_scale,
-                                 self._prev_action if action is None else action, self._blocks, self._lookahead)
+        sensing.base_observation(obs, self.data, self.robot.trunk_body, self._obs_indices, self._side,
+                                 self._effort_scale, self._prev_action if action is None else action, self.terrain)
         obs[BASE_OBS_SIZE:] = self._command()
         if self.observation_noise_scale > 0:
             obs += self.np_random.normal(0.0, self.observation_noise_scale, obs.shape)

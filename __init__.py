@@ -11,8 +11,11 @@ __version__ = "0.1.0"
 from gymnasium import registry as _registry
 from gymnasium.envs.registration import register as _register
 
-_MAX_EPISODE_STEPS = {"StepClimb": 500, "Turn": 750}  # 10 s and 15 s at the default 50 Hz control
-# (a full turn at the 0.5 rad/s of the capability bar takes 12.6 s)
+from wheelleg.envs.robot_params import SimParams as _SimParams
+
+_EPISODE_SECONDS = {"StepClimb": 10.0, "Turn": 15.0}  # a full turn at the 0.5 rad/s of the
+# capability bar takes 12.6 s
+_MAX_EPISODE_STEPS = {k: round(v / _SimParams().control_period) for k, v in _EPISODE_SECONDS.items()}
 
 for _task, _module in (("StepClimb", "step_climb:StepClimbEnv"), ("Turn", "turn:TurnEnv")):
     if f"WheelLeg/{_task}-v0" not in _registry:  # importing twice (e.g. under another name) is harmless

@@ -77,6 +77,9 @@ class WheelSpec:
     inertia: tuple[float, float, float]
     friction: float = 1.0
     damping: float = 0.0
+    """Bearing and gear viscous friction, N·m·s/rad."""
+    armature: float = 0.0
+    """Drive inertia reflected onto the wheel joint, kg·m²."""
 
 
 def add_leg(spec: mujoco.MjSpec, parent: mujoco.MjsBody, params: LegParams, prefix: str = "",
@@ -123,7 +126,7 @@ def add_leg(spec: mujoco.MjSpec, parent: mujoco.MjsBody, params: LegParams, pref
     if wheel is not None:
         body = platform.add_body(name=f"{prefix}wheel", pos=[0, 0, p.h])
         body.add_joint(name=f"{prefix}wheel", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
-                       damping=wheel.damping)
+                       damping=wheel.damping, armature=wheel.armature)
         _inertial(body, wheel.mass, (0, 0, 0), np.diag(wheel.inertia))
         body.add_geom(name=f"{prefix}wheel", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                       size=[wheel.radius, wheel.width / 2, 0], friction=[wheel.friction, 0.005, 0.0001],

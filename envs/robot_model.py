@@ -80,7 +80,7 @@ def build_robot_spec(params: RobotParams | None = None, *, fixed_trunk: bool = F
     leg = P.leg
     w, ms = P.wheel, P.masses
     wheel = WheelSpec(radius=w.radius, width=w.width, mass=w.mass, inertia=P.wheel_inertia,
-                      friction=w.friction, damping=P.actuators.wheel_damping)
+                      friction=w.friction, damping=P.actuators.wheel_damping, armature=P.wheel_armature)
     bracket = (ms.platform_mass, ms.platform_com * leg.h, P.platform_inertia)
     a = P.actuators
     for name in P.LEG_NAMES:

@@ -140,26 +140,42 @@ class ActuatorParams:
     """Differential carrier (mean wheel) speed limit, rad/s (2 m/s at 0.1 m radius)."""
     wheel_kv: float = 4.0
     """Wheel speed servo gain, N·m per rad/s of carrier speed error."""
+    wheel_rotor_inertia: float = 1.2e-4
+    """Differential drive motor rotor inertia, kg·m² (200 W flat outrunner BLDC, 60 mm class)."""
+    wheel_gear_ratio: float = 15.0
+    """Differential drive gear ratio, motor turns per carrier turn (0.8 N·m motor peak → 12 N·m)."""
     wheel_damping: float = 0.02
     """Viscous friction of each wheel bearing and gear train, N·m·s/rad."""
 
 
 @dataclass(frozen=True)
 class SimParams:
-    timestep: float = 0.002
-    """Physics step, s (see the README for the measurement that chose it)."""
+    timestep: float = 0.004
+    """Physics step, s: the largest Euler step whose climb stays within 5 mm of a 0.5 ms reference
+    and whose loops stay closed within 1 mm (tests/benchmarks/timestep_study.py, in the README)."""
+    control_period: float = 0.02
+    """Control period of the environments and scripted runs, s (50 Hz, about 3.5 times the leg
+    servos' 15 Hz natural frequency); ``frame_skip`` = control_period / timestep."""
     integrator: str = "euler"
-    """MuJoCo integrator. Measured (tests/benchmarks/timestep_study.py): at 2 ms Euler keeps the
-    loop gap at 0.19 mm against implicitfast's 0.36 mm and tracks the 0.5 ms reference closer; the
-    servo dampings are far inside Euler's limit because the motors' reflected inertias (armature)
-    make the joints heavy. implicitfast only pays at 4 ms and above."""
+    """MuJoCo integrator. Measured (tests/benchmarks/timestep_study.py): Euler keeps the loops
+    closed tighter than implicitfast, whose implicit servo damping is integrated apart from the
+    constraint forces, and RK4 costs four forward passes a step."""
     iterations: int = 50
-    loop_solref: tuple[float, float] = (0.004, 1.0)
-    """solref of the B1 loop closure: time constant 4 ms (2 timesteps, the least MuJoCo accepts;
-    it raises smaller ones to 2 timesteps), critical damping. MuJoCo's default 0.02 s opened the
-    loop by 2.5 mm under random commands (timestep_study.py)."""
+    loop_solref: tuple[float, float] = (0.008, 1.0)
+    """solref of the B1 loop closure: time constant 8 ms (2 timesteps, the least MuJoCo accepts;
+    it raises smaller ones to 2 timesteps), critical damping. MuJoCo's default 0.02 s opens the
+    loop further (timestep_study.py)."""
     loop_solimp: tuple[float, float, float] = (0.99, 0.999, 0.001)
     """solimp of the B1 loop closure (near-rigid)."""
+
+    @property
+    def frame_skip(self) -> int:
+        """Physics steps per control step."""
+        n = round(self.control_period / self.timestep)
+        if n < 1 or abs(n * self.timestep - self.control_period) > 1e-9:
+            raise ValueError(f"control_period {self.control_period} s is not a whole number of "
+                             f"timesteps of {self.timestep} s")
+        return n
 
 
 @dataclass(frozen=True)
@@ -224,6 +240,22 @@ class RobotParams:
             transmission_margin=g.transmission_margin, wheel_z_min=g.trunk_clearance,
             wheel_radius=w.radius, wheel_width=w.width,
         )
+
+    @property
+    def wheel_armature(self) -> float:
+        """The differential drive motor's inertia on each wheel joint, kg·m²: rotor × gear² / 2.
+
+        An open differential's motor spins with the carrier, the mean of the two wheel speeds, so
+        driving straight (both wheels at w) it stores ½ J w² with J = rotor × gear²; half of J on
+        each wheel stores the same. The one thing this gets wrong is turning in place (wheels
+        opposite, carrier still), where the wheels carry J/2 each that a real carrier would not:
+        MuJoCo keeps the mass matrix tree-sparse, so the coupling term a carrier needs between
+        the two wheels' branches cannot be stored (a tendon ``armature`` on the carrier tendon
+        lands on the two diagonals only, measured). Without it the wheels are light for their
+        speed servo: at 4 ms it rang (tests/benchmarks/timestep_study.py).
+        """
+        a = self.actuators
+        return 0.5 * a.wheel_rotor_inertia * a.wheel_gear_ratio ** 2
 
     # ------------------------------------------------------------------ leg placement
     def leg_side(self, name: str) -> int:

@@ -63,7 +63,8 @@ class WheelLegEnv(gym.Env):
     """Base class; use :class:`~wheelleg.envs.step_climb.StepClimbEnv` or :class:`~wheelleg.envs.turn.TurnEnv`.
 
     Args:
-        frame_skip: physics steps per control step (default 10: 50 Hz control at 2 ms).
+        frame_skip: physics steps per control step; default ``robot_params.sim.frame_skip``
+            (5 steps of 4 ms: 50 Hz control).
         robot_params: the robot; default ``RobotParams()``.
         reset_noise_scale: scale of the uniform noise on the initial attitudes (rad) and trunk
             position (m, times 0.1).
@@ -82,7 +83,7 @@ class WheelLegEnv(gym.Env):
 
     def __init__(
         self,
-        frame_skip: int = 10,
+        frame_skip: int | None = None,
         robot_params: RobotParams | None = None,
         reset_noise_scale: float = 0.02,
         observation_noise_scale: float = 0.0,
@@ -98,9 +99,11 @@ class WheelLegEnv(gym.Env):
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.params = robot_params or RobotParams()
+        if frame_skip is None:
+            frame_skip = self.params.sim.frame_skip
         if frame_skip < 1:
             raise ValueError(f"frame_skip must be >= 1, got {frame_skip}")
-        self.params = robot_params or RobotParams()
         self.frame_skip = int(frame_skip)
         self.reset_noise_scale = float(reset_noise_scale)
         self.observation_noise_scale = float(observation_noise_scale)

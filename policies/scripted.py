@@ -24,8 +24,6 @@ from wheelleg.envs.robot_params import RobotParams
 from wheelleg.envs.step_climb import on_top_of_step
 from wheelleg.envs.terrain import Terrain
 
-FRAME_SKIP = 10
-"""Physics steps per control step of the scripted runs (50 Hz at the default 2 ms timestep)."""
 
 
 @dataclass(frozen=True)
@@ -42,7 +40,7 @@ def standing_robot(params: RobotParams | None = None, terrain: Terrain | None = 
     robot = RobotModel.build(params, terrain)
     data = mujoco.MjData(robot.model)
     robot.set_stance(data, robot.params.stance_alpha)
-    cmd = LegCommander(robot, FRAME_SKIP * robot.model.opt.timestep)
+    cmd = LegCommander(robot, robot.params.sim.control_period)
     cmd.reset(data)
     return robot, data, cmd
 
@@ -54,7 +52,7 @@ def legs_locked_step_climb(height: float, wheel_speed: float = 8.0, distance: fl
     data.ctrl[robot.act_diff] = wheel_speed
     pitch = 0.0
     while data.time < time_limit:
-        cmd.step(data, robot.params.stance_alpha, 0.0, FRAME_SKIP)
+        cmd.step(data, robot.params.stance_alpha, 0.0, robot.params.sim.frame_skip)
         q = data.qpos[3:7]
         pitch = max(pitch, abs(np.arcsin(np.clip(2 * (q[0] * q[2] - q[3] * q[1]), -1, 1))))
         if on_top_of_step(robot, data, distance, height):
@@ -97,7 +95,7 @@ def steering_turn(swing: float, wheel_speed: float = 6.0, duration: float = 6.0,
     circle = None
     yaw0 = None
     while data.time < duration:
-        cmd.step(data, robot.params.stance_alpha, beta, FRAME_SKIP)
+        cmd.step(data, robot.params.stance_alpha, beta, robot.params.sim.frame_skip)
         if data.time > 1.0:  # after the start-up transient
             q = data.qpos[3:7]
             yaw = np.arctan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))

@@ -19,7 +19,7 @@ from wheelleg.envs.robot_model import RobotModel
 from wheelleg.envs.robot_params import RobotParams
 from wheelleg.envs.terrain import Terrain
 
-FRAME_SKIP = 10
+FRAME_SKIP = RobotParams().sim.frame_skip
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 

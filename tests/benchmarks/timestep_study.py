@@ -1,28 +1,30 @@
-"""Timestep and solver study: does the chosen physics step (0.002 s, Euler, loop solref
-0.004) hold up against a fine reference, and what do the alternatives cost or break?
+"""Timestep and solver study: does the chosen physics step (0.004 s, Euler, loop solref
+0.008) hold up against a fine reference, and what do the alternatives cost or break?
 
 Run from the repository root (one process, about a minute):
 
     .venv/bin/python tests/benchmarks/timestep_study.py
 
 Not a pytest test (pytest collects only ``test_*.py``). Every setting keeps the control period at
-``CONTROL_DT`` = 0.02 s: ``n_substeps = round(0.02 / timestep)`` physics steps per control step,
-``LegCommander(robot, n_substeps * timestep)``. Settings (everything else ``RobotParams()``):
+``CONTROL_DT`` = ``RobotParams().sim.control_period`` (0.02 s): ``n_substeps = round(0.02 / timestep)``
+physics steps per control step, ``LegCommander(robot, n_substeps * timestep)``. Settings
+(everything else ``RobotParams()``, whose wheels carry the drive motor's inertia,
+``RobotParams.wheel_armature``):
 
-* timestep 0.0005 (the reference), 0.001, 0.002 (chosen), 0.004, 0.005 s with the default solver
-  (``euler``, loop-closure solref (0.004, 1.0));
-* at 0.002 s: integrator ``implicitfast``; loop solref (0.02, 1.0) (MuJoCo's default stiffness);
-* at 0.004 s: loop solref (0.008, 1.0) (the same "time constant = 2 timesteps" rule);
-* extra rows at 0.004 s with ``implicitfast`` and ``RK4``, and RK4 at 3 and 2 substeps per control
-  step (0.0067, 0.010 s), to see where the integrator choice starts to matter and what accuracy
-  at fewer substeps would cost (RK4 evaluates the dynamics four times per step).
+* timestep 0.0005 (the reference), 0.001, 0.002, 0.004 (chosen), 0.005 s with the default solver
+  (``euler``, loop-closure solref (0.008, 1.0));
+* at 0.004 s: integrator ``implicitfast``; loop solref (0.02, 1.0) (MuJoCo's default stiffness);
+* at 0.002 s: loop solref (0.004, 1.0) (the same "time constant = 2 timesteps" rule);
+* extra rows at 0.004 s with ``RK4``, and RK4 at 3 and 2 substeps per control step (0.0067,
+  0.010 s), to see what accuracy at fewer substeps would cost (RK4 evaluates the dynamics four
+  times per step).
 
 Scenario B is also run once at 0.00025 s to show how far the 0.0005 s reference itself is from
 converged (the "reference check" line).
 
 MuJoCo clamps a solref time constant to at least 2 timesteps (``refsafe``, on by default), so at
-0.004 and 0.005 s the default solref 0.004 is in effect 0.008 and 0.010 s: the "eff. solref"
-column shows the time constant actually used.
+0.005 s the default solref 0.008 is in effect 0.010 s: the "eff. solref" column shows the time
+constant actually used.
 
 Scenarios per setting:
 
@@ -81,7 +83,7 @@ from wheelleg.envs.robot_params import RobotParams  # noqa: E402
 from wheelleg.envs.terrain import Terrain  # noqa: E402
 from wheelleg.envs.step_climb import on_top_of_step  # noqa: E402
 
-CONTROL_DT = 0.02
+CONTROL_DT = RobotParams().sim.control_period
 """Control period of every setting, s."""
 SEED = 0
 A_CONTROL_STEPS = 2000
@@ -135,13 +137,12 @@ class Setting:
 SETTINGS = (
     Setting("dt 0.5 ms (reference)", 0.0005),
     Setting("dt 1 ms", 0.001),
-    Setting("dt 2 ms (chosen)", 0.002),
-    Setting("dt 4 ms", 0.004),
+    Setting("dt 2 ms", 0.002),
+    Setting("dt 4 ms (chosen)", 0.004),
     Setting("dt 5 ms", 0.005),
-    Setting("dt 2 ms, implicitfast", 0.002, integrator="implicitfast"),
-    Setting("dt 2 ms, solref 0.02", 0.002, loop_solref=(0.02, 1.0)),
-    Setting("dt 4 ms, solref 0.008", 0.004, loop_solref=(0.008, 1.0)),
     Setting("dt 4 ms, implicitfast", 0.004, integrator="implicitfast"),
+    Setting("dt 4 ms, solref 0.02", 0.004, loop_solref=(0.02, 1.0)),
+    Setting("dt 2 ms, solref 0.004", 0.002, loop_solref=(0.004, 1.0)),
     Setting("dt 4 ms, RK4", 0.004, integrator="RK4"),
     Setting("dt 6.7 ms, RK4", CONTROL_DT / 3, integrator="RK4"),
     Setting("dt 10 ms, RK4", 0.010, integrator="RK4"),

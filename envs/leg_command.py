@@ -125,6 +125,17 @@ class LegCommander:
         self._kernel_indices = leg_kernel.indices(robot)
         l1_0, _ = mech.inverse_kinematics(0.0, 0.0, self.params, check=False)
         self._ctrl_from = self._ctrl_to = np.concatenate([np.full(4, l1_0), np.zeros(4)])
+        # set-point (data.act) and rate (data.ctrl) addresses of the eight servos, screws first
+        self._setpoint_adr = np.concatenate([robot.setpoint_screw, robot.setpoint_drive]).astype(np.int64)
+        self._rate_adr = np.concatenate([robot.act_screw, robot.act_drive]).astype(np.int64)
+        self._bound = None  # (data, its arrays the kernel reads): MjData hands out a new view per access
+
+    def _views(self, data: mujoco.MjData) -> tuple:
+        if self._bound is None or self._bound[0] is not data:
+            self._bound = (data, (data.xmat, data.cfrc_ext, data.site_xpos, data.subtree_com, data.qfrc_actuator,
+                                  data.qfrc_passive, data.qpos, data.qvel, data.qacc, data.actuator_force),
+                           (data.act, data.ctrl))
+        return self._bound
 
     # ------------------------------------------------------------------ sensing
     def measure(self, data: mujoco.MjData) -> LegState:
@@ -269,9 +280,7 @@ class LegCommander:
         mujoco.mj_rnePostConstraint(self.robot.model, data)  # fills cfrc_ext, the wheel loads
         out = np.empty((4, k.N_OUT))
         if not k.command_kernel(self._kernel_constants, self.params._float_constants, self._kernel_indices,
-                                data.xmat, data.cfrc_ext, data.site_xpos, data.subtree_com, data.qfrc_actuator,
-                                data.qfrc_passive, data.qpos, data.qvel, data.qacc, data.actuator_force,
-                                alpha_target, beta_target,
+                                *self._views(data)[1], alpha_target, beta_target,
                                 self._ref, out, self.CLAMP_ITERATIONS):
             raise ValueError("leg pose is singular for the dynamics (B1 force not determined)")
         self._ctrl_from = self._ctrl_to
@@ -294,14 +303,9 @@ class LegCommander:
         load, ``F / kp`` and ``M / kp`` (effort feed-forward): at zero tracking error the servos push
         what the leg's own gravity and inertia need; the wheel load is taken by the servo stiffness.
         """
-        r = self.robot
-        delta = self._ctrl_to - self._ctrl_from
-        start = self._ctrl_from + self._lead * delta
-        rate = delta / (n_substeps * self.robot.model.opt.timestep)
-        data.act[r.setpoint_screw] = start[:4]
-        data.act[r.setpoint_drive] = start[4:]
-        data.ctrl[r.act_screw] = rate[:4]
-        data.ctrl[r.act_drive] = rate[4:]
+        act, ctrl = self._views(data)[2]
+        leg_kernel.ramp_setpoints(act, ctrl, self._setpoint_adr, self._rate_adr, self._ctrl_from, self._ctrl_to,
+                                  self._lead, n_substeps * self.robot.model.opt.timestep)
 
     def step(self, data: mujoco.MjData, alpha_target, beta_target, n_substeps: int) -> LegReport:
         """Command, then advance the physics ``n_substeps`` steps with ramped set-points."""

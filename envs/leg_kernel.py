@@ -220,3 +220,14 @@ def command_kernel(c, lc, ix, xmat, cfrc_ext, site_xpos, subtree_com, qfrc_actua
         o[OUT_CTRL_SCREW] = _chain_length(q_a_c, q_b_c, c) + F_ff / c[_SCREW_KP]
         o[OUT_CTRL_DRIVE] = q_b_c + M_ff / c[_DRIVE_KP]
     return ok_all
+
+
+@numba.njit(cache=True)
+def ramp_setpoints(act, ctrl, setpoint_adr, rate_adr, ctrl_from, ctrl_to, lead, period):
+    """Start each servo's set-point ramp (``LegCommander.start_period``): set-point
+    ``act[setpoint_adr] = from + lead (to - from)`` (the velocity feed-forward), rate
+    ``ctrl[rate_adr] = (to - from) / period`` (``period`` in s)."""
+    for i in range(setpoint_adr.shape[0]):
+        delta = ctrl_to[i] - ctrl_from[i]
+        act[setpoint_adr[i]] = ctrl_from[i] + lead[i] * delta
+        ctrl[rate_adr[i]] = delta / period

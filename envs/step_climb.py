@@ -27,9 +27,11 @@ Reward, summed from named terms (each in ``info`` as ``reward_<name>``):
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import mujoco
+import numba
 import numpy as np
 
 from wheelleg.envs.leg_command import LegReport
@@ -41,10 +43,22 @@ from wheelleg.envs.wheelleg_env import WheelLegEnv
 def on_top_of_step(robot: RobotModel, data: mujoco.MjData, edge_x: float, height: float) -> bool:
     """The success test: trunk and all four wheels past the step's edge (at ``edge_x``, m) and up on it."""
     p = robot.params
-    wheels = data.site_xpos[robot.site_p]
-    trunk = data.xpos[robot.trunk_body]
-    return bool(np.all(wheels[:, 0] > edge_x + p.wheel.radius) and np.all(wheels[:, 2] > height)
-                and trunk[0] - p.trunk.length / 2 > edge_x and trunk[2] > height)
+    return _wheels_on_step(data.site_xpos, robot.site_p, data.xpos[robot.trunk_body], edge_x, height,
+                           p.wheel.radius, p.trunk.length / 2)[0]
+
+
+@numba.njit(cache=True)
+def _wheels_on_step(site_xpos, site_p, trunk_pos, edge_x, height, wheel_radius, half_length):
+    """(on top of the step, lowest wheel-centre height in m): wheel centres ``site_xpos[site_p]``
+    past ``edge_x + wheel_radius`` and above ``height``, the trunk's rear end past the edge and
+    its centre above ``height``."""
+    on_top = trunk_pos[0] - half_length > edge_x and trunk_pos[2] > height
+    lowest = math.inf
+    for i in range(site_p.shape[0]):
+        w = site_xpos[site_p[i]]
+        on_top = on_top and w[0] > edge_x + wheel_radius and w[2] > height
+        lowest = min(lowest, w[2])
+    return on_top, lowest
 
 
 class StepClimbEnv(WheelLegEnv):
@@ -108,19 +122,18 @@ class StepClimbEnv(WheelLegEnv):
         return Terrain.step_up(self.step_edge_x, self.step_height, friction=self.params.wheel.friction)
 
     def _command(self) -> np.ndarray:
-        front = self.data.site_xpos[self.robot.site_p[:2], 0].max()
-        return np.array([self.step_height, self.step_edge_x - front])
+        xpos, (fl, fr) = self.data.site_xpos, self.robot.site_p[:2]
+        return np.array([self.step_height, self.step_edge_x - max(xpos[fl, 0], xpos[fr, 0])])
 
     def _rewards(self, report: LegReport, action: np.ndarray, fell: bool):
-        w, d = self.weights, self.data
-        wheel_z = d.site_xpos[self.robot.site_p][:, 2]
-        lowest = float(wheel_z.min())
+        w, d, p = self.weights, self.data, self.params
+        success, lowest = _wheels_on_step(d.site_xpos, self.robot.site_p, d.xpos[self.robot.trunk_body],
+                                          self.step_edge_x, self.step_height, p.wheel.radius, p.trunk.length / 2)
         if self._min_wheel_z0 is None:
             self._min_wheel_z0 = self._best_lowest = lowest
         gained = max(0.0, lowest - self._best_lowest)
         self._best_lowest = max(self._best_lowest, lowest)
-        forward = float(np.clip(d.qvel[0], -self.max_speed, self.max_speed))
-        success = on_top_of_step(self.robot, self.data, self.step_edge_x, self.step_height)
+        forward = min(max(float(d.qvel[0]), -self.max_speed), self.max_speed)
         rewards = {
             "progress": w["progress"] * forward * self.dt,
             "climb": w["climb"] * gained,

@@ -152,14 +152,15 @@ class TurnEnv(WheelLegEnv):
         return np.array([self.turn_angle - self.yaw_change, c * ox + s * oy, c * oy - s * ox])
 
     def _distance(self) -> float:
-        return float(np.linalg.norm(self.data.qpos[:2] - self._start_xy))
+        q = self.data.qpos
+        return math.hypot(q[0] - self._start_xy[0], q[1] - self._start_xy[1])
 
     def _rewards(self, report: LegReport, action: np.ndarray, fell: bool):
         w = self.weights
         if self._circle is None:
             self._circle = PathCircle(self._start_xy)
         self._circle.add(self.data.qpos[:2])
-        sign = np.sign(self.turn_angle) or 1.0
+        sign = -1.0 if self.turn_angle < 0 else 1.0
         progress = min(sign * self.yaw_change, abs(self.turn_angle))
         gained = progress - self._progress
         self._progress = progress
@@ -170,8 +171,8 @@ class TurnEnv(WheelLegEnv):
             "drift": -w["drift"] * dist * dist * self.dt,
             **self._shared_rewards(report, action, success, fell),
         }
-        R = self.data.xmat[self.robot.trunk_body].reshape(3, 3)
+        R, w_body = self.data.xmat[self.robot.trunk_body], self.data.qvel[3:6]  # R row-major, trunk -> world
         extra = {"is_success": success, "yaw_change": self.yaw_change, "turn_angle": self.turn_angle,
-                 "yaw_rate_rad_s": float((R @ self.data.qvel[3:6])[2]),
+                 "yaw_rate_rad_s": float(R[6] * w_body[0] + R[7] * w_body[1] + R[8] * w_body[2]),
                  "turn_radius_m": self._circle.radius(), "distance_from_start_m": dist}
         return rewards, success, extra

@@ -35,6 +35,7 @@ from typing import Any
 
 import gymnasium as gym
 import mujoco
+import numba
 import numpy as np
 from gymnasium import spaces
 
@@ -52,6 +53,48 @@ DEFAULT_CAMERA_CONFIG = {
     "elevation": -20.0,
     "azimuth": 135.0,
 }
+
+
+@numba.njit(cache=True)
+def _map_action(action, scale, side, clipped, alpha, beta, ctrl, diff_adr):
+    """The action table above, compiled: clip ``action`` (10,) into ``clipped``, write the leg
+    targets ``alpha``, ``beta`` (4,) rad and the differential speeds into ``ctrl[diff_adr]``.
+    ``scale``: (alpha low, stance, high, beta low, high, wheel_speed_max). Returns how many entries
+    were clipped, or -1 if one is NaN or inf."""
+    n = 0
+    for i in range(10):
+        u = action[i]
+        if not math.isfinite(u):
+            return -1
+        if u > 1.0 or u < -1.0:
+            u = min(max(u, -1.0), 1.0)
+            n += 1
+        clipped[i] = u
+    a_lo, a_mid, a_hi, b_lo, b_hi = scale[0], scale[1], scale[2], scale[3], scale[4]
+    for leg in range(4):
+        u = clipped[2 * leg]
+        alpha[leg] = a_mid + (u * (a_hi - a_mid) if u >= 0.0 else u * (a_mid - a_lo))
+        u = clipped[2 * leg + 1]
+        beta[leg] = side[leg] * (u * b_hi if u >= 0.0 else u * (0.0 - b_lo))
+    for k in range(2):
+        ctrl[diff_adr[k]] = clipped[8 + k] * scale[5]
+    return n
+
+
+@numba.njit(cache=True)
+def _mean_squares(force, effort_scale, action, previous_action):
+    """(mean squared effort over its limit, mean squared action change): ``force`` (4, 2) (F, M),
+    ``effort_scale`` (F_max, M_max), actions (10,)."""
+    effort = 0.0
+    for leg in range(force.shape[0]):
+        for k in range(2):
+            e = force[leg, k] / effort_scale[k]
+            effort += e * e
+    change = 0.0
+    for i in range(action.shape[0]):
+        c = action[i] - previous_action[i]
+        change += c * c
+    return effort / force.size, change / action.size
 
 
 def _quat_to_yaw(q: np.ndarray) -> float:
@@ -120,9 +163,11 @@ class WheelLegEnv(gym.Env):
         """Wheel radius, m."""
 
         leg = self.params.leg
-        self._alpha_lo, self._alpha_hi = leg.alpha_limits
-        self._beta_lo, self._beta_hi = leg.beta_limits
+        self._action_scale = np.array([leg.alpha_limits[0], self.params.stance_alpha, leg.alpha_limits[1],
+                                       *leg.beta_limits, self.params.actuators.wheel_speed_max])
         self._side = self.robot.side
+        self._ctrl = self.data.ctrl  # a view: MjData's arrays stay where they are
+        self._diff_adr = np.asarray(self.robot.act_diff, dtype=np.int64)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(10,), dtype=np.float32)
         n = BASE_OBS_SIZE + self.command_size
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
@@ -161,13 +206,12 @@ class WheelLegEnv(gym.Env):
     def _shared_rewards(self, report: LegReport, action: np.ndarray, success: bool, fell: bool) -> dict[str, float]:
         """The terms every task has: ``success``, ``fall``, ``effort``, ``action_rate`` (weights in ``self.weights``)."""
         w = self.weights
-        eff = (report.actuator_force / self._effort_scale).ravel()
-        change = action - self._prev_action
+        effort, change = _mean_squares(report.actuator_force, self._effort_scale, action, self._prev_action)
         return {
             "success": w["success"] * float(success),
             "fall": -w["fall"] * float(fell and not success),
-            "effort": -w["effort"] * float(eff @ eff) / eff.size * self.dt,
-            "action_rate": -w["action_rate"] * float(change @ change) / change.size * self.dt,
+            "effort": -w["effort"] * effort * self.dt,
+            "action_rate": -w["action_rate"] * change * self.dt,
         }
 
     # ------------------------------------------------------------------ Gymnasium API
@@ -199,17 +243,13 @@ class WheelLegEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (10,):
             raise ValueError(f"action must have shape (10,), got {a.shape}")
-        if not np.isfinite(a).all():
-            raise ValueError(f"action has NaN or inf entries: {a.tolist()}")
-        clipped_a = np.clip(a, -1.0, 1.0)
-        clipped = int(np.count_nonzero(clipped_a != a))
-        a = clipped_a
-
-        alpha = self._from_unit(a[0:8:2], self._alpha_lo, self.params.stance_alpha, self._alpha_hi)
-        swing = self._from_unit(a[1:8:2], self._beta_lo, 0.0, self._beta_hi)
         d = self.data
-        d.ctrl[self.robot.act_diff] = a[8:10] * self.params.actuators.wheel_speed_max
-        report = self.commander.command(d, alpha, self._side * swing)
+        clipped_a, alpha, beta = np.empty(10), np.empty(4), np.empty(4)
+        clipped = _map_action(a, self._action_scale, self._side, clipped_a, alpha, beta, self._ctrl, self._diff_adr)
+        if clipped < 0:
+            raise ValueError(f"action has NaN or inf entries: {a.tolist()}")
+        a = clipped_a
+        report = self.commander.command(d, alpha, beta)
         t1 = time.perf_counter()
         diverged = False
         try:
@@ -245,11 +285,6 @@ class WheelLegEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return obs, reward, terminated, False, info
-
-    @staticmethod
-    def _from_unit(u: np.ndarray, lo: float, mid: float, hi: float) -> np.ndarray:
-        """Piecewise-linear map of [-1, 0, 1] onto [lo, mid, hi]."""
-        return mid + np.where(u >= 0.0, u * (hi - mid), u * (mid - lo))
 
     def _account(self, t0, t1, t2):
         t3 = time.perf_counter()

@@ -130,6 +130,37 @@ def test_bad_actions():
     assert info["action_clipped"] == 0
 
 
+def test_actions_map_onto_targets_as_the_action_table_says():
+    """The compiled action map against the table of ``wheelleg_env``, written out in numpy."""
+    env = gym.make("WheelLeg/StepClimb-v0")
+    u = env.unwrapped
+    env.reset(seed=0)
+    seen = {}
+    command = u.commander.command
+
+    def spy(data, alpha, beta):
+        seen["alpha"], seen["beta"] = np.array(alpha), np.array(beta)
+        return command(data, alpha, beta)
+
+    u.commander.command = spy
+    P = u.params
+    (a_lo, a_hi), (b_lo, b_hi), a_mid = P.leg.alpha_limits, P.leg.beta_limits, P.stance_alpha
+    rng = np.random.default_rng(1)
+    for action in [np.full(10, -1.0), np.zeros(10), np.full(10, 1.0), *rng.uniform(-1.5, 1.5, (20, 10))]:
+        _, _, terminated, truncated, info = env.step(action.astype(np.float32))
+        c = np.clip(action.astype(np.float32).astype(np.float64), -1.0, 1.0)
+        lift, swing = c[0:8:2], c[1:8:2]
+        alpha = np.where(lift >= 0, a_mid + lift * (a_hi - a_mid), a_mid + lift * (a_mid - a_lo))
+        beta = u.robot.side * np.where(swing >= 0, swing * b_hi, -swing * b_lo)
+        np.testing.assert_allclose(seen["alpha"], alpha, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(seen["beta"], beta, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(u.data.ctrl[u.robot.act_diff], c[8:10] * P.actuators.wheel_speed_max, atol=1e-12)
+        assert info["action_clipped"] == int(np.count_nonzero(np.abs(action.astype(np.float32)) > 1.0))
+        if terminated or truncated:
+            env.reset()
+    assert np.allclose(seen["alpha"], alpha)  # the loop ran
+
+
 def test_diverging_simulation_ends_the_episode_with_a_flag():
     env = gym.make("WheelLeg/StepClimb-v0")
     obs0, _ = env.reset(seed=0)

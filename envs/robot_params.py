@@ -154,8 +154,8 @@ class SimParams:
     """Physics step, s: the largest Euler step whose climb stays within 5 mm of a 0.5 ms reference
     and whose loops stay closed within 1 mm (tests/benchmarks/timestep_study.py, in the README)."""
     control_period: float = 0.02
-    """Control period of the environments and scripted runs, s (50 Hz, about 3.5 times the leg
-    servos' 15 Hz natural frequency); ``frame_skip`` = control_period / timestep."""
+    """Control period of the environments and scripted runs, s (50 Hz, about 3 times the screw
+    servo's natural frequency √(kp / armature) = 15 Hz); ``frame_skip`` = control_period / timestep."""
     integrator: str = "euler"
     """MuJoCo integrator. Measured (tests/benchmarks/timestep_study.py): Euler keeps the loops
     closed tighter than implicitfast, whose implicit servo damping is integrated apart from the

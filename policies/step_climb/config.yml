@@ -34,7 +34,7 @@ action_shape:
 - 10
 training:
   env_steps: 2000896
-  wall_minutes_this_session: 35.69
+  wall_minutes_this_session: 43.88
   final_step_height_range:
   - 0.05
   - 0.22

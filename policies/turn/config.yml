@@ -27,5 +27,5 @@ action_shape:
 - 10
 training:
   env_steps: 2000896
-  wall_minutes_this_session: 35.43
+  wall_minutes_this_session: 44.32
   final_step_height_range: null

@@ -30,7 +30,7 @@ best of 5 repeats (each repeat restarts from the same reset, so it is the same t
 environment pays per call: the binding's overhead on top), also best of 5. A third untimed pass
 reads ``d.nefc`` and ``d.ncon`` after every step for the averages and checks the state.
 
-"sim-s/wall-s" is steps/s times the model's timestep: the robot steps at 0.002 s and the Ant at
+"sim-s/wall-s" is steps/s times the model's timestep: the robot steps at 0.004 s and the Ant at
 0.01 s, so per-step cost and per-simulated-second cost are different comparisons.
 
 The time breakdown uses MuJoCo's own timers (``d.timer[mujoco.mjtTimer.mjTIMER_*]``, on by default

@@ -433,6 +433,11 @@ def main() -> None:
     print(f"criteria (shape): the same, with B dz < {DEVIATION_LIMIT_MM} mm and B path < {DEVIATION_LIMIT_MM} mm "
           f"in place of B dev (the along-track lag that the edge impacts leave is not counted).")
     _conclusion("shape: B dz and B path", results, 6)
+    def use(r):  # the largest of the measured/bar ratios of the shape criteria: 1 is the edge
+        return max(1e3 * r[1].max_gap_m / GAP_LIMIT_MM, r[3][1] / DEVIATION_LIMIT_MM, r[3][2] / DEVIATION_LIMIT_MM)
+
+    print("  bar use (largest of A gap, B dz, B path over their bars) of the settings passing the shape criteria: "
+          + ", ".join(f"'{r[0].name}' {use(r):.2f}" for r in results[1:] if r[6]))
     chosen = next(r for r in results if r[0].name.endswith("(chosen)"))
     ref_speed = results[0][4]
     if chosen[4] and ref_speed:

@@ -105,6 +105,24 @@ def test_readme_robot_table_matches_the_model(key, value):
     assert readme_number(rows, key) == pytest.approx(value(RobotParams()), rel=1e-3)
 
 
+def test_rolling_wheels_carry_the_drive_motor_inertia():
+    """Both wheels of a pair rolling forward at w: MuJoCo's mass matrix holds the energy of the two
+    wheels plus the drive motor spinning at gear x w, ½ (2 I_wheel + rotor gear²) w²."""
+    rm = RobotModel.build(fixed_trunk=True)
+    m, d, P = rm.model, mujoco.MjData(rm.model), rm.params
+    rm.set_stance(d, P.stance_alpha)
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    a, w = P.actuators, 3.0
+    motor = a.wheel_rotor_inertia * a.wheel_gear_ratio ** 2
+    wheel_spin = P.wheel_inertia[2]
+    for pair in ((0, 1), (2, 3)):
+        v = np.zeros(m.nv)
+        v[rm.dof_wheel[list(pair)]] = rm.side[list(pair)] * w  # forward on both sides
+        assert 0.5 * v @ M @ v == pytest.approx(0.5 * (2 * wheel_spin + motor) * w ** 2, rel=1e-12)
+    assert motor > 2 * wheel_spin  # the motor, not the tyres, is most of what the speed servo turns
+
+
 def test_leg_frames_lift_on_alpha_and_swing_forward_on_side_beta():
     """+alpha raises every wheel; side * beta moves every wheel forward (the documented convention)."""
     rm, d, _ = make(fixed_trunk=True)

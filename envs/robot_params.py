@@ -151,8 +151,9 @@ class ActuatorParams:
 @dataclass(frozen=True)
 class SimParams:
     timestep: float = 0.004
-    """Physics step, s: the largest Euler step whose climb stays within 5 mm of a 0.5 ms reference
-    and whose loops stay closed within 1 mm (tests/benchmarks/timestep_study.py, in the README)."""
+    """Physics step, s: its climb stays within 2 mm of a 0.5 ms reference and its loops closed
+    within 0.63 mm, 63 % of the 5 mm and 1 mm bars; 5 ms passes at 98 % of a bar, too close to
+    the edge (tests/benchmarks/timestep_study.py, in the README)."""
     control_period: float = 0.02
     """Control period of the environments and scripted runs, s (50 Hz, about 3 times the screw
     servo's natural frequency √(kp / armature) = 15 Hz); ``frame_skip`` = control_period / timestep."""

@@ -6,7 +6,8 @@ Sub-packages:
     wheelleg.policies  shipped trained policies
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
+"""0.2: physics at 4 ms with the wheel drive's inertia (policies saved by 0.1, at 2 ms, are refused)."""
 
 from gymnasium import registry as _registry
 from gymnasium.envs.registration import register as _register

@@ -25,7 +25,6 @@ from wheelleg.envs.step_climb import on_top_of_step
 from wheelleg.envs.terrain import Terrain
 
 
-
 @dataclass(frozen=True)
 class ClimbResult:
     step_height_m: float

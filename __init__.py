@@ -1,27 +1,21 @@
 """wheelleg: a four-leg wheel-legged robot with RUPU-RUPR spherical parallel legs, in MuJoCo.
 
-Sub-packages:
-    wheelleg.envs      mechanism math, robot model, terrain, leg command pipeline, tasks
-    wheelleg.training  PPO training and evaluation commands, hyperparameter files
-    wheelleg.policies  shipped trained policies
+Sub-packages, in the order of the pipeline (paper -> mechanism -> robot -> leg command -> task -> training):
+    wheelleg.envs.mechanism  the leg's kinematics and Newton–Euler dynamics (no MuJoCo)
+    wheelleg.envs.robot      robot parameters, the MuJoCo model, terrain, sensing
+    wheelleg.envs.control    the leg command pipeline (attitude targets -> servo set-points)
+    wheelleg.envs.tasks      the Gymnasium environments and the task registry
+    wheelleg.training        PPO training, evaluation, export, hyperparameter files
+    wheelleg.policies        shipped trained policies and scripted baselines
 """
 
-__version__ = "0.2.0"
-"""0.2: physics at 4 ms with the wheel drive's inertia (policies saved by 0.1, at 2 ms, are refused)."""
+__version__ = "0.3.0"
+"""0.3: sub-package layout, one task registry, reward weights in one ``reward_weights`` dict (the
+per-term kwargs of 0.2 are removed); physics unchanged from 0.2 (4 ms with the wheel drive's inertia)."""
 
-from gymnasium import registry as _registry
-from gymnasium.envs.registration import register as _register
+from wheelleg.envs.tasks.registry import register_all as _register_all
 
-from wheelleg.envs.robot_params import SimParams as _SimParams
-
-_EPISODE_SECONDS = {"StepClimb": 10.0, "Turn": 15.0}  # a full turn at the 0.5 rad/s of the
-# capability bar takes 12.6 s
-_MAX_EPISODE_STEPS = {k: round(v / _SimParams().control_period) for k, v in _EPISODE_SECONDS.items()}
-
-for _task, _module in (("StepClimb", "step_climb:StepClimbEnv"), ("Turn", "turn:TurnEnv")):
-    if f"WheelLeg/{_task}-v0" not in _registry:  # importing twice (e.g. under another name) is harmless
-        _register(id=f"WheelLeg/{_task}-v0", entry_point=f"wheelleg.envs.{_module}",
-                  max_episode_steps=_MAX_EPISODE_STEPS[_task])
+_register_all()
 
 import sys as _sys
 

@@ -4,7 +4,7 @@ Run from the repository root::
 
     MUJOCO_GL=egl python docs/render_robot.py --out docs/figures/robot_on_step.png
 
-It builds :class:`~wheelleg.envs.robot_model.RobotModel` with a 0.15 m step whose edge is just
+It builds :class:`~wheelleg.envs.robot.model.RobotModel` with a 0.15 m step whose edge is just
 ahead of the front wheels, puts the robot in a step-climbing posture (front legs lifted and swung
 forward so that the front wheels come down on the step, rear legs at the stance attitude), lets
 the physics settle with the servos holding that posture, and writes two images: the whole robot
@@ -27,8 +27,8 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from wheelleg.envs.robot_model import RobotModel  # noqa: E402
-from wheelleg.envs.terrain import Terrain  # noqa: E402
+from wheelleg.envs.robot.model import RobotModel  # noqa: E402
+from wheelleg.envs.robot.terrain import Terrain  # noqa: E402
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = REPO_ROOT / "docs" / "figures" / "robot_on_step.png"

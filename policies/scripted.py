@@ -18,11 +18,11 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from wheelleg.envs.leg_command import LegCommander
-from wheelleg.envs.robot_model import RobotModel
-from wheelleg.envs.robot_params import RobotParams
-from wheelleg.envs.step_climb import on_top_of_step
-from wheelleg.envs.terrain import Terrain
+from wheelleg.envs.control.commander import LegCommander
+from wheelleg.envs.robot.model import RobotModel
+from wheelleg.envs.robot.params import RobotParams
+from wheelleg.envs.tasks.step_climb import on_top_of_step
+from wheelleg.envs.robot.terrain import Terrain
 
 
 @dataclass(frozen=True)
@@ -84,7 +84,7 @@ def steering_turn(swing: float, wheel_speed: float = 6.0, duration: float = 6.0,
                   params: RobotParams | None = None) -> TurnResult:
     """Four-wheel steering: front wheels swung ``swing`` rad forward-left, rear ones the opposite,
     legs at the stance, both differentials at ``wheel_speed`` rad/s; the trunk drives a circle."""
-    from wheelleg.envs.turn import PathCircle
+    from wheelleg.envs.tasks.turn import PathCircle
 
     robot, data, cmd = standing_robot(params)
     # swinging a wheel turns its axle (the leg axis): the front pair steers left, the rear right

@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 
 from wheelleg.envs import mechanism as mech
-from wheelleg.envs.leg_model import single_leg_spec
+from wheelleg.envs.robot.leg_model import single_leg_spec
 
 
 class MujocoLeg:

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import wheelleg  # noqa: F401  (registers the ids)
-from wheelleg.envs.turn import PathCircle
-from wheelleg.envs.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT, TERRAIN_LOOKAHEAD_M
+from wheelleg.envs.tasks.turn import PathCircle
+from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT, TERRAIN_LOOKAHEAD_M
 
 IDS = ["WheelLeg/StepClimb-v0", "WheelLeg/Turn-v0"]
 INFO_SHAPES = {"attitude": (4, 2), "attitude_cmd": (4, 2), "actuator_force": (4, 2), "actuator_force_model": (4, 2)}

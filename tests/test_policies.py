@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from wheelleg.envs.robot_params import RobotParams
+from wheelleg.envs.robot.params import RobotParams
 from wheelleg.training import evaluate
 
 POLICIES = Path(__file__).resolve().parents[1] / "policies"

@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from wheelleg.envs import mechanism as mech
-from wheelleg.envs.leg_command import LegCommander
-from wheelleg.envs.robot_model import RobotModel
-from wheelleg.envs.robot_params import RobotParams
-from wheelleg.envs.terrain import Terrain
+from wheelleg.envs.control.commander import LegCommander
+from wheelleg.envs.robot.model import RobotModel
+from wheelleg.envs.robot.params import RobotParams
+from wheelleg.envs.robot.terrain import Terrain
 
 FRAME_SKIP = RobotParams().sim.frame_skip
 README = Path(__file__).resolve().parents[1] / "README.md"

@@ -44,7 +44,7 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     print(f"{args.policy_dir}: {args.episodes} episodes per height from seed {args.seed}")
     best, rows = step_capability(args.policy_dir, args.heights, args.episodes, args.seed, args.bar)
-    from wheelleg.envs.robot_params import RobotParams
+    from wheelleg.envs.robot.params import RobotParams
 
     radius = RobotParams().wheel.radius
     print(f"highest step with >= {args.bar:.0%} success: {best:.3f} m = {best / radius:.2f} wheel radii")

@@ -20,7 +20,7 @@ eval_freq: 50000
 eval_episodes: 20
 checkpoint_freq: 100000
 seed: 0
-wheelleg_version: 0.2.0
+wheelleg_version: 0.3.0
 observation_shape:
 - 62
 action_shape:

@@ -9,7 +9,7 @@ Not a pytest test (pytest collects only ``test_*.py``). In one run on one machin
 ``mujoco.mj_step`` (MuJoCo is single-threaded here: no thread pool is installed; the process is
 pinned to one CPU) for
 
-1. ``robot flat``: the robot of :mod:`wheelleg.envs.robot_model` standing on flat ground in its
+1. ``robot flat``: the robot of :mod:`wheelleg.envs.robot.model` standing on flat ground in its
    stance pose (``set_stance(d, params.stance_alpha)``; the servos hold it, wheels not driven);
 2. ``robot step``: the same robot with its front wheels pressed against a 0.1 m step
    (``Terrain.step_up``, edge 5 mm inside the front wheels' leading rim: front wheel centre
@@ -140,8 +140,8 @@ def step_model_compiled(params, terrain) -> "RobotModel":  # noqa: F821
     (``apply_terrain``); this variant compiles them in place, so every compile-time quantity of
     the world body (its bounding-volume hierarchy for the collision midphase included) matches.
     """
-    from wheelleg.envs.robot_model import RobotModel, build_robot_spec
-    from wheelleg.envs.terrain import apply_terrain
+    from wheelleg.envs.robot.model import RobotModel, build_robot_spec
+    from wheelleg.envs.robot.terrain import apply_terrain
 
     spec = build_robot_spec(params)
     for i, blk in enumerate(terrain.blocks):
@@ -167,8 +167,8 @@ def initial_contacts(rm, reset) -> list[str]:
 
 
 def robot_cases() -> tuple[list[Case], "RobotParams"]:  # noqa: F821
-    from wheelleg.envs.robot_model import RobotModel
-    from wheelleg.envs.terrain import Terrain
+    from wheelleg.envs.robot.model import RobotModel
+    from wheelleg.envs.robot.terrain import Terrain
 
     flat = RobotModel.build(terrain=Terrain.flat())
     P = flat.params

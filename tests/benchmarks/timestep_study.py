@@ -77,11 +77,11 @@ from dataclasses import dataclass, field, replace  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from wheelleg.envs.leg_command import LegCommander  # noqa: E402
-from wheelleg.envs.robot_model import RobotModel  # noqa: E402
-from wheelleg.envs.robot_params import RobotParams  # noqa: E402
-from wheelleg.envs.terrain import Terrain  # noqa: E402
-from wheelleg.envs.step_climb import on_top_of_step  # noqa: E402
+from wheelleg.envs.control.commander import LegCommander  # noqa: E402
+from wheelleg.envs.robot.model import RobotModel  # noqa: E402
+from wheelleg.envs.robot.params import RobotParams  # noqa: E402
+from wheelleg.envs.robot.terrain import Terrain  # noqa: E402
+from wheelleg.envs.tasks.step_climb import on_top_of_step  # noqa: E402
 
 CONTROL_DT = RobotParams().sim.control_period
 """Control period of every setting, s."""

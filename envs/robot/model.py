@@ -1,9 +1,9 @@
 """MuJoCo model of the four-leg wheel-legged robot, built with ``mujoco.MjSpec``.
 
-A free-floating trunk with four closed-chain RUPU–RUPR legs (:mod:`wheelleg.envs.leg_model`),
+A free-floating trunk with four closed-chain RUPU–RUPR legs (:mod:`wheelleg.envs.robot.leg_model`),
 one wheel on each leg's platform, and per left/right pair an open differential: a velocity
 servo on a fixed tendon ``0.5 (q_left - q_right)`` (the carrier), which passes the same torque to
-both wheels. Every number comes from :class:`~wheelleg.envs.robot_params.RobotParams`.
+both wheels. Every number comes from :class:`~wheelleg.envs.robot.params.RobotParams`.
 
 Actuators, in this order: ``{leg}_screw`` (position servo on the slide l1, force ±F_max),
 ``{leg}_drive`` (position servo on the beta hinge, the RUPU motor gamma = beta, torque ±M_max)
@@ -12,14 +12,15 @@ for fl, fr, rl, rr; then ``front_diff`` and ``rear_diff`` (carrier speed servos,
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from wheelleg.envs.leg_model import LegNames, WheelSpec, add_leg
-from wheelleg.envs.robot_params import RobotParams
-from wheelleg.envs.terrain import Terrain, add_terrain_geoms, apply_terrain
+from wheelleg.envs.robot.leg_model import LegNames, WheelSpec, add_leg
+from wheelleg.envs.robot.params import RobotParams
+from wheelleg.envs.robot.terrain import Terrain, add_terrain_geoms, apply_terrain
 
 
 ROBOT_GEOM_GROUP = 1
@@ -28,6 +29,12 @@ with ``geomgroup`` 0 only sees the ground)."""
 
 STAND_HEIGHT = 1.0
 """Trunk height, m, of the fixed-trunk ("on a stand") model."""
+
+
+def yaw_of_quat(q) -> float:
+    """Heading of a unit quaternion (w, x, y, z): the rotation about world z, rad in (-π, π]."""
+    w, x, y, z = (float(v) for v in q)
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def _quat_from_matrix(R: np.ndarray) -> list[float]:

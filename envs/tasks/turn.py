@@ -33,9 +33,9 @@ from typing import Any
 
 import numpy as np
 
-from wheelleg.envs.leg_command import LegReport
-from wheelleg.envs.terrain import Terrain
-from wheelleg.envs.wheelleg_env import WheelLegEnv
+from wheelleg.envs.control.commander import LegReport
+from wheelleg.envs.robot.terrain import Terrain
+from wheelleg.envs.tasks.base import WheelLegEnv
 
 
 class PathCircle:
@@ -109,7 +109,7 @@ class TurnEnv(WheelLegEnv):
         fall_penalty: charged once on a fall.
         effort_weight: weight of the mean squared normalised actuator effort.
         action_rate_weight: weight of the mean squared action change.
-        **kwargs: :class:`~wheelleg.envs.wheelleg_env.WheelLegEnv` arguments.
+        **kwargs: :class:`~wheelleg.envs.tasks.base.WheelLegEnv` arguments.
     """
 
     command_size = 3

@@ -1,6 +1,6 @@
 """Shared base of the wheelleg Gymnasium tasks: spaces, leg command pipeline, sensing, rendering.
 
-The tasks (:mod:`wheelleg.envs.step_climb`, :mod:`wheelleg.envs.turn`) add their terrain, command,
+The tasks (:mod:`wheelleg.envs.tasks.step_climb`, :mod:`wheelleg.envs.tasks.turn`) add their terrain, command,
 reward terms and termination. Everything follows Gymnasium's MuJoCo v5 environments: reward weights
 are constructor kwargs, every reward component is in ``info``, ``frame_skip``,
 ``default_camera_config``, ``reset_noise_scale``, ``render_mode``, ``width``/``height``.
@@ -18,11 +18,11 @@ index         meaning (legs in the order fl, fr, rl, rr)
               the carrier, i.e. the mean forward wheel speed)
 ============  ==========================================================================
 
-The zero action is the standing robot with its wheels still. The leg targets go through :class:`~wheelleg.envs.leg_command.LegCommander` (feasible set ->
+The zero action is the standing robot with its wheels still. The leg targets go through :class:`~wheelleg.envs.control.commander.LegCommander` (feasible set ->
 speed and Newton–Euler dynamics limits -> inverse kinematics -> servos). Out-of-range actions are
 clipped (and counted in ``info["action_clipped"]``); NaN or inf raise ``ValueError``.
 
-Observation, a flat ``Box`` of float64: the base observation of :mod:`wheelleg.envs.sensing`
+Observation, a flat ``Box`` of float64: the base observation of :mod:`wheelleg.envs.robot.sensing`
 (``BASE_OBS_SIZE`` = 59 values; the table and the slices, ``OBSERVATION_LAYOUT``, are there),
 then the task's command.
 """
@@ -39,12 +39,12 @@ import numba
 import numpy as np
 from gymnasium import spaces
 
-from wheelleg.envs.leg_command import LegCommander, LegReport
-from wheelleg.envs.robot_model import RobotModel
-from wheelleg.envs.robot_params import RobotParams
-from wheelleg.envs.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT, TERRAIN_LOOKAHEAD_M  # noqa: F401
-from wheelleg.envs import sensing
-from wheelleg.envs.terrain import Terrain, apply_terrain
+from wheelleg.envs.control.commander import LegCommander, LegReport
+from wheelleg.envs.robot.model import RobotModel, yaw_of_quat
+from wheelleg.envs.robot.params import RobotParams
+from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT, TERRAIN_LOOKAHEAD_M  # noqa: F401
+from wheelleg.envs.robot import sensing
+from wheelleg.envs.robot.terrain import Terrain, apply_terrain
 
 DEFAULT_CAMERA_CONFIG = {
     "type": mujoco.mjtCamera.mjCAMERA_TRACKING,
@@ -97,13 +97,8 @@ def _mean_squares(force, effort_scale, action, previous_action):
     return effort / force.size, change / action.size
 
 
-def _quat_to_yaw(q: np.ndarray) -> float:
-    w, x, y, z = q.tolist()
-    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-
-
 class WheelLegEnv(gym.Env):
-    """Base class; use :class:`~wheelleg.envs.step_climb.StepClimbEnv` or :class:`~wheelleg.envs.turn.TurnEnv`.
+    """Base class; use :class:`~wheelleg.envs.tasks.step_climb.StepClimbEnv` or :class:`~wheelleg.envs.tasks.turn.TurnEnv`.
 
     Args:
         frame_skip: physics steps per control step; default ``robot_params.sim.frame_skip``
@@ -231,7 +226,7 @@ class WheelLegEnv(gym.Env):
         self.commander.reset(self.data)
         self._prev_action = np.zeros(10)
         self._start_xy = self.data.qpos[:2].copy()
-        self._start_yaw = _quat_to_yaw(self.data.qpos[3:7])
+        self._start_yaw = yaw_of_quat(self.data.qpos[3:7])
         self._yaw_unwrapped = self._start_yaw
         self._last_report = None
         obs = self._observation()
@@ -303,7 +298,7 @@ class WheelLegEnv(gym.Env):
         return obs
 
     def _track_yaw(self) -> None:
-        yaw = _quat_to_yaw(self.data.qpos[3:7])
+        yaw = yaw_of_quat(self.data.qpos[3:7])
         step = (yaw - self._yaw_unwrapped + np.pi) % (2 * np.pi) - np.pi
         self._yaw_unwrapped += step
 
@@ -337,7 +332,7 @@ class WheelLegEnv(gym.Env):
             "x_position": float(d.qpos[0]),
             "y_position": float(d.qpos[1]),
             "z_position": float(d.qpos[2]),
-            "yaw": _quat_to_yaw(d.qpos[3:7]),
+            "yaw": yaw_of_quat(d.qpos[3:7]),
             "action_clipped": clipped,
             "diverged": False,
             "is_success": False,

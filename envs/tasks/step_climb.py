@@ -34,10 +34,10 @@ import mujoco
 import numba
 import numpy as np
 
-from wheelleg.envs.leg_command import LegReport
-from wheelleg.envs.robot_model import RobotModel
-from wheelleg.envs.terrain import Terrain
-from wheelleg.envs.wheelleg_env import WheelLegEnv
+from wheelleg.envs.control.commander import LegReport
+from wheelleg.envs.robot.model import RobotModel
+from wheelleg.envs.robot.terrain import Terrain
+from wheelleg.envs.tasks.base import WheelLegEnv
 
 
 def on_top_of_step(robot: RobotModel, data: mujoco.MjData, edge_x: float, height: float) -> bool:
@@ -74,7 +74,7 @@ class StepClimbEnv(WheelLegEnv):
         fall_penalty: charged once on a fall.
         effort_weight: weight of the mean squared normalised actuator effort.
         action_rate_weight: weight of the mean squared action change.
-        **kwargs: :class:`~wheelleg.envs.wheelleg_env.WheelLegEnv` arguments.
+        **kwargs: :class:`~wheelleg.envs.tasks.base.WheelLegEnv` arguments.
     """
 
     command_size = 2

@@ -25,9 +25,9 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from wheelleg.envs import leg_kernel
+from wheelleg.envs.control import kernel as leg_kernel
 from wheelleg.envs import mechanism as mech
-from wheelleg.envs.robot_model import RobotModel
+from wheelleg.envs.robot.model import RobotModel
 
 
 class LegState(NamedTuple):
@@ -95,7 +95,7 @@ class LegCommander:
         dynamics_limit: apply step 3 (on by default).
         max_lag: rad, how far the reference attitude may run ahead of the measured one.
         compiled: run each control step through the compiled kernel of
-            :mod:`~wheelleg.envs.leg_kernel` (default); False runs the numpy methods below
+            :mod:`~wheelleg.envs.control.kernel` (default); False runs the numpy methods below
             (:meth:`measure`, :meth:`clamp_to_feasible`, :meth:`limit_step`), the same algorithm
             written step by step, which the kernel is tested against.
 

@@ -1,7 +1,7 @@
 """The leg command pipeline of one control step, compiled (numba): sensing, feasible-set clamp,
 rate and Newton–Euler limits, feed-forward and inverse kinematics for the four legs in one call.
 
-:class:`~wheelleg.envs.leg_command.LegCommander` runs either this kernel (the default) or its
+:class:`~wheelleg.envs.control.commander.LegCommander` runs either this kernel (the default) or its
 numpy methods (``compiled=False``), which state the same algorithm one step at a time and are the
 reference the kernel is tested against (``tests/test_robot.py``). Here the four legs are plain
 float loops: for four legs numpy's per-call overhead, not arithmetic, was the cost (about 0.8 ms

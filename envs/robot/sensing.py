@@ -97,6 +97,6 @@ def _base_observation(out, trunk_xmat, qpos, qvel, actuator_force, site_xpos, ix
 
 def base_observation(out, data, trunk_body, ix, side, effort_scale, previous_action, terrain) -> None:
     """Fill ``out[:BASE_OBS_SIZE]`` from MjData (see the module docstring); ``terrain`` is the
-    episode's :class:`~wheelleg.envs.terrain.Terrain`."""
+    episode's :class:`~wheelleg.envs.robot.terrain.Terrain`."""
     _base_observation(out, data.xmat[trunk_body], data.qpos, data.qvel, data.actuator_force, data.site_xpos, ix,
                       side, effort_scale, previous_action, terrain.block_array, _LOOKAHEAD)

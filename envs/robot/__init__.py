@@ -1,0 +1,2 @@
+"""The robot in MuJoCo: its parameters (``params``), the closed-chain leg bodies (``leg_model``),
+the four-leg model (``model``), terrain and the compiled base observation (``sensing``)."""

@@ -1,0 +1,87 @@
+"""The one registry of wheelleg tasks: what ids, training configs, evaluation and tests read.
+
+Adding a task means writing its module under ``envs/tasks/`` and adding one :class:`TaskSpec` to
+:data:`TASKS`; ``import wheelleg`` registers its Gymnasium id, ``training.train --task <name>``
+reads ``training/configs/<name>.yml``, ``training.evaluate`` summarises the ``episode_metrics``,
+and the parametrised tests in ``tests/test_envs.py`` cover it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
+
+from wheelleg.envs.robot.params import SimParams
+
+REDUCTIONS = ("last", "mean", "mean_abs", "max", "max_abs")
+"""How an episode's per-step ``info`` values become one number (see :attr:`TaskSpec.episode_metrics`)."""
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """One task: its names, its episode length and what its evaluation reports."""
+
+    name: str
+    """Short name: the ``--task`` of the CLIs and the config file ``training/configs/<name>.yml``."""
+    env_id: str
+    """Gymnasium id, ``WheelLeg/<Name>-v<N>``."""
+    entry_point: str
+    """``module:Class`` of the environment."""
+    episode_seconds: float
+    """Time limit of an episode, s (``max_episode_steps`` = this over the control period)."""
+    episode_metrics: Mapping[str, str] = field(default_factory=dict)
+    """``info`` key -> reduction over the episode's steps (one of :data:`REDUCTIONS`); ``evaluate``
+    reports each per episode and as the mean over episodes."""
+    best_success: tuple[str, str] | None = None
+    """(episode metric, summary key): the summary also gives the largest value of that metric
+    among the successful episodes (e.g. the highest step climbed)."""
+
+    def __post_init__(self):
+        for key, how in self.episode_metrics.items():
+            if how not in REDUCTIONS:
+                raise ValueError(f"TaskSpec {self.name!r}: episode_metrics[{key!r}] = {how!r}, "
+                                 f"expected one of {REDUCTIONS}")
+        object.__setattr__(self, "episode_metrics", MappingProxyType(dict(self.episode_metrics)))
+
+    @property
+    def config_file(self) -> str:
+        """File name of the training config under ``training/configs``."""
+        return f"{self.name}.yml"
+
+    @property
+    def max_episode_steps(self) -> int:
+        """Control steps per episode."""
+        return round(self.episode_seconds / SimParams().control_period)
+
+
+_SPECS = (
+    TaskSpec("step_climb", "WheelLeg/StepClimb-v0", "wheelleg.envs.tasks.step_climb:StepClimbEnv", 10.0,
+             episode_metrics={"step_height_m": "last", "step_height_wheel_radii": "last"},
+             best_success=("step_height_m", "highest_climbed_m")),
+    # a full turn at the 0.5 rad/s of the capability bar takes 12.6 s
+    TaskSpec("turn", "WheelLeg/Turn-v0", "wheelleg.envs.tasks.turn:TurnEnv", 15.0,
+             episode_metrics={"turn_radius_m": "last", "yaw_rate_rad_s": "mean_abs"}),
+)
+
+TASKS: Mapping[str, TaskSpec] = MappingProxyType({s.name: s for s in _SPECS})
+"""Task name -> :class:`TaskSpec`."""
+
+
+def by_env_id(env_id: str) -> TaskSpec:
+    """The task of a Gymnasium id (with or without the ``wheelleg:`` module prefix)."""
+    env_id = env_id.split(":", 1)[-1]
+    for spec in _SPECS:
+        if spec.env_id == env_id:
+            return spec
+    raise ValueError(f"unknown wheelleg env id {env_id!r}; known: {[s.env_id for s in _SPECS]}")
+
+
+def register_all() -> None:
+    """Register every task's id with Gymnasium (importing twice is harmless)."""
+    from gymnasium import registry
+    from gymnasium.envs.registration import register
+
+    for spec in _SPECS:
+        if spec.env_id not in registry:
+            register(id=spec.env_id, entry_point=spec.entry_point, max_episode_steps=spec.max_episode_steps)

@@ -10,7 +10,7 @@ centre) and ``fig9_dynamics.png`` (screw force, RUPU torque, RUPR chain constrai
 one summary line per figure.
 
 Every curve comes from :mod:`wheelleg.envs.mechanism` evaluated on whole arrays of time samples,
-for ``LegParams.paper()`` (MECHANISM.md §6): the platform turns at 2 rad/s about X and about Y,
+for ``LegParams.paper()`` (docs/mechanism.md §6): the platform turns at 2 rad/s about X and about Y,
 ``alpha(t) = beta(t) = 2 t``, zero angular accelerations, gravity ``params.gravity`` =
 [0, 0, -10] m/s², no external load. Time runs from 0 up to just before the attitude first leaves
 the feasible set (:func:`~wheelleg.envs.mechanism.feasibility`); that exit time is printed.

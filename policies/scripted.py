@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from wheelleg.envs.control.commander import LegCommander
-from wheelleg.envs.robot.model import RobotModel
+from wheelleg.envs.robot.model import RobotModel, yaw_of_quat
 from wheelleg.envs.robot.params import RobotParams
 from wheelleg.envs.tasks.step_climb import on_top_of_step
 from wheelleg.envs.robot.terrain import Terrain
@@ -44,17 +44,33 @@ def standing_robot(params: RobotParams | None = None, terrain: Terrain | None = 
     return robot, data, cmd
 
 
-def legs_locked_step_climb(height: float, wheel_speed: float = 8.0, distance: float = 0.5,
+def step_edge_x(params: RobotParams, distance: float) -> float:
+    """x of the step's edge, m from the trunk centre at the start, for a ``distance`` measured as
+    the StepClimb environment's ``step_distance``: the edge sits ``distance`` ahead of the front
+    wheels' leading rims, i.e. at ``trunk.hip_x + wheel.radius + distance`` (the front wheel
+    centres are at x = hip_x at the stance, beta = 0; see ``StepClimbEnv._sample_task``)."""
+    return params.trunk.hip_x + params.wheel.radius + distance
+
+
+def legs_locked_step_climb(height: float, wheel_speed: float = 8.0, distance: float = 0.18,
                            time_limit: float = 8.0, params: RobotParams | None = None) -> ClimbResult:
-    """Drive at ``wheel_speed`` (rad/s, both differentials) into a step of ``height`` m, legs locked."""
-    robot, data, cmd = standing_robot(params, Terrain.step_up(distance=distance, height=height))
+    """Drive at ``wheel_speed`` (rad/s, both differentials) into a step of ``height`` m, legs locked.
+
+    ``distance`` (m) means what the StepClimb environment's ``step_distance`` means: the gap from
+    the front wheels' leading rims to the step's edge, which sits at ``trunk.hip_x +
+    wheel.radius + distance`` from the trunk centre's start (:func:`step_edge_x`). The default
+    0.18 m puts the edge 0.5 m ahead of the trunk centre for the default robot.
+    """
+    P = params or RobotParams()
+    edge_x = step_edge_x(P, distance)
+    robot, data, cmd = standing_robot(P, Terrain.step_up(distance=edge_x, height=height))
     data.ctrl[robot.act_diff] = wheel_speed
     pitch = 0.0
     while data.time < time_limit:
         cmd.step(data, robot.params.stance_alpha, 0.0, robot.params.sim.frame_skip)
         q = data.qpos[3:7]
         pitch = max(pitch, abs(np.arcsin(np.clip(2 * (q[0] * q[2] - q[3] * q[1]), -1, 1))))
-        if on_top_of_step(robot, data, distance, height):
+        if on_top_of_step(robot, data, edge_x, height):
             return ClimbResult(height, True, data.time, pitch)
     return ClimbResult(height, False, data.time, pitch)
 
@@ -96,8 +112,7 @@ def steering_turn(swing: float, wheel_speed: float = 6.0, duration: float = 6.0,
     while data.time < duration:
         cmd.step(data, robot.params.stance_alpha, beta, robot.params.sim.frame_skip)
         if data.time > 1.0:  # after the start-up transient
-            q = data.qpos[3:7]
-            yaw = np.arctan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
+            yaw = yaw_of_quat(data.qpos[3:7])
             if circle is None:
                 circle, yaw0, t0, last = PathCircle(data.qpos[:2]), yaw, data.time, yaw
                 turned = 0.0
@@ -115,6 +130,8 @@ def main(argv=None) -> None:
     step.add_argument("--heights", type=float, nargs="+",
                       default=[round(0.01 * i, 2) for i in range(2, 21)], help="step heights, m")
     step.add_argument("--wheel-speed", type=float, default=8.0, help="differential speed, rad/s")
+    step.add_argument("--distance", type=float, default=0.18,
+                      help="gap from the front wheels' rims to the step edge, m (the env's step_distance)")
     turn = sub.add_parser("turn", help="four-wheel steering at the swing limits")
     turn.add_argument("--swings", type=float, nargs="+", default=[0.2, 0.3, 0.4, 0.5, 0.6, 0.7], help="rad")
     turn.add_argument("--wheel-speed", type=float, default=6.0, help="differential speed, rad/s")
@@ -122,8 +139,10 @@ def main(argv=None) -> None:
     P = RobotParams()
     if args.baseline == "step":
         radius = P.wheel.radius
-        best, results = highest_step_legs_locked(sorted(args.heights), wheel_speed=args.wheel_speed)
-        print(f"legs locked at the stance, driving at {args.wheel_speed} rad/s (wheel radius {radius} m)")
+        best, results = highest_step_legs_locked(sorted(args.heights), wheel_speed=args.wheel_speed,
+                                                 distance=args.distance)
+        print(f"legs locked at the stance, driving at {args.wheel_speed} rad/s (wheel radius {radius} m), "
+              f"step edge {args.distance} m ahead of the front wheels")
         print(f"{'step m':>7} {'radii':>6} {'climbed':>8} {'time s':>7} {'max pitch deg':>14}")
         for r in results:
             print(f"{r.step_height_m:7.3f} {r.step_height_m / radius:6.2f} {str(r.climbed):>8} {r.time_s:7.2f} "

@@ -1,6 +1,6 @@
 """Independent reference for the leg dynamics: a MuJoCo closed-chain leg evaluated with mj_inverse.
 
-MECHANISM.md §5: the tree coordinates (alpha, beta, theta, phi, l1) and their rates come from the
+docs/mechanism.md §5: the tree coordinates (alpha, beta, theta, phi, l1) and their rates come from the
 analytic kinematics; with constraints disabled, mj_inverse gives the generalised force the tree needs,
     qfrc_inverse - qfrc_external = B^T [F, M] + (J_b1 - J_tip)^T lam,
 which is solved for the screw force F, the RUPU torque M and the B1 force lam (chain on platform).

@@ -12,10 +12,12 @@ import numpy as np
 import pytest
 
 import wheelleg  # noqa: F401  (registers the ids)
+from wheelleg.envs.tasks.registry import TASKS, by_env_id
+from wheelleg.envs.tasks.rewards import REMOVED_KWARGS
 from wheelleg.envs.tasks.turn import PathCircle
 from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT, TERRAIN_LOOKAHEAD_M
 
-IDS = ["WheelLeg/StepClimb-v0", "WheelLeg/Turn-v0"]
+IDS = [s.env_id for s in TASKS.values()]
 INFO_SHAPES = {"attitude": (4, 2), "attitude_cmd": (4, 2), "actuator_force": (4, 2), "actuator_force_model": (4, 2)}
 
 
@@ -41,7 +43,7 @@ def test_sb3_check_env(env_id):
 def test_spaces_and_info(env_id):
     env = gym.make(env_id)
     assert env.action_space == gym.spaces.Box(-1, 1, (10,), np.float32)
-    assert env.spec.max_episode_steps == {"WheelLeg/StepClimb-v0": 500, "WheelLeg/Turn-v0": 750}[env_id]
+    assert env.spec.max_episode_steps == by_env_id(env_id).max_episode_steps
     obs, info = env.reset(seed=0)
     assert obs.shape == (BASE_OBS_SIZE + env.unwrapped.command_size,)
     for _ in range(3):
@@ -51,8 +53,7 @@ def test_spaces_and_info(env_id):
     for key in ("is_success", "x_position", "y_position", "yaw"):
         assert key in info
     parts = [k for k in info if k.startswith("reward_")]
-    assert len(parts) >= 4
-    assert reward == pytest.approx(sum(info[k] for k in parts))
+    assert parts == [f"reward_{name}" for name in env.unwrapped.reward_weights]
     # gravity in the trunk frame is the first observation: a unit vector pointing down-ish
     assert np.linalg.norm(obs[:3]) == pytest.approx(1.0)
     assert obs[2] < -0.9
@@ -237,18 +238,10 @@ def test_step_climb_difficulty_and_command():
 
 def test_step_climb_success_and_fall_are_detected():
     env = gym.make("WheelLeg/StepClimb-v0")
-    u = env.unwrapped
-    env.reset(seed=0, options={"step_height": 0.05, "step_distance": 0.2})
-    # place the robot on top of the step, past its edge: success on the next step
-    u.robot.set_stance(u.data, u.params.stance_alpha,
-                       trunk_xyz=(u.step_edge_x + 0.6, 0.0, u.params.nominal_ride_height + 0.05 + 0.002))
-    u.commander.reset(u.data)
+    _force_success(env)  # on top of the step, past its edge
     _, reward, terminated, _, info = env.step(np.zeros(10, np.float32))
     assert info["is_success"] and terminated and info["reward_success"] > 0
-    # flip the trunk: a fall
-    env.reset(seed=1)
-    u.data.qpos[3:7] = [0.0, 1.0, 0.0, 0.0]
-    u.data.qpos[2] = 0.5
+    _force_fall(env)
     _, _, terminated, _, info = env.step(np.zeros(10, np.float32))
     assert terminated and info["fell"] and not info["is_success"] and info["reward_fall"] < 0
 
@@ -281,11 +274,15 @@ def test_turn_info_and_radius():
         assert np.isfinite(info[key])
     # the turn term pays yaw progress towards the commanded side and charges turning away
     u = env.unwrapped
-    a0, w = np.zeros(10), u.weights["turn"]
     u._progress = 0.0
     for yaw, paid in ((-0.2, -0.2), (0.5, 0.7), (4.0, np.pi - 0.5)):  # the last one past the target: capped
         u._yaw_unwrapped = u._start_yaw + yaw
-        assert u._rewards(u._last_report, a0, False)[0]["turn"] == pytest.approx(w * paid)
+        u._update_task_state()
+        assert u._reward_turn() == pytest.approx(paid)
+    info = {}
+    reward = u._sum_rewards(info)
+    assert info["reward_turn"] == pytest.approx(u.reward_weights["turn"] * (np.pi - 0.5))
+    assert reward == sum(info.values())
     # the start point in the trunk's heading frame: put the trunk 0.2 m east of its start, facing
     # north; the start (west of it) is then 0.2 m to its left (heading-frame y = +0.2)
     u = env.unwrapped
@@ -294,6 +291,119 @@ def test_turn_info_and_radius():
     u.data.qpos[3:7] = [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]  # yaw +90 degrees
     u._yaw_unwrapped = np.pi / 2
     np.testing.assert_allclose(u._command()[1:], [0.0, 0.2], atol=1e-12)
+
+
+def _force_fall(env):
+    """Reset and turn the trunk upside down: the next step is a fall."""
+    env.reset(seed=1)
+    u = env.unwrapped
+    u.data.qpos[3:7] = [0.0, 1.0, 0.0, 0.0]
+    u.data.qpos[2] = 0.5
+
+
+def _force_success(env):
+    """Reset and put the robot where the next step is a success."""
+    u = env.unwrapped
+    if by_env_id(env.spec.id).name == "step_climb":
+        env.reset(seed=0, options={"step_height": 0.05, "step_distance": 0.2})
+        u.robot.set_stance(u.data, u.params.stance_alpha,
+                           trunk_xyz=(u.step_edge_x + 0.6, 0.0, u.params.nominal_ride_height + 0.05 + 0.002))
+        u.commander.reset(u.data)
+    else:
+        env.reset(seed=0, options={"turn_angle": 0.3})
+        yaw = u._start_yaw + 0.4  # turned past the target on the spot
+        u.data.qpos[3:7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+
+
+def _seeded_reward_trace(env_id, steps=40, **kwargs):
+    """(rewards, per-step {reward_<name>: value}, terminated flags) of seeded random steps, with a
+    forced fall at step 10 and a forced success at step 25."""
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=5)
+    rng = np.random.default_rng(5)
+    rewards, parts, ends = [], [], []
+    for k in range(steps):
+        if k in (10, 25):
+            (_force_fall if k == 10 else _force_success)(env)
+        _, reward, terminated, truncated, info = env.step(rng.uniform(-1, 1, 10).astype(np.float32))
+        rewards.append(reward)
+        parts.append({k: v for k, v in info.items() if k.startswith("reward_")})
+        ends.append(terminated)
+        if terminated or truncated:
+            env.reset()
+    env.close()
+    return rewards, parts, ends
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_reward_is_the_sum_of_its_reported_terms(env_id):
+    rewards, parts, _ = _seeded_reward_trace(env_id)
+    names = gym.make(env_id).unwrapped.reward_weights
+    for reward, terms in zip(rewards, parts):
+        assert list(terms) == [f"reward_{n}" for n in names]
+        assert reward == sum(terms.values())
+    assert parts[10]["reward_fall"] < 0 and parts[25]["reward_success"] > 0
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_a_weight_scales_exactly_its_own_term(env_id):
+    defaults = gym.make(env_id).unwrapped.reward_weights
+    base_rewards, base, base_ends = _seeded_reward_trace(env_id)
+    for name, weight in defaults.items():
+        _, scaled, ends = _seeded_reward_trace(env_id, reward_weights={name: 2 * weight})
+        assert ends == base_ends  # the episode itself does not depend on the weights
+        key = f"reward_{name}"
+        for b, s in zip(base, scaled):
+            assert s[key] == 2 * b[key], name
+            assert {k: v for k, v in s.items() if k != key} == {k: v for k, v in b.items() if k != key}, name
+    # a zero weight reports its term as 0 and leaves the rest
+    _, zeroed, _ = _seeded_reward_trace(env_id, reward_weights={"effort": 0.0})
+    assert all(z["reward_effort"] == 0.0 for z in zeroed) and any(b["reward_effort"] != 0.0 for b in base)
+    assert [z["reward_action_rate"] for z in zeroed] == [b["reward_action_rate"] for b in base]
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_reward_weights_are_checked(env_id):
+    cls = type(gym.make(env_id).unwrapped)
+    with pytest.raises(ValueError, match=r"'efort'.*known terms: \[.*'effort'"):
+        gym.make(env_id, reward_weights={"efort": -1.0})
+    for bad in (np.nan, np.inf):
+        with pytest.raises(ValueError, match="'fall'.*finite"):
+            gym.make(env_id, reward_weights={"fall": bad})
+    env = gym.make(env_id, reward_weights={"fall": -3.0})
+    assert env.unwrapped.reward_weights["fall"] == -3.0
+    assert cls.default_reward_weights["fall"] == -10.0  # the defaults are not touched
+    with pytest.raises(TypeError, match="no_such_kwarg"):
+        gym.make(env_id, no_such_kwarg=1)
+
+
+@pytest.mark.parametrize("old", sorted(REMOVED_KWARGS))
+def test_removed_reward_kwargs_say_what_replaces_them(old):
+    term, sign = REMOVED_KWARGS[old]
+    env_id = "WheelLeg/Turn-v0" if term in ("turn", "drift") else "WheelLeg/StepClimb-v0"
+    with pytest.raises(TypeError, match=rf"{old}= was removed.*reward_weights=\{{'{term}': {sign * 3.0}\}}"):
+        gym.make(env_id, **{old: 3.0})
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_default_weights_are_in_the_docstrings(env_id):
+    cls = type(gym.make(env_id).unwrapped)
+    for name, weight in cls.default_reward_weights.items():
+        doc = sys.modules[getattr(cls, f"_reward_{name}").__module__].__doc__
+        assert f"``{name}`` (default {weight:g})" in doc, name
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_termination_does_not_need_any_reward_term(env_id):
+    off = {name: 0.0 for name in gym.make(env_id).unwrapped.reward_weights}
+    env = gym.make(env_id, reward_weights=off)
+    _force_fall(env)
+    _, reward, terminated, _, info = env.step(np.zeros(10, np.float32))
+    assert terminated and info["fell"] and reward == 0.0
+    _force_success(env)
+    _, reward, terminated, _, info = env.step(np.zeros(10, np.float32))
+    assert terminated and info["is_success"] and not info["fell"] and reward == 0.0
+    assert all(v == 0.0 for k, v in info.items() if k.startswith("reward_"))
 
 
 @pytest.mark.parametrize("mode", ["rgb_array", "depth_array"])

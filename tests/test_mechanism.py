@@ -105,7 +105,7 @@ def test_vector_form_check_catches_a_wrong_leg():
 
 
 def test_paper_eq4_as_printed_is_not_the_chain_length():
-    """MECHANISM.md §3: eq. 4 prints a relative extension whose cos/sin terms carry the wrong sign.
+    """docs/mechanism.md §3: eq. 4 prints a relative extension whose cos/sin terms carry the wrong sign.
 
     As printed it is not zero at rest; with the signs of the mechanics (and R for the h1 it writes,
     equal in the paper's case) it is the relative extension (l1 - l10) / l10 of the vector form.
@@ -312,12 +312,7 @@ def dynamics_mismatch(analytic_params, mujoco_params, n, seed, loads=True):
         assert gap < 1e-9 * analytic_params.h
         ref = np.concatenate([[F, M / analytic_params.h], lam])  # M over h: compare in newtons
         got = np.concatenate([[w.F[i], w.M[i] / analytic_params.h], w.f_B1[i]])
-        # the same state alone takes the float path (small batches)
-        one = mech.inverse_dynamics(a[i], b[i], da[i], db[i], dda[i], ddb[i], analytic_params, f_ext=f[i],
-                                    n_ext=nm[i], gravity=g[i])
-        got1 = np.concatenate([[one.F, one.M / analytic_params.h], one.f_B1])
-        worst = max(worst, np.max(np.abs(got - ref)) / np.max(np.abs(ref)),
-                    np.max(np.abs(got1 - ref)) / np.max(np.abs(ref)))
+        worst = max(worst, np.max(np.abs(got - ref)) / np.max(np.abs(ref)))
     return worst
 
 
@@ -363,7 +358,7 @@ def test_dynamics_check_catches_a_perturbed_parameter(field, value):
 
 
 def test_massless_chain_obeys_virtual_power():
-    """[tau_alpha, tau_beta] = J^T [F, M], J = [[dl1/dalpha, dl1/dbeta], [0, 1]] (MECHANISM.md §5)."""
+    """[tau_alpha, tau_beta] = J^T [F, M], J = [[dl1/dalpha, dl1/dbeta], [0, 1]] (docs/mechanism.md §5)."""
     rng = np.random.default_rng(9)
     leg = MujocoLeg(MASSLESS_CHAIN)
     a, b, da, db, dda, ddb, g, f, nm = random_states(MASSLESS_CHAIN, 30, rng)
@@ -399,9 +394,9 @@ def test_dynamics_is_affine_in_acceleration_and_load():
 
 
 def test_broadcasting_matches_one_by_one():
-    """Small batches run leg by leg on floats, large ones on arrays: the two paths agree."""
+    """A batch and its states one at a time give the same numbers, in the broadcast shapes."""
     rng = np.random.default_rng(11)
-    n = 3 * mech.SCALAR_BATCH_MAX
+    n = 40
     a, b, da, db, dda, ddb, g, f, nm = random_states(SMALL, n, rng)
     batch = mech.inverse_dynamics(a, b, da, db, dda, ddb, SMALL, f_ext=f, n_ext=nm, gravity=g)
     for i in range(n):
@@ -412,3 +407,48 @@ def test_broadcasting_matches_one_by_one():
         np.testing.assert_allclose(one.n_A1, batch.n_A1[i], rtol=1e-12, atol=1e-12)
     grid = mech.inverse_dynamics(a[:8].reshape(2, 4), b[:8].reshape(2, 4), 0, 0, 0, 0, SMALL)
     assert grid.F.shape == (2, 4) and grid.f_B1.shape == (2, 4, 3)
+    assert mech.feasibility(a[:6].reshape(2, 3), 0.0, SMALL).ok.shape == (2, 3)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_compiled_equations_match_the_vector_form_reference(name):
+    """The compiled one-leg equations (envs/mechanism/kernels.py) against the same equations
+    written as 3-vector algebra on arrays (tests/reference_mechanism.py): kinematics, dynamics
+    with loads and any gravity, and every limit of the feasible set."""
+    import reference_mechanism as ref
+
+    params = CASES[name]
+    rng = np.random.default_rng(12)
+    a, b, da, db, dda, ddb, g, f, nm = random_states(params, 200, rng)
+    w = mech.inverse_dynamics(a, b, da, db, dda, ddb, params, f_ext=f, n_ext=nm, gravity=g)
+    F, M, lam, n_A1, _ = ref.inverse_dynamics(a, b, da, db, dda, ddb, params, f_ext=f, n_ext=nm, gravity=g)
+    scale = np.abs(F).max() + np.abs(M).max() / params.h
+    np.testing.assert_allclose(w.F, F, atol=1e-11 * scale)
+    np.testing.assert_allclose(w.M, M, atol=1e-11 * scale * params.h)
+    np.testing.assert_allclose(w.f_B1, lam, atol=1e-11 * scale)
+    np.testing.assert_allclose(w.n_A1, n_A1, atol=1e-11 * scale * params.h)
+    k = mech.chain_kinematics(a, b, da, db, dda, ddb, params=params)
+    r = ref.kinematics(a, b, da, db, dda, ddb, params)
+    for got, key in ((k.l1, "l1"), (k.l1_dot, "l1d"), (k.l1_ddot, "l1dd"), (k.theta_dot, "thd"),
+                     (k.phi_dot, "phid"), (k.theta_ddot, "thdd"), (k.phi_ddot, "phidd"), (k.S1, "S"),
+                     (k.P, "P"), (k.B1, "B1"), (k.V_B1, "V"), (k.a_B1, "a"), (k.omega, "w"), (k.omega_dot, "dw"),
+                     (k.omega_chain, "w1"), (k.omega_chain_dot, "dw1")):
+        np.testing.assert_allclose(got, r[key], rtol=1e-11, atol=1e-11 * (1 + np.abs(r[key]).max()), err_msg=key)
+    # the feasible set over the whole joint box, limit by limit
+    ga, gb = np.meshgrid(np.linspace(*params.alpha_limits, 61) * 1.1, np.linspace(*params.beta_limits, 61) * 1.1)
+    got, want = mech.feasibility(ga, gb, params), ref.feasibility(ga, gb, params)
+    for limit in got._fields:
+        np.testing.assert_array_equal(getattr(got, limit), want[limit], err_msg=limit)
+
+
+@pytest.mark.parametrize("field, value", [("m", 1.01), ("e1", 5.05), ("Ip", 0.808), ("R", math.sqrt(104) * 1.01)])
+def test_vector_form_comparison_catches_a_perturbed_parameter(field, value):
+    """The comparison above is sharp: a reference fed a leg with one parameter 1 % off disagrees."""
+    import reference_mechanism as ref
+
+    base = PAPER.replace(c=1.0)
+    rng = np.random.default_rng(13)
+    a, b, da, db, dda, ddb, g, f, nm = random_states(base, 50, rng)
+    w = mech.inverse_dynamics(a, b, da, db, dda, ddb, base, f_ext=f, n_ext=nm, gravity=g)
+    F, M, *_ = ref.inverse_dynamics(a, b, da, db, dda, ddb, base.replace(**{field: value}), f_ext=f, n_ext=nm, gravity=g)
+    assert max(np.abs(w.F - F).max() / np.abs(F).max(), np.abs(w.M - M).max() / np.abs(M).max()) > 1e-5

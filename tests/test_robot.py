@@ -6,6 +6,7 @@ The simulated quantities are checked against the analytic model of wheelleg.envs
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 
@@ -18,6 +19,7 @@ from wheelleg.envs.control.commander import LegCommander
 from wheelleg.envs.robot.model import RobotModel
 from wheelleg.envs.robot.params import RobotParams
 from wheelleg.envs.robot.terrain import Terrain
+from reference_pipeline import ReferenceCommander
 
 FRAME_SKIP = RobotParams().sim.frame_skip
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -201,7 +203,7 @@ def test_dynamics_limit_keeps_the_predicted_efforts_inside_the_motor_limits():
     for _ in range(40):  # violent random targets every step
         a = rng.uniform(*P.leg.alpha_limits, 4)
         b = rng.uniform(*P.leg.beta_limits, 4)
-        s = cmd.measure(d)
+        s = ReferenceCommander(cmd).measure(d)
         _, _, va0, vb0 = cmd.reference
         report = cmd.command(d, a, b)
         _, _, va1, vb1 = cmd.reference
@@ -236,12 +238,13 @@ def test_infeasible_targets_are_clamped_into_the_feasible_set():
 
 @pytest.mark.parametrize("dynamics_limit", [True, False])
 def test_compiled_pipeline_matches_the_numpy_pipeline(dynamics_limit):
-    """The compiled kernel (leg_kernel) against the step-by-step numpy methods, on the same states:
-    driving into a step with targets beyond the feasible set, so the clamp, the rate and effort
-    limits and the wheel loads all take part."""
+    """The compiled pipeline against the step-by-step numpy reference (tests/reference_pipeline.py,
+    whose feasible set and dynamics are the vector-form equations of reference_mechanism), on the
+    same states: driving into a step with targets beyond the feasible set, so the clamp, the rate
+    and effort limits and the wheel loads all take part."""
     rm, d, fast = make(terrain=Terrain.step_up(0.45, 0.12))
     fast = LegCommander(rm, fast.dt, dynamics_limit=dynamics_limit)
-    slow = LegCommander(rm, fast.dt, dynamics_limit=dynamics_limit, compiled=False)
+    slow = ReferenceCommander(fast)
     fast.reset(d)
     rng = np.random.default_rng(3)
     P = rm.params
@@ -264,6 +267,40 @@ def test_compiled_pipeline_matches_the_numpy_pipeline(dynamics_limit):
         fast.advance(d, FRAME_SKIP)
     assert seen["clipped"] > 50
     assert (seen["limited"] > 50) == dynamics_limit
+
+
+@pytest.mark.parametrize("stage", ["clamp", "dynamics", "rate"])
+def test_pipeline_comparison_catches_a_changed_stage(stage):
+    """The comparison above fails when one stage of the reference is changed: the clamp's
+    feasible set (the A1 joint's theta range, the limit the targets
+    here run into, 1 % narrower at each end), the dynamics (platform mass +1 %), the speed limit (+1 %)."""
+    rm, d, fast = make(terrain=Terrain.step_up(0.45, 0.12))
+    fast = LegCommander(rm, fast.dt)
+    fast.reset(d)
+    slow = ReferenceCommander(fast)
+    if stage == "clamp":
+        lo, hi = slow.params.theta_limits
+        slow.params = slow.params.replace(theta_limits=(lo + 0.01 * (hi - lo), hi - 0.01 * (hi - lo)))
+    elif stage == "dynamics":
+        slow.params = slow.params.replace(m=1.01 * slow.params.m)
+    else:
+        slow.act = dataclasses.replace(slow.act, screw_speed_max=1.01 * slow.act.screw_speed_max,
+                                       drive_speed_max=1.01 * slow.act.drive_speed_max)
+    rng = np.random.default_rng(3)
+    P = rm.params
+    worst = 0.0
+    for k in range(200):
+        if k % 5 == 0:
+            a = rng.uniform(*P.leg.alpha_limits, 4) * 1.3
+            b = rng.uniform(*P.leg.beta_limits, 4) * 1.3
+            d.ctrl[rm.act_diff] = rng.uniform(0.0, P.actuators.wheel_speed_max, 2)
+        slow._ref, slow._ctrl_to = fast._ref.copy(), fast._ctrl_to.copy()
+        expected = slow.command(d, a, b)
+        got = fast.command(d, a, b)
+        worst = max(worst, float(np.abs(fast._ctrl_to - slow._ctrl_to).max()),
+                    float(np.abs(got.actuator_force_model - expected.actuator_force_model).max()))
+        fast.advance(d, FRAME_SKIP)
+    assert worst > 1e-6, stage
 
 
 def test_stands_still_for_ten_seconds():

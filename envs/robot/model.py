@@ -137,6 +137,12 @@ def build_robot_spec(params: RobotParams | None = None, *, fixed_trunk: bool = F
     return spec
 
 
+LEG_INDEX_FIELDS = ("base_bodies", "platform_bodies", "wheel_bodies", "wheel_roots", "site_p", "dof_wheel",
+                    "qpos_alpha", "qpos_beta", "dof_alpha", "dof_beta", "act_screw", "act_drive")
+"""The per-leg addresses of :attr:`RobotModel.leg_indices`, named as the RobotModel attributes they copy."""
+LEG_INDEX_DTYPE = np.dtype([(name, np.int64) for name in LEG_INDEX_FIELDS])
+
+
 @dataclass
 class RobotModel:
     """A compiled robot with the addresses that the command pipeline and the tasks use.
@@ -183,7 +189,13 @@ class RobotModel:
         self.site_b1 = np.array([m.site(f"{n}_b1").id for n in legs])
         self.site_tip = np.array([m.site(f"{n}_tip").id for n in legs])
         self.site_p = np.array([m.site(f"{n}_p").id for n in legs])
+        self.wheel_roots = m.body_rootid[self.wheel_bodies]
+        """The root body of each wheel's kinematic tree (MuJoCo gives contact wrenches at its subtree centre of mass)."""
         self.trunk_geom = m.geom("trunk").id
+        self.leg_indices = np.zeros(4, LEG_INDEX_DTYPE)
+        """(4,) records of :data:`LEG_INDEX_DTYPE`: each leg's addresses, by name, for compiled code."""
+        for name in LEG_INDEX_FIELDS:
+            self.leg_indices[name] = getattr(self, name)
         self.side = np.array([self.params.leg_side(n) for n in legs], dtype=float)
         # leg frames in the trunk frame: rotation {A} -> trunk, and hip positions
         self.leg_rotations = np.stack([self.params.leg_rotation(n) for n in legs])

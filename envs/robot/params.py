@@ -72,7 +72,7 @@ class LegGeometry:
     l1_min: float = 0.18
     """Screw fully retracted (A1 to B1), m."""
     l1_max: float = 0.32
-    """Screw fully extended, m (stroke 0.15 m)."""
+    """Screw fully extended, m (stroke l1_max - l1_min = 0.14 m)."""
     alpha_limits: tuple[float, float] = (-0.7, 0.95)
     """U8 hinge range about X, rad: -0.7 presses the wheel down, +0.95 lifts it."""
     beta_limits: tuple[float, float] = (-0.7, 0.7)

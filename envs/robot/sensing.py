@@ -23,8 +23,12 @@ read the plain numpy way, and the terrain against MuJoCo ray casts.
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numba
 import numpy as np
+
+from wheelleg.envs.robot.terrain import ground_height
 
 TERRAIN_LOOKAHEAD_M = (0.1, 0.2, 0.3)
 """Where the terrain is sampled ahead of each wheel, m."""
@@ -41,58 +45,37 @@ for _name, _size in (("gravity", 3), ("angular_velocity", 3), ("linear_velocity"
 BASE_OBS_SIZE = _start
 """Length of the base observation (59)."""
 
-_GRAV, _ANG, _LIN, _ATT, _RATE, _WHEEL, _EFFORT, _PREV, _TERRAIN = (
-    OBSERVATION_LAYOUT[k].start for k in ("gravity", "angular_velocity", "linear_velocity", "attitude",
-                                          "attitude_rate", "wheel_speed", "effort", "previous_action", "terrain"))
-
-# rows of the index matrix (see :func:`indices`)
-_I_QPOS_A, _I_QPOS_B, _I_DOF_A, _I_DOF_B, _I_DOF_WHEEL, _I_ACT_SCREW, _I_ACT_DRIVE, _I_SITE_P = range(8)
-
-
-def indices(robot) -> np.ndarray:
-    """Index matrix (int64, rows of four) into the MjData arrays, from a RobotModel."""
-    rows = [robot.qpos_alpha, robot.qpos_beta, robot.dof_alpha, robot.dof_beta, robot.dof_wheel,
-            robot.act_screw, robot.act_drive, robot.site_p]
-    return np.ascontiguousarray(np.array([np.asarray(r, dtype=np.int64).reshape(4) for r in rows]))
-
-
-@numba.njit(cache=True)
-def ground_height(blocks, x, y):
-    """Terrain height at world (x, y), m: the highest block containing the point, else the floor (0)."""
-    h = 0.0
-    for k in range(blocks.shape[0]):
-        b = blocks[k]
-        if b[0] <= x <= b[1] and abs(y) <= b[3] and b[2] > h:
-            h = b[2]
-    return h
+_AT = namedtuple("ObservationStart", list(OBSERVATION_LAYOUT))(*(sl.start for sl in OBSERVATION_LAYOUT.values()))
+"""Where each block of :data:`OBSERVATION_LAYOUT` starts, by name (a compile-time constant of the kernel)."""
 
 
 @numba.njit(cache=True)
 def _base_observation(out, trunk_xmat, qpos, qvel, actuator_force, site_xpos, ix, side, effort_scale,
                       previous_action, blocks, lookahead):
     """Fill ``out[:BASE_OBS_SIZE]`` (see the module docstring). ``trunk_xmat``: (9,) row-major
-    trunk -> world; ``ix``: :func:`indices`; ``side``: (4,) +1 left, -1 right; ``effort_scale``:
+    trunk -> world; ``ix``: ``RobotModel.leg_indices``; ``side``: (4,) +1 left, -1 right; ``effort_scale``:
     (F_max, M_max); ``blocks``: ``Terrain.block_array``; ``lookahead``: m ahead of each wheel."""
     R = trunk_xmat
     for i in range(3):  # gravity (0, 0, -1) and the trunk velocity, in the trunk frame
-        out[_GRAV + i] = -R[6 + i]
-        out[_ANG + i] = qvel[3 + i]  # the free joint's angular velocity is already in the body frame
-        out[_LIN + i] = R[i] * qvel[0] + R[3 + i] * qvel[1] + R[6 + i] * qvel[2]
+        out[_AT.gravity + i] = -R[6 + i]
+        out[_AT.angular_velocity + i] = qvel[3 + i]  # the free joint's angular velocity is already in the body frame
+        out[_AT.linear_velocity + i] = R[i] * qvel[0] + R[3 + i] * qvel[1] + R[6 + i] * qvel[2]
     nl = lookahead.shape[0]
     for leg in range(4):
         s = side[leg]
-        out[_ATT + 2 * leg] = qpos[ix[_I_QPOS_A, leg]]
-        out[_ATT + 1 + 2 * leg] = s * qpos[ix[_I_QPOS_B, leg]]
-        out[_RATE + 2 * leg] = qvel[ix[_I_DOF_A, leg]]
-        out[_RATE + 1 + 2 * leg] = s * qvel[ix[_I_DOF_B, leg]]
-        out[_WHEEL + leg] = s * qvel[ix[_I_DOF_WHEEL, leg]]
-        out[_EFFORT + 2 * leg] = actuator_force[ix[_I_ACT_SCREW, leg]] / effort_scale[0]
-        out[_EFFORT + 1 + 2 * leg] = actuator_force[ix[_I_ACT_DRIVE, leg]] / effort_scale[1]
-        p = site_xpos[ix[_I_SITE_P, leg]]
+        x = ix[leg]
+        out[_AT.attitude + 2 * leg] = qpos[x.qpos_alpha]
+        out[_AT.attitude + 1 + 2 * leg] = s * qpos[x.qpos_beta]
+        out[_AT.attitude_rate + 2 * leg] = qvel[x.dof_alpha]
+        out[_AT.attitude_rate + 1 + 2 * leg] = s * qvel[x.dof_beta]
+        out[_AT.wheel_speed + leg] = s * qvel[x.dof_wheel]
+        out[_AT.effort + 2 * leg] = actuator_force[x.act_screw] / effort_scale[0]
+        out[_AT.effort + 1 + 2 * leg] = actuator_force[x.act_drive] / effort_scale[1]
+        p = site_xpos[x.site_p]
         for j in range(nl):
-            out[_TERRAIN + nl * leg + j] = ground_height(blocks, p[0] + lookahead[j], p[1]) - p[2]
+            out[_AT.terrain + nl * leg + j] = ground_height(blocks, p[0] + lookahead[j], p[1]) - p[2]
     for k in range(previous_action.shape[0]):
-        out[_PREV + k] = previous_action[k]
+        out[_AT.previous_action + k] = previous_action[k]
 
 
 def base_observation(out, data, trunk_body, ix, side, effort_scale, previous_action, terrain) -> None:

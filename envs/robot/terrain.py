@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import mujoco
+import numba
 import numpy as np
 
 MAX_BLOCKS = 6
@@ -75,16 +76,34 @@ class Terrain:
                         dtype=float).reshape(-1, 4)
 
     def height_at(self, x, y=0.0) -> np.ndarray:
-        """Ground height at world (x, y), m (vectorised over x and y)."""
-        x = np.asarray(x, float)[..., None]
-        y = np.asarray(y, float)[..., None]
-        x0, x1, h, hw = self.block_array.T
-        inside = (x >= x0) & (x <= x1) & (np.abs(y) <= hw)
-        return np.max(np.where(inside, h, 0.0), axis=-1, initial=0.0)
+        """Ground height at world (x, y), m (broadcast over x and y; :func:`ground_height`)."""
+        x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+        out = np.empty(x.shape)
+        _heights(self.block_array, np.ascontiguousarray(x).reshape(-1), np.ascontiguousarray(y).reshape(-1),
+                 out.reshape(-1))
+        return out
 
     def start_height(self) -> float:
         """Ground height under the robot's start (x = 0), m."""
         return float(self.height_at(0.0))
+
+
+@numba.njit(cache=True)
+def ground_height(blocks, x, y):
+    """Terrain height at world (x, y), m: the highest block containing the point, else the floor (0).
+    ``blocks``: :attr:`Terrain.block_array`. The observation's compiled sensing calls this too."""
+    h = 0.0
+    for k in range(blocks.shape[0]):
+        b = blocks[k]
+        if b[0] <= x <= b[1] and abs(y) <= b[3] and b[2] > h:
+            h = b[2]
+    return h
+
+
+@numba.njit(cache=True)
+def _heights(blocks, x, y, out):
+    for i in range(x.shape[0]):
+        out[i] = ground_height(blocks, x[i], y[i])
 
 
 def add_terrain_geoms(spec: mujoco.MjSpec, friction: float = 1.0) -> None:

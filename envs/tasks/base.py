@@ -1,9 +1,25 @@
 """Shared base of the wheelleg Gymnasium tasks: spaces, leg command pipeline, sensing, rendering.
 
 The tasks (:mod:`wheelleg.envs.tasks.step_climb`, :mod:`wheelleg.envs.tasks.turn`) add their terrain, command,
-reward terms and termination. Everything follows Gymnasium's MuJoCo v5 environments: reward weights
-are constructor kwargs, every reward component is in ``info``, ``frame_skip``,
-``default_camera_config``, ``reset_noise_scale``, ``render_mode``, ``width``/``height``.
+reward terms and success test. Everything follows Gymnasium's MuJoCo v5 environments: every reward
+component is in ``info``, ``frame_skip``, ``default_camera_config``, ``reset_noise_scale``,
+``render_mode``, ``width``/``height``; the reward weights are one ``reward_weights`` dict.
+
+Reward: ``sum(weight[name] * _reward_<name>())`` over the task's terms, each weighted term in
+``info["reward_<name>"]`` (:mod:`wheelleg.envs.tasks.rewards`). A term returns the raw quantity,
+the signed weight carries the sign (penalties have negative weights). The terms of every task
+(weights in :attr:`WheelLegEnv.default_reward_weights`):
+
+* ``success`` (default 20): 1 on the step the task succeeds;
+* ``fall`` (default -10): 1 on the step the robot falls (and does not succeed);
+* ``effort`` (default -0.1): mean squared screw force and RUPU drive torque over their limits,
+  per second;
+* ``action_rate`` (default -0.05): mean squared change of the (clipped) action, per second.
+
+A step first updates the task's state (:meth:`WheelLegEnv._update_task_state`), then asks whether
+the task succeeded (:meth:`WheelLegEnv._is_success`); the episode terminates on success or a fall.
+The reward terms only read that state, so the termination does not depend on the weights (all
+zero, the episode still ends).
 
 Action, ``Box(-1, 1, (10,), float32)``:
 
@@ -31,7 +47,8 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any
+from types import MappingProxyType
+from typing import Any, Mapping
 
 import gymnasium as gym
 import mujoco
@@ -45,6 +62,7 @@ from wheelleg.envs.robot.params import RobotParams
 from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT, TERRAIN_LOOKAHEAD_M  # noqa: F401
 from wheelleg.envs.robot import sensing
 from wheelleg.envs.robot.terrain import Terrain, apply_terrain
+from wheelleg.envs.tasks.rewards import merge_weights, per_second, reject_removed_kwargs, term_table
 
 DEFAULT_CAMERA_CONFIG = {
     "type": mujoco.mjtCamera.mjCAMERA_TRACKING,
@@ -55,12 +73,17 @@ DEFAULT_CAMERA_CONFIG = {
 }
 
 
+ACTION_SCALE = np.dtype([("alpha_low", np.float64), ("alpha_stance", np.float64), ("alpha_high", np.float64),
+                         ("beta_low", np.float64), ("beta_high", np.float64), ("wheel_speed_max", np.float64)])
+"""What the action's -1, 0, 1 map onto (rad, rad/s): a record, read by field name in :func:`_map_action`."""
+
+
 @numba.njit(cache=True)
 def _map_action(action, scale, side, clipped, alpha, beta, ctrl, diff_adr):
     """The action table above, compiled: clip ``action`` (10,) into ``clipped``, write the leg
     targets ``alpha``, ``beta`` (4,) rad and the differential speeds into ``ctrl[diff_adr]``.
-    ``scale``: (alpha low, stance, high, beta low, high, wheel_speed_max). Returns how many entries
-    were clipped, or -1 if one is NaN or inf."""
+    ``scale``: an array of one :data:`ACTION_SCALE` record. Returns how many entries were clipped,
+    or -1 if one is NaN or inf."""
     n = 0
     for i in range(10):
         u = action[i]
@@ -70,31 +93,37 @@ def _map_action(action, scale, side, clipped, alpha, beta, ctrl, diff_adr):
             u = min(max(u, -1.0), 1.0)
             n += 1
         clipped[i] = u
-    a_lo, a_mid, a_hi, b_lo, b_hi = scale[0], scale[1], scale[2], scale[3], scale[4]
+    s = scale[0]
+    a_lo, a_mid, a_hi, b_lo, b_hi = s.alpha_low, s.alpha_stance, s.alpha_high, s.beta_low, s.beta_high
     for leg in range(4):
         u = clipped[2 * leg]
         alpha[leg] = a_mid + (u * (a_hi - a_mid) if u >= 0.0 else u * (a_mid - a_lo))
         u = clipped[2 * leg + 1]
         beta[leg] = side[leg] * (u * b_hi if u >= 0.0 else u * (0.0 - b_lo))
     for k in range(2):
-        ctrl[diff_adr[k]] = clipped[8 + k] * scale[5]
+        ctrl[diff_adr[k]] = clipped[8 + k] * s.wheel_speed_max
     return n
 
 
 @numba.njit(cache=True)
-def _mean_squares(force, effort_scale, action, previous_action):
-    """(mean squared effort over its limit, mean squared action change): ``force`` (4, 2) (F, M),
-    ``effort_scale`` (F_max, M_max), actions (10,)."""
+def _mean_square_effort(force, effort_scale):
+    """Mean squared effort over its limit: ``force`` (4, 2) (F, M), ``effort_scale`` (F_max, M_max)."""
     effort = 0.0
     for leg in range(force.shape[0]):
         for k in range(2):
             e = force[leg, k] / effort_scale[k]
             effort += e * e
+    return effort / force.size
+
+
+@numba.njit(cache=True)
+def _mean_square_change(action, previous_action):
+    """Mean squared change between two actions (10,)."""
     change = 0.0
     for i in range(action.shape[0]):
         c = action[i] - previous_action[i]
         change += c * c
-    return effort / force.size, change / action.size
+    return change / action.size
 
 
 class WheelLegEnv(gym.Env):
@@ -111,6 +140,11 @@ class WheelLegEnv(gym.Env):
         dynamics_limit: apply the Newton–Euler effort limit in the leg command pipeline.
         fall_tilt_rad: tilt of the trunk's up axis from vertical that counts as a fall (as does the
             trunk touching the floor).
+        reward_weights: weight of each reward term by name, over :attr:`default_reward_weights`
+            (signed: penalties negative; 0 turns a term off). An unknown name or a non-finite
+            weight raises ``ValueError``. The per-term kwargs of 0.2 (``success_reward``,
+            ``fall_penalty``, ``effort_weight``, ``action_rate_weight``, the tasks' ``*_weight``)
+            are removed in 0.3, use ``reward_weights``; passing one raises ``TypeError``.
         default_camera_config, render_mode, width, height, camera_id, camera_name, visual_options:
             as in Gymnasium's MuJoCo environments; the default camera follows the trunk.
     """
@@ -118,6 +152,10 @@ class WheelLegEnv(gym.Env):
     metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 50}
 
     command_size = 0
+
+    default_reward_weights: Mapping[str, float] = MappingProxyType(
+        {"success": 20.0, "fall": -10.0, "effort": -0.1, "action_rate": -0.05})
+    """Term name -> default weight. A task puts its own terms first: the reward is summed in this order."""
 
     def __init__(
         self,
@@ -127,6 +165,7 @@ class WheelLegEnv(gym.Env):
         observation_noise_scale: float = 0.0,
         dynamics_limit: bool = True,
         fall_tilt_rad: float = 1.0,
+        reward_weights: Mapping[str, float] | None = None,
         default_camera_config: dict[str, Any] | None = None,
         render_mode: str | None = None,
         width: int = 640,
@@ -134,7 +173,13 @@ class WheelLegEnv(gym.Env):
         camera_id: int | None = None,
         camera_name: str | None = None,
         visual_options: dict[int, bool] | None = None,
+        **unknown,
     ):
+        reject_removed_kwargs(type(self).__name__, unknown)
+        self.reward_weights = merge_weights(self.default_reward_weights, reward_weights)
+        """Term name -> weight of this environment."""
+        self._reward_terms = term_table(type(self), self.reward_weights)
+        self._reward_zeros = {f"reward_{name}": 0.0 for name in self.reward_weights}
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.params = robot_params or RobotParams()
@@ -158,8 +203,11 @@ class WheelLegEnv(gym.Env):
         """Wheel radius, m."""
 
         leg = self.params.leg
-        self._action_scale = np.array([leg.alpha_limits[0], self.params.stance_alpha, leg.alpha_limits[1],
-                                       *leg.beta_limits, self.params.actuators.wheel_speed_max])
+        scale = self._action_scale = np.zeros(1, ACTION_SCALE)
+        scale["alpha_low"], scale["alpha_high"] = leg.alpha_limits
+        scale["alpha_stance"] = self.params.stance_alpha
+        scale["beta_low"], scale["beta_high"] = leg.beta_limits
+        scale["wheel_speed_max"] = self.params.actuators.wheel_speed_max
         self._side = self.robot.side
         self._ctrl = self.data.ctrl  # a view: MjData's arrays stay where they are
         self._diff_adr = np.asarray(self.robot.act_diff, dtype=np.int64)
@@ -178,11 +226,13 @@ class WheelLegEnv(gym.Env):
         act = self.params.actuators
         self._effort_scale = np.array([act.screw_force_max, act.drive_torque_max])
         self._prev_action = np.zeros(10)
+        self._action = self._prev_action
+        self._success = self._fell = False
         self._last_obs = np.zeros(n)
         # live views of MjData's warning counters (mj_resetData zeroes them)
         self._bad_state_warnings = [self.data.warning[int(w)] for w in (
             mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)]
-        self._obs_indices = sensing.indices(self.robot)
+        self._obs_indices = self.robot.leg_indices
         self._timing = {"physics_s": 0.0, "total_s": 0.0, "steps": 0}
 
     # ------------------------------------------------------------------ hooks for the tasks
@@ -193,21 +243,44 @@ class WheelLegEnv(gym.Env):
     def _command(self) -> np.ndarray:
         return np.zeros(0)
 
-    def _rewards(self, report: LegReport, action: np.ndarray, fell: bool
-                 ) -> tuple[dict[str, float], bool, dict[str, Any]]:
-        """Weighted reward components, whether the task ended (success or failure), extra info."""
-        raise NotImplementedError
+    def _update_task_state(self) -> None:
+        """Advance the task's own state by the step just simulated; runs once per step, first."""
 
-    def _shared_rewards(self, report: LegReport, action: np.ndarray, success: bool, fell: bool) -> dict[str, float]:
-        """The terms every task has: ``success``, ``fall``, ``effort``, ``action_rate`` (weights in ``self.weights``)."""
-        w = self.weights
-        effort, change = _mean_squares(report.actuator_force, self._effort_scale, action, self._prev_action)
-        return {
-            "success": w["success"] * float(success),
-            "fall": -w["fall"] * float(fell and not success),
-            "effort": -w["effort"] * effort * self.dt,
-            "action_rate": -w["action_rate"] * change * self.dt,
-        }
+    def _is_success(self) -> bool:
+        """Whether the task is done, from the state :meth:`_update_task_state` left."""
+        return False
+
+    def _task_info(self) -> dict[str, Any]:
+        """The task's extra ``info`` entries."""
+        return {}
+
+    # ------------------------------------------------------------------ shared reward terms
+    # (pure reads of the step's state: self._success, self._fell, self._last_report, self._action)
+    def _reward_success(self) -> float:
+        return float(self._success)
+
+    def _reward_fall(self) -> float:
+        return float(self._fell and not self._success)
+
+    @per_second
+    def _reward_effort(self) -> float:
+        return _mean_square_effort(self._last_report.actuator_force, self._effort_scale)
+
+    @per_second
+    def _reward_action_rate(self) -> float:
+        return _mean_square_change(self._action, self._prev_action)
+
+    def _sum_rewards(self, info: dict[str, Any]) -> float:
+        """Sum the weighted terms into the reward, each into ``info["reward_<name>"]``."""
+        info.update(self._reward_zeros)
+        reward, dt = 0.0, self.dt
+        for key, weight, term, rate in self._reward_terms:
+            value = weight * term(self)
+            if rate:
+                value *= dt
+            info[key] = value
+            reward += value
+        return float(reward)
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -225,6 +298,8 @@ class WheelLegEnv(gym.Env):
         self.robot.set_stance(self.data, alpha, beta, trunk_xyz=(xy[0], xy[1], z))
         self.commander.reset(self.data)
         self._prev_action = np.zeros(10)
+        self._action = self._prev_action
+        self._success = self._fell = False
         self._start_xy = self.data.qpos[:2].copy()
         self._start_yaw = yaw_of_quat(self.data.qpos[3:7])
         self._yaw_unwrapped = self._start_yaw
@@ -266,16 +341,18 @@ class WheelLegEnv(gym.Env):
 
         self._track_yaw()
         obs = self._observation(a)
-        fell = self._fallen()
-        rewards, task_done, extra = self._rewards(report, a, fell)
-        terminated = bool(task_done or fell)
-        reward = float(sum(rewards.values()))
-        self._prev_action = a
-        self._last_obs = obs
+        self._fell = fell = self._fallen()
+        self._update_task_state()
+        self._success = success = bool(self._is_success())
+        terminated = success or fell
+        self._action = a
         info = self._info_base(report, clipped)
-        info.update({f"reward_{k}": v for k, v in rewards.items()})
-        info.update(extra)
+        info["is_success"] = success
+        reward = self._sum_rewards(info)
+        info.update(self._task_info())
         info["fell"] = fell
+        self._prev_action = a  # after the reward: action_rate compares with the previous action
+        self._last_obs = obs
         self._account(t0, t1, t2)
         if self.render_mode == "human":
             self.render()

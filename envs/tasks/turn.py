@@ -14,28 +14,29 @@ so the policy knows the way back into the circle.
 ``turn_radius_m``: the radius of the least-squares circle through the trunk's path since the reset
 (0 until the path spans 1 mm; :class:`PathCircle`).
 
-Reward terms (each in ``info`` as ``reward_<name>``):
+Reward terms (each weighted term in ``info`` as ``reward_<name>``; weights by name in the
+``reward_weights`` kwarg, defaults in :attr:`TurnEnv.default_reward_weights`):
 
-* ``turn``: ``turn_weight`` × this step's change of the yaw progress towards the target (rad,
-  signed, the progress capped at the target): turning the wrong way costs what turning the right
-  way pays, so the sign of the command matters from the first episodes (paying only for gains
-  let PPO settle on turning one way whatever the command: half the turns);
-* ``drift``: ``-drift_weight`` × squared distance of the trunk from its start (m²), per second;
-* ``success``: ``success_reward`` once, on success;
-* ``fall``: ``-fall_penalty`` once, on a fall;
-* ``effort``, ``action_rate``: as in StepClimb.
+* ``turn`` (default 2): this step's change of the yaw progress towards the target (rad, signed,
+  the progress capped at the target): turning the wrong way costs what turning the right way
+  pays, so the sign of the command matters from the first episodes (paying only for gains let
+  PPO settle on turning one way whatever the command: half the turns);
+* ``drift`` (default -20): squared distance of the trunk from its start (m²), per second;
+* ``success`` (20), ``fall`` (-10), ``effort`` (-0.1), ``action_rate`` (-0.05): the terms of every
+  task, :mod:`wheelleg.envs.tasks.base`.
 """
 
 from __future__ import annotations
 
 import math
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
-from wheelleg.envs.control.commander import LegReport
 from wheelleg.envs.robot.terrain import Terrain
 from wheelleg.envs.tasks.base import WheelLegEnv
+from wheelleg.envs.tasks.rewards import per_second
 
 
 class PathCircle:
@@ -103,27 +104,19 @@ class TurnEnv(WheelLegEnv):
     Args:
         turn_angle_range: (low, high) magnitude of the commanded yaw change, rad (high <= 2π).
         success_radius: the trunk centre must stay within this distance of its start, m.
-        turn_weight: per rad of yaw progress towards the target (negative when turning away).
-        drift_weight: per m² of squared distance from the start, per second.
-        success_reward: paid once on success.
-        fall_penalty: charged once on a fall.
-        effort_weight: weight of the mean squared normalised actuator effort.
-        action_rate_weight: weight of the mean squared action change.
-        **kwargs: :class:`~wheelleg.envs.tasks.base.WheelLegEnv` arguments.
+        **kwargs: :class:`~wheelleg.envs.tasks.base.WheelLegEnv` arguments, ``reward_weights``
+            among them. ``turn_weight``, ``drift_weight``, ``success_reward``, ``fall_penalty``,
+            ``effort_weight``, ``action_rate_weight``: removed in 0.3, use ``reward_weights``.
     """
 
     command_size = 3
+
+    default_reward_weights = MappingProxyType({"turn": 2.0, "drift": -20.0, **WheelLegEnv.default_reward_weights})
 
     def __init__(
         self,
         turn_angle_range: tuple[float, float] = (np.pi / 2, 2 * np.pi),
         success_radius: float = 0.15,
-        turn_weight: float = 2.0,
-        drift_weight: float = 20.0,
-        success_reward: float = 20.0,
-        fall_penalty: float = 10.0,
-        effort_weight: float = 0.1,
-        action_rate_weight: float = 0.05,
         **kwargs,
     ):
         lo, hi = (float(x) for x in turn_angle_range)
@@ -131,8 +124,6 @@ class TurnEnv(WheelLegEnv):
             raise ValueError(f"turn_angle_range must be (low, high) with 0 < low <= high <= 2π, got {turn_angle_range}")
         self.turn_angle_range = (lo, hi)
         self.success_radius = float(success_radius)
-        self.weights = dict(turn=turn_weight, drift=drift_weight, success=success_reward, fall=fall_penalty,
-                            effort=effort_weight, action_rate=action_rate_weight)
         self.turn_angle = 0.0
         super().__init__(**kwargs)
 
@@ -142,7 +133,7 @@ class TurnEnv(WheelLegEnv):
             self.turn_angle = float(options["turn_angle"])
         else:
             self.turn_angle = float(rng.choice([-1.0, 1.0]) * rng.uniform(*self.turn_angle_range))
-        self._progress = 0.0
+        self._progress = self._turned = self._distance_m = 0.0
         self._circle = None
         return Terrain.flat(self.params.wheel.friction)
 
@@ -155,24 +146,28 @@ class TurnEnv(WheelLegEnv):
         q = self.data.qpos
         return math.hypot(q[0] - self._start_xy[0], q[1] - self._start_xy[1])
 
-    def _rewards(self, report: LegReport, action: np.ndarray, fell: bool):
-        w = self.weights
-        if self._circle is None:
+    def _update_task_state(self) -> None:
+        if self._circle is None:  # the start point is known only after the reset's stance
             self._circle = PathCircle(self._start_xy)
         self._circle.add(self.data.qpos[:2])
         sign = -1.0 if self.turn_angle < 0 else 1.0
         progress = min(sign * self.yaw_change, abs(self.turn_angle))
-        gained = progress - self._progress
+        self._turned = progress - self._progress
         self._progress = progress
-        dist = self._distance()
-        success = bool(progress >= abs(self.turn_angle) and dist <= self.success_radius)
-        rewards = {
-            "turn": w["turn"] * gained,
-            "drift": -w["drift"] * dist * dist * self.dt,
-            **self._shared_rewards(report, action, success, fell),
-        }
+        self._distance_m = self._distance()
+
+    def _is_success(self) -> bool:
+        return self._progress >= abs(self.turn_angle) and self._distance_m <= self.success_radius
+
+    def _reward_turn(self) -> float:
+        return self._turned
+
+    @per_second
+    def _reward_drift(self) -> float:
+        return self._distance_m * self._distance_m
+
+    def _task_info(self) -> dict[str, Any]:
         R, w_body = self.data.xmat[self.robot.trunk_body], self.data.qvel[3:6]  # R row-major, trunk -> world
-        extra = {"is_success": success, "yaw_change": self.yaw_change, "turn_angle": self.turn_angle,
-                 "yaw_rate_rad_s": float(R[6] * w_body[0] + R[7] * w_body[1] + R[8] * w_body[2]),
-                 "turn_radius_m": self._circle.radius(), "distance_from_start_m": dist}
-        return rewards, success, extra
+        return {"yaw_change": self.yaw_change, "turn_angle": self.turn_angle,
+                "yaw_rate_rad_s": float(R[6] * w_body[0] + R[7] * w_body[1] + R[8] * w_body[2]),
+                "turn_radius_m": self._circle.radius(), "distance_from_start_m": self._distance_m}

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from wheelleg.envs.robot.params import RobotParams
+from wheelleg.envs.tasks.registry import TASKS
 from wheelleg.training import evaluate
 
 POLICIES = Path(__file__).resolve().parents[1] / "policies"
@@ -32,6 +33,22 @@ def test_turn_policy_makes_half_turns_on_a_small_radius():
                                     env_kwargs={"turn_angle_range": [math.pi, math.pi]})
     assert summary["success_rate"] >= 0.75, summary["per_episode"]
     assert summary["yaw_rate_rad_s"] >= 0.5 and summary["turn_radius_m"] <= 0.25 * trunk_length, summary
+
+
+@pytest.mark.parametrize("task", sorted(TASKS))
+def test_summary_has_the_metrics_of_the_task(task):
+    spec = TASKS[task]
+    summary = evaluate.evaluate_dir(shipped(task), episodes=2, seed=3)
+    assert summary["env_id"] == spec.env_id and len(summary["per_episode"]) == 2
+    for key in ("success_rate", "episodes", "seed", "mean_return", *spec.episode_metrics):
+        assert math.isfinite(summary[key]), key
+    for key in spec.episode_metrics:  # the summary is the mean over the episodes
+        assert summary[key] == pytest.approx(sum(e[key] for e in summary["per_episode"]) / 2)
+    if spec.best_success:
+        metric, name = spec.best_success
+        ok = [e[metric] for e in summary["per_episode"] if e["success"]]
+        assert summary[name] == (max(ok) if ok else 0.0)
+    assert summary["mean_return"] == pytest.approx(sum(e["return"] for e in summary["per_episode"]) / 2)
 
 
 def test_evaluate_writes_a_video(tmp_path):

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from wheelleg.envs.tasks.registry import TASKS
 from wheelleg.training import evaluate, train
 
 SHORT = ["n_timesteps=2048", "n_envs=2", "n_steps=512", "batch_size=256", "eval_freq=1024", "eval_episodes=1",
@@ -25,8 +26,14 @@ def short_run(tmp_path_factory) -> Path:
 def test_short_run_writes_a_complete_folder(short_run):
     for name in ("model.zip", "vecnormalize.pkl", "config.yml", "progress.csv", "learning_curve.png", "eval.json"):
         assert (short_run / name).is_file(), name
-    assert list((short_run / "checkpoints").glob("step_*/model.zip"))
-    assert all((c / "config.yml").exists() for c in (short_run / "checkpoints").glob("step_*"))
+    checkpoints = list((short_run / "checkpoints").glob("rl_model_*_steps.zip"))
+    assert len(checkpoints) == 2  # checkpoint_freq=1024 of 2048 steps
+    for c in checkpoints:  # each with the normalisation and the curriculum state that --resume reads
+        steps = c.name.split("_")[-2]
+        assert (c.parent / f"rl_model_vecnormalize_{steps}_steps.pkl").is_file()
+        state = json.loads((c.parent / f"rl_model_state_{steps}_steps.json").read_text())
+        assert state["num_timesteps"] == int(steps) and state["curriculum"]["step_height_range"][0] == 0.05
+    assert train.newest_checkpoint(short_run / "checkpoints")[0].name == "rl_model_2048_steps.zip"
     config = yaml.safe_load((short_run / "config.yml").read_text())
     assert config["env_id"] == "WheelLeg/StepClimb-v0" and config["seed"] == 3
     assert config["n_timesteps"] == 2048 and config["env_kwargs"]["step_height_range"] == [0.05, 0.06]
@@ -51,9 +58,53 @@ def test_evaluate_loads_the_run_and_writes_json(short_run, tmp_path):
 
 
 def test_resume_continues_from_the_checkpoint(short_run):
+    # a curriculum state the run never reached (it starts at 0.06 m): the resumed run must start from it
+    *_, state_json = train.newest_checkpoint(short_run / "checkpoints")
+    state = json.loads(state_json.read_text())
+    state["curriculum"]["step_height_range"] = [0.05, 0.07]
+    state_json.write_text(json.dumps(state))
     train.main(["--resume", str(short_run), "--no-progress-bar", "--set", "n_timesteps=3072"])
     config = yaml.safe_load((short_run / "config.yml").read_text())
     assert config["training"]["env_steps"] >= 3072
+    assert config["training"]["final_step_height_range"][1] >= 0.07
+    # the curriculum's window is SB3's success buffer, and the loaded model keeps its length
+    assert config["training"]["success_window_episodes"] == config["curriculum"]["window"] == 100
+
+
+def test_ctrl_c_saves_a_checkpoint_that_evaluate_and_resume_read(tmp_path, monkeypatch):
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Interrupt(BaseCallback):
+        def _on_step(self):
+            if self.num_timesteps >= 192:
+                raise KeyboardInterrupt
+            return True
+
+    learn = PPO.learn
+    monkeypatch.setattr(PPO, "learn", lambda self, *a, callback, **kw: learn(self, *a, callback=[*callback, Interrupt()], **kw))
+    run = tmp_path / "interrupted"
+    tiny = ["n_timesteps=256", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=1", "eval_freq=0",
+            "eval_episodes=1", "checkpoint_freq=100000"]
+    with pytest.raises(SystemExit) as exit_:
+        train.main(["--task", "turn", "--seed", "2", "--run-dir", str(run), "--no-progress-bar", "--set", *tiny])
+    assert exit_.value.code == 130 and not (run / "model.zip").exists()
+    model_zip, norm_pkl, state_json = train.newest_checkpoint(run / "checkpoints")
+    assert model_zip.name == "rl_model_192_steps.zip" and norm_pkl.is_file()
+    assert json.loads(state_json.read_text())["num_timesteps"] == 192
+    # an interrupted run folder is evaluated at its newest checkpoint, which is also a policy itself
+    at_run, at_zip = (evaluate.evaluate_dir(p, episodes=1, seed=0) for p in (run, model_zip))
+    assert at_run["mean_return"] == at_zip["mean_return"] and at_run["episodes"] == 1
+    monkeypatch.setattr(PPO, "learn", learn)
+    train.main(["--resume", str(run), "--no-progress-bar"])
+    assert yaml.safe_load((run / "config.yml").read_text())["training"]["env_steps"] >= 256
+
+
+def test_task_choices_are_the_registry():
+    task = next(a for a in train.make_parser()._actions if a.dest == "task")
+    assert list(task.choices) == sorted(TASKS)
+    for name, spec in TASKS.items():  # each task's shipped config is the one its spec names
+        assert train.load_config(name)["env_id"] == spec.env_id
 
 
 def test_a_policy_for_another_environment_is_refused(short_run, tmp_path):

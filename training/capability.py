@@ -16,11 +16,20 @@ import json
 import sys
 from pathlib import Path
 
-from wheelleg.training.evaluate import evaluate_dir
+import yaml
+
+from wheelleg.envs.tasks.registry import TASKS
+from wheelleg.training.evaluate import evaluate_dir, policy_files
+
+ENV_ID = TASKS["step_climb"].env_id
+"""The one task with step heights."""
 
 
 def step_capability(policy_dir, heights, episodes: int = 100, seed: int = 5000, bar: float = 0.9):
-    """(highest height passing the bar with every lower one, per-height rows)."""
+    """(highest height passing the bar with every lower one, per-height rows); heights in m."""
+    env_id = yaml.safe_load(policy_files(policy_dir)[2].read_text())["env_id"]
+    if env_id != ENV_ID:
+        raise SystemExit(f"{policy_dir} is a policy for {env_id}; the step capability needs one for {ENV_ID}")
     rows, best, unbroken = [], 0.0, True
     for h in sorted(heights):
         s = evaluate_dir(policy_dir, episodes, seed, env_kwargs={"step_height_range": [h, h]})

@@ -7,10 +7,14 @@ e.g. ``python -m wheelleg.training.evaluate policies/step_climb --episodes 100 -
 --env-kwargs '{"step_height_range": [0.12, 0.12]}' --json eval.json``.
 
 The folder holds ``model.zip``, ``vecnormalize.pkl`` and ``config.yml`` (written by
-``wheelleg.training.train``). A policy saved for another environment id or wheelleg version, or
-for other observation or action sizes, is refused with a message saying which. The summary has
-``success_rate``, ``episodes``, ``mean_return``, and per task ``step_height_m`` and
-``step_height_wheel_radii`` (StepClimb) or ``turn_radius_m`` and ``yaw_rate_rad_s`` (Turn).
+``wheelleg.training.train``); a run folder without a final ``model.zip`` (an interrupted run) is
+evaluated at its newest checkpoint, and ``RUN/checkpoints/rl_model_<steps>_steps.zip`` at that one. A policy saved for another environment id or wheelleg version,
+or for other observation or action sizes, is refused with a message saying which. Episode i uses
+seed ``seed + i``. The summary has ``success_rate``, ``episodes``, ``seed``, ``mean_return``,
+``per_episode``, the mean over the episodes of each ``episode_metrics`` entry of the task's
+:class:`~wheelleg.envs.tasks.registry.TaskSpec` (StepClimb: ``step_height_m``,
+``step_height_wheel_radii``; Turn: ``turn_radius_m``, ``yaw_rate_rad_s``) and its ``best_success``
+key if it has one (StepClimb: ``highest_climbed_m``).
 """
 
 from __future__ import annotations
@@ -20,108 +24,169 @@ import json
 import os
 import sys
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import yaml
+
+from wheelleg.envs.tasks.registry import TaskSpec, by_env_id
+
+REDUCE = {"last": lambda v: v[-1], "mean": np.mean, "mean_abs": lambda v: np.mean(np.abs(v)),
+          "max": np.max, "max_abs": lambda v: np.max(np.abs(v))}
+"""The reductions of :data:`wheelleg.envs.tasks.registry.REDUCTIONS`: a list of per-step values -> one number."""
 
 
 class PolicyMismatch(SystemExit):
     """A saved policy does not fit the environment it is asked to run in."""
 
 
-def load_policy(policy_dir: str | os.PathLike, env_kwargs: dict[str, Any] | None = None):
-    """(model, VecNormalize statistics source, config, env_kwargs) of a saved policy, checked."""
+class ConsecutiveSeeds(gym.Wrapper):
+    """A reset with a seed starts there; each later reset without one takes the previous seed + 1.
+
+    VecEnvs reset finished episodes themselves, without a seed; this keeps "episode i uses seed +
+    i" under SB3's ``evaluate_policy``. Each step's ``info["episode_return"]`` is the return so far
+    summed in float64 (the VecEnv hands rewards on as float32, Monitor rounds to 1e-6).
+    """
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        self._next_seed: int | None = None
+        self._return = 0.0
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        seed = self._next_seed if seed is None else seed
+        self._next_seed = None if seed is None else seed + 1
+        self._return = 0.0
+        return self.env.reset(seed=seed, options=options)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._return += float(reward)
+        return obs, reward, terminated, truncated, {**info, "episode_return": self._return}
+
+
+def eval_vec_env(env_fn):
+    """The 1-env ``DummyVecEnv`` of ``env_fn()`` (a Gymnasium env), with :class:`ConsecutiveSeeds`."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    return DummyVecEnv([lambda: ConsecutiveSeeds(env_fn())])
+
+
+def policy_files(path: str | os.PathLike) -> tuple[Path, Path, Path]:
+    """(model .zip, VecNormalize .pkl, config.yml) of a policy: a folder's final ones, else (a run
+    interrupted) its newest checkpoint's; or a checkpoint ``.zip`` of a run's ``checkpoints/``."""
+    from wheelleg.training.train import checkpoint_files, newest_checkpoint
+
+    d = Path(path)
+    if d.suffix == ".zip":
+        return (*checkpoint_files(d)[:2], d.parent.parent / "config.yml")
+    if (d / "model.zip").exists() or not (d / "checkpoints").is_dir():
+        return d / "model.zip", d / "vecnormalize.pkl", d / "config.yml"
+    return (*newest_checkpoint(d / "checkpoints")[:2], d / "config.yml")
+
+
+def load_policy(policy_dir: str | os.PathLike, env_kwargs: dict[str, Any] | None = None, render: bool = False):
+    """(model, evaluation VecEnv, config, env_kwargs) of a saved policy (see :func:`policy_files`),
+    checked against the environment.
+
+    The VecEnv (see :func:`eval_vec_env`) is wrapped in the saved ``VecNormalize`` statistics, frozen
+    and with raw rewards, when the folder has them. The version-and-shape check is written here
+    because SB3's ``PPO.load(env=...)`` compares spaces only: a policy saved by other physics (another
+    wheelleg version) with the same spaces would load silently.
+    """
     from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
 
     from wheelleg.training.train import env_signature
 
     d = Path(policy_dir)
-    for name in ("model.zip", "config.yml"):
-        if not (d / name).exists():
-            raise SystemExit(f"{d} is not a policy folder: {name} is missing")
-    config = yaml.safe_load((d / "config.yml").read_text())
+    model_zip, norm_pkl, config_yml = policy_files(d)
+    for path in (model_zip, config_yml):
+        if not path.exists():
+            raise SystemExit(f"{d} is not a policy folder: {path.name} is missing")
+    config = yaml.safe_load(config_yml.read_text())
     kwargs = {**(config.get("env_kwargs") or {}), **(env_kwargs or {})}
     now = env_signature(config["env_id"], kwargs)
     for key in ("wheelleg_version", "observation_shape", "action_shape"):
         if key in config and config[key] != now[key]:
             raise PolicyMismatch(f"policy in {d} was saved for {key} = {config[key]}, but the environment "
                                  f"has {now[key]}; retrain it, or evaluate with the matching wheelleg version")
-    model = PPO.load(d / "model.zip", device="cpu")
+    model = PPO.load(model_zip, device="cpu")
     if list(model.observation_space.shape) != now["observation_shape"] or \
             list(model.action_space.shape) != now["action_shape"]:
         raise PolicyMismatch(f"policy in {d} has observation {model.observation_space.shape} / action "
                              f"{model.action_space.shape}, the environment {now['observation_shape']} / "
                              f"{now['action_shape']}")
-    norm = None
-    if (d / "vecnormalize.pkl").exists():
-        import pickle
+    mode = {"render_mode": "rgb_array"} if render else {}
+    venv = eval_vec_env(lambda: gym.make(f"wheelleg:{config['env_id']}", **kwargs, **mode))
+    if norm_pkl.exists():
+        venv = VecNormalize.load(str(norm_pkl), venv)
+        venv.training, venv.norm_reward = False, False
+    return model, venv, config, kwargs
 
-        with open(d / "vecnormalize.pkl", "rb") as fh:
-            norm = pickle.load(fh)
-    return model, norm, config, kwargs
+
+class _Episodes:
+    """``evaluate_policy``'s callback: the per-step values of the task's metrics, grouped by episode."""
+
+    def __init__(self, spec: TaskSpec, video: bool):
+        self.spec, self.rows, self._steps = spec, [], []
+        self.frames: list[np.ndarray] | None = [] if video else None
+
+    def __call__(self, locals_: dict[str, Any], globals_: dict[str, Any]) -> None:
+        info, done = locals_["info"], locals_["done"]
+        self._steps.append([info[k] for k in self.spec.episode_metrics])
+        # on the last step the VecEnv has already reset the env: that frame is the next episode's
+        if self.frames is not None and not self.rows and not done:
+            self.frames.append(locals_["env"].get_images()[0])
+        if not done:
+            return
+        values = np.array(self._steps, dtype=float).T
+        row = {"return": info["episode_return"], "success": bool(info.get("is_success", False)),
+               "steps": len(self._steps)}
+        for (key, how), v in zip(self.spec.episode_metrics.items(), values):
+            row[key] = float(REDUCE[how](v))
+        self.rows.append(row)
+        self._steps = []
 
 
-def run_episodes(model, norm, env_fn: Callable, episodes: int, seed: int, deterministic: bool = True,
+def run_episodes(model, venv, spec: TaskSpec, episodes: int, seed: int, deterministic: bool = True,
                  video: str | None = None) -> dict[str, Any]:
-    """Run ``episodes`` episodes from ``seed`` (episode i uses seed + i) and summarise them."""
-    env = env_fn()
-    frames = []
-    returns, successes, per_episode = [], [], []
-    for i in range(episodes):
-        obs, info = env.reset(seed=seed + i)
-        total, done, steps = 0.0, False, 0
-        yaw_rates, radius = [], 0.0
-        while not done:
-            o = norm.normalize_obs(obs) if norm is not None else obs
-            action, _ = model.predict(o, deterministic=deterministic)
-            obs, reward, terminated, truncated, info = env.step(action)
-            total += reward
-            steps += 1
-            done = terminated or truncated
-            if "yaw_rate_rad_s" in info:
-                yaw_rates.append(abs(info["yaw_rate_rad_s"]))
-                radius = info["turn_radius_m"]
-            if video is not None and i == 0:
-                frames.append(env.render())
-        returns.append(total)
-        successes.append(bool(info.get("is_success", False)))
-        ep = {"return": total, "success": successes[-1], "steps": steps}
-        if hasattr(env.unwrapped, "step_height"):
-            ep["step_height_m"] = float(env.unwrapped.step_height)
-        if yaw_rates:
-            ep["turn_radius_m"] = radius
-            ep["yaw_rate_rad_s"] = float(np.mean(yaw_rates))
-        per_episode.append(ep)
-    env.close()
-    if video is not None and frames:
+    """Run ``episodes`` episodes on ``venv`` (from :func:`load_policy`; episode i uses seed + i) and summarise them.
+
+    ``video``: an MP4 path for the first episode (``venv`` made with ``render=True``).
+    """
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    episodes_cb = _Episodes(spec, video is not None)
+    venv.seed(seed)
+    evaluate_policy(model, venv, n_eval_episodes=episodes, deterministic=deterministic, warn=False,
+                    callback=episodes_cb)
+    rows = episodes_cb.rows
+    if video is not None and episodes_cb.frames:
         import imageio
 
-        imageio.mimsave(video, frames, fps=env.metadata.get("render_fps", 50))
-    summary: dict[str, Any] = {"episodes": episodes, "seed": seed, "success_rate": float(np.mean(successes)),
-                               "mean_return": float(np.mean(returns))}
-    if any("step_height_m" in e for e in per_episode):
-        heights = [e["step_height_m"] for e in per_episode]
-        radius = env.unwrapped.wheel_radius
-        ok = [e["step_height_m"] for e in per_episode if e["success"]]
-        summary.update(step_height_m=float(np.mean(heights)), step_height_wheel_radii=float(np.mean(heights) / radius),
-                       highest_climbed_m=float(max(ok)) if ok else 0.0)
-    if any("turn_radius_m" in e for e in per_episode):
-        summary.update(turn_radius_m=float(np.mean([e["turn_radius_m"] for e in per_episode])),
-                       yaw_rate_rad_s=float(np.mean([e["yaw_rate_rad_s"] for e in per_episode])))
-    summary["per_episode"] = per_episode
+        imageio.mimsave(video, episodes_cb.frames, fps=venv.get_attr("metadata")[0].get("render_fps", 50))
+    summary: dict[str, Any] = {"episodes": episodes, "seed": seed,
+                               "success_rate": float(np.mean([r["success"] for r in rows])),
+                               "mean_return": float(np.mean([r["return"] for r in rows]))}
+    for key in spec.episode_metrics:
+        summary[key] = float(np.mean([r[key] for r in rows]))
+    if spec.best_success:
+        metric, name = spec.best_success
+        summary[name] = float(max((r[metric] for r in rows if r["success"]), default=0.0))
+    summary["per_episode"] = rows
     return summary
 
 
 def evaluate_dir(policy_dir, episodes: int = 20, seed: int = 0, env_kwargs: dict | None = None,
                  json_out: str | os.PathLike | None = None, video: str | None = None,
                  deterministic: bool = True) -> dict[str, Any]:
-    import gymnasium as gym
-
-    model, norm, config, kwargs = load_policy(policy_dir, env_kwargs)
-    render = {"render_mode": "rgb_array"} if video else {}
-    summary = run_episodes(model, norm, lambda: gym.make(f"wheelleg:{config['env_id']}", **kwargs, **render),
-                           episodes, seed, deterministic, video)
+    """The summary of ``episodes`` episodes of a saved policy (see the module docstring); also written to ``json_out``."""
+    model, venv, config, kwargs = load_policy(policy_dir, env_kwargs, render=video is not None)
+    spec = by_env_id(config["env_id"])
+    summary = run_episodes(model, venv, spec, episodes, seed, deterministic, video)
+    venv.close()
     summary = {"policy_dir": str(policy_dir), "env_id": config["env_id"], "env_kwargs": kwargs, **summary}
     if json_out:
         Path(json_out).write_text(json.dumps(summary, indent=2))
@@ -129,8 +194,9 @@ def evaluate_dir(policy_dir, episodes: int = 20, seed: int = 0, env_kwargs: dict
 
 
 def print_table(summary: dict[str, Any]) -> None:
-    keys = [k for k in ("success_rate", "episodes", "mean_return", "step_height_m", "step_height_wheel_radii",
-                        "highest_climbed_m", "turn_radius_m", "yaw_rate_rad_s") if k in summary]
+    """The summary's headline numbers, one a line: the common ones and the task's metrics."""
+    spec = by_env_id(summary["env_id"])
+    keys = ["success_rate", "episodes", "mean_return", *spec.episode_metrics, *(spec.best_success or ())[1:]]
     print(f"{summary['env_id']}  {summary['policy_dir']}  env_kwargs={json.dumps(summary['env_kwargs'])}")
     for k in keys:
         v = summary[k]

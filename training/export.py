@@ -48,7 +48,11 @@ class DeployedPolicy(torch.nn.Module):
 def export_policy(policy_dir, out=None) -> Path:
     from wheelleg.training.evaluate import load_policy
 
-    model, norm, config, _ = load_policy(policy_dir)
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    model, venv, config, _ = load_policy(policy_dir)
+    venv.close()
+    norm = venv if isinstance(venv, VecNormalize) else None
     module = DeployedPolicy(model, norm).eval()
     # an example batch of 2: torch specialises the sizes 0 and 1
     example = torch.zeros((2, model.observation_space.shape[0]), dtype=torch.float32)

@@ -15,12 +15,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from wheelleg.training.train import PPO_KEYS, TASKS, load_config
+from wheelleg.envs.tasks.registry import TASKS
+from wheelleg.training.train import PPO_KEYS, load_config
 
 _ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", *PPO_KEYS)
 
 
-def _zoo(task: str) -> dict:
+def _zoo(task: str) -> tuple[str, dict]:
     config = load_config(task)
     out = {k: config[k] for k in _ZOO_KEYS if k in config and config[k] not in (None, {})}
     out["n_timesteps"] = float(out["n_timesteps"])
@@ -28,6 +29,7 @@ def _zoo(task: str) -> dict:
 
 
 hyperparams = dict(_zoo(task) for task in TASKS)
+"""Env id -> RL Zoo hyperparameters, one entry per task of :data:`wheelleg.envs.tasks.registry.TASKS`."""
 
 
 def install() -> None:

@@ -48,6 +48,17 @@ class LegReport(NamedTuple):
     """(4,) True where the target was outside the feasible set."""
 
 
+def _pair(first: str, second: str) -> slice:
+    a, b = getattr(leg_kernel.OUT, first), getattr(leg_kernel.OUT, second)
+    assert b == a + 1, f"kernel outputs {first} and {second} must be neighbours"
+    return slice(a, b + 1)
+
+
+_PAIRS = {"attitude": _pair("alpha", "beta"), "attitude_cmd": _pair("alpha_cmd", "beta_cmd"),
+          "actuator_force": _pair("F_sim", "M_sim"), "actuator_force_model": _pair("F_model", "M_model")}
+"""The kernel's output columns that form each (4, 2) field of :class:`LegReport`."""
+
+
 def _four(x) -> np.ndarray:
     """A scalar or 4 values as a contiguous float64 array of 4."""
     a = np.asarray(x, dtype=float)
@@ -120,17 +131,18 @@ class LegCommander:
         """
         alpha_target, beta_target = _four(alpha_target), _four(beta_target)
         mujoco.mj_rnePostConstraint(self.robot.model, data)  # fills cfrc_ext, the wheel loads
-        out = np.empty(4, leg_kernel.OUTPUT_DTYPE)
-        if not leg_kernel.command_kernel(self._kernel_constants, self.params.record, self._kernel_indices,
-                                         self._views(data)[1], alpha_target, beta_target, self._ref, out,
-                                         self.CLAMP_ITERATIONS):
+        k = leg_kernel
+        out = np.empty((4, len(k.OUTPUT_FIELDS)))
+        if not k.command_kernel(self._kernel_constants, self.params.record, self._kernel_indices, self._views(data)[1],
+                                alpha_target, beta_target, self._ref, out, self.CLAMP_ITERATIONS):
             raise ValueError("leg pose is singular for the dynamics (B1 force not determined)")
+        c = k.OUT
         self._ctrl_from = self._ctrl_to  # the previous set-point, without its lead
-        self._ctrl_to = np.concatenate([out["ctrl_screw"], out["ctrl_drive"]])
-        pair = lambda a, b: np.stack([out[a], out[b]], axis=-1)  # noqa: E731
-        return LegReport(attitude=pair("alpha", "beta"), attitude_cmd=pair("alpha_cmd", "beta_cmd"),
-                         actuator_force=pair("F_sim", "M_sim"), actuator_force_model=pair("F_model", "M_model"),
-                         step_fraction=out["fraction"], clipped=out["clipped"] != 0.0)
+        self._ctrl_to = np.concatenate([out[:, c.ctrl_screw], out[:, c.ctrl_drive]])
+        return LegReport(attitude=out[:, _PAIRS["attitude"]], attitude_cmd=out[:, _PAIRS["attitude_cmd"]],
+                         actuator_force=out[:, _PAIRS["actuator_force"]],
+                         actuator_force_model=out[:, _PAIRS["actuator_force_model"]],
+                         step_fraction=out[:, c.fraction], clipped=out[:, c.clipped] != 0.0)
 
     def start_period(self, data: mujoco.MjData, n_substeps: int) -> None:
         """Set up the servo set-point ramps for the next ``n_substeps`` physics steps.

@@ -8,7 +8,7 @@ plain float loops: for four legs numpy's per-call overhead, not arithmetic, was 
 
 Every contract with the caller is named: the constants are one record (:data:`CONSTANT_FIELDS`),
 the MjData addresses one record per leg (``RobotModel.leg_indices``), the MjData arrays one
-:class:`MjViews` tuple, and the results one record per leg (:data:`OUTPUT_FIELDS`).
+:class:`MjViews` tuple, and the results one row per leg, its columns named by :data:`OUT`.
 The kernel is compiled on first use and cached on disk (``__pycache__``); later processes load it.
 """
 
@@ -20,7 +20,11 @@ from collections import namedtuple
 import numba
 import numpy as np
 
+from wheelleg.envs import compiled
+from wheelleg.envs.mechanism import kernels as _mechanism_kernels
 from wheelleg.envs.mechanism.kernels import chain_length, is_feasible, wrench
+
+compiled.drop_stale_cache(__file__, _mechanism_kernels.__file__)
 
 CONSTANT_FIELDS = ("tau", "screw_speed_max", "drive_speed_max", "screw_force_max", "drive_torque_max", "period",
                    "max_lag", "screw_kp", "drive_kp", "dynamics_limit", "gx", "gy", "gz")
@@ -32,7 +36,9 @@ OUTPUT_FIELDS = ("alpha", "beta", "alpha_cmd", "beta_cmd", "F_sim", "M_sim", "F_
 """Per leg: measured and commanded attitude (rad), simulated and model (F, M) (N, N·m), the
 fraction of the requested acceleration passed (1 if unlimited), whether the target was clipped
 (0/1), and the new screw (m) and RUPU (rad) servo set-points."""
-OUTPUT_DTYPE = np.dtype([(name, np.float64) for name in OUTPUT_FIELDS])
+OUT = namedtuple("OutputColumn", OUTPUT_FIELDS)(*range(len(OUTPUT_FIELDS)))
+"""Column of each output field in the kernel's (4, len(OUTPUT_FIELDS)) float output, by name
+(``OUT.alpha``; a compile-time constant inside the kernel)."""
 
 MjViews = namedtuple("MjViews", ["xmat", "cfrc_ext", "site_xpos", "subtree_com", "qfrc_actuator", "qfrc_passive",
                                  "qpos", "qvel", "qacc", "actuator_force"])
@@ -42,19 +48,20 @@ for _names in (CONSTANT_FIELDS, OUTPUT_FIELDS, MjViews._fields):
     assert len(set(_names)) == len(_names), f"duplicate field name in {_names}"
 
 
-def constants(act, control_dt: float, max_lag: float, dynamics_limit: bool, gravity) -> np.record:
+def constants(act, control_dt: float, max_lag: float, dynamics_limit: bool, gravity) -> np.ndarray:
     """The kernel's constants: actuator limits and servo gains (``act``: ``RobotParams.actuators``),
-    control period (s), the reference's allowed lag (rad), the dynamics-limit switch, world gravity (m/s²)."""
+    control period (s), the reference's allowed lag (rad), the dynamics-limit switch, world gravity
+    (m/s²); a (1,) array of :data:`CONSTANT_DTYPE` (an array is cheaper to pass than a record)."""
     values = dict(tau=max(act.attitude_time_constant, control_dt), screw_speed_max=act.screw_speed_max,
                   drive_speed_max=act.drive_speed_max, screw_force_max=act.screw_force_max,
                   drive_torque_max=act.drive_torque_max, period=control_dt, max_lag=max_lag,
                   screw_kp=act.screw_kp, drive_kp=act.drive_kp, dynamics_limit=1.0 if dynamics_limit else 0.0,
                   gx=gravity[0], gy=gravity[1], gz=gravity[2])
-    rec = np.zeros(1, CONSTANT_DTYPE).view(np.recarray)
+    rec = np.zeros(1, CONSTANT_DTYPE)
     for name in CONSTANT_FIELDS:
-        rec[0][name] = values.pop(name)
+        rec[name] = values.pop(name)
     assert not values, f"constants without a field: {sorted(values)}"
-    return rec[0]
+    return rec
 
 
 @numba.njit(cache=True)
@@ -75,11 +82,12 @@ def admissible_fraction(c0, c1, limit):
 
 
 @numba.njit(cache=True)
-def command_kernel(c, lp, ix, mj, alpha_target, beta_target, ref, out, iterations):
-    """One control step for four legs. ``c``: :func:`constants`; ``lp``: ``LegParams.record``;
+def command_kernel(constants, leg_record, ix, mj, alpha_target, beta_target, ref, out, iterations):
+    """One control step for four legs. ``constants``: :func:`constants`; ``leg_record``: ``LegParams.record``;
     ``ix``: ``RobotModel.leg_indices``; ``mj``: :class:`MjViews`; targets (4,) rad. Updates ``ref`` (rows
-    alpha, beta, their rates; a column per leg) in place and fills ``out`` ((4,) records of
-    :data:`OUTPUT_DTYPE`). Returns False if a leg's pose is singular for the dynamics."""
+    alpha, beta, their rates; a column per leg) in place and fills ``out`` ((4, len(OUTPUT_FIELDS)),
+    columns :data:`OUT`). Returns False if a leg's pose is singular for the dynamics."""
+    c, lp = constants[0], leg_record[0]
     T = c.period
     tau = c.tau
     ok_all = True
@@ -176,15 +184,15 @@ def command_kernel(c, lp, ix, mj, alpha_target, beta_target, ref, out, iteration
 
         # ---- inverse kinematics and the servo set-points with their effort feed-forward
         o = out[i]
-        o.alpha, o.beta = s_a, s_b
-        o.alpha_cmd, o.beta_cmd = q_a_c, q_b_c
-        o.F_sim = mj.actuator_force[x.act_screw]
-        o.M_sim = mj.actuator_force[x.act_drive]
-        o.F_model, o.M_model = wm.F, wm.M
-        o.fraction = frac
-        o.clipped = 1.0 if clipped else 0.0
-        o.ctrl_screw = chain_length(q_a_c, q_b_c, lp) + F_ff / c.screw_kp
-        o.ctrl_drive = q_b_c + M_ff / c.drive_kp
+        o[OUT.alpha], o[OUT.beta] = s_a, s_b
+        o[OUT.alpha_cmd], o[OUT.beta_cmd] = q_a_c, q_b_c
+        o[OUT.F_sim] = mj.actuator_force[x.act_screw]
+        o[OUT.M_sim] = mj.actuator_force[x.act_drive]
+        o[OUT.F_model], o[OUT.M_model] = wm.F, wm.M
+        o[OUT.fraction] = frac
+        o[OUT.clipped] = 1.0 if clipped else 0.0
+        o[OUT.ctrl_screw] = chain_length(q_a_c, q_b_c, lp) + F_ff / c.screw_kp
+        o[OUT.ctrl_drive] = q_b_c + M_ff / c.drive_kp
     return ok_all
 
 

@@ -5,7 +5,8 @@ the chain kinematics and the Newton–Euler inverse dynamics (docs/mechanism.md 
 API of :mod:`wheelleg.envs.mechanism` validates and broadcasts its arrays, then runs the batch
 loops at the end of this module; the leg command pipeline (:mod:`wheelleg.envs.control.kernel`)
 calls the scalar functions directly inside its own compiled step. ``p`` is always
-:attr:`LegParams.record <wheelleg.envs.mechanism.params.LegParams.record>`, read by field name.
+``LegParams.record[0]`` (:attr:`~wheelleg.envs.mechanism.params.LegParams.record`), read by field
+name; the batch loops take the (1,) array itself.
 
 The tests hold these functions to references that share no code with them: MuJoCo's own
 kinematics and ``mj_inverse`` on the closed-chain leg, finite differences, and the vector-form
@@ -18,21 +19,24 @@ import math
 from collections import namedtuple
 
 import numba
-import numpy as np
 
 LIMITS = ("stroke", "alpha", "beta", "theta", "phi", "transmission", "wheel_clearance")
 """The limits of the feasible set; bit ``i`` of :func:`limit_flags` is set where ``LIMITS[i]`` is violated."""
 _STROKE, _ALPHA, _BETA, _THETA, _PHI, _TRANSMISSION, _CLEARANCE = (1 << i for i in range(len(LIMITS)))
 
 Kinematics = namedtuple("Kinematics", [
-    "l1", "l1_dot", "l1_ddot", "theta", "phi", "theta_dot", "phi_dot", "theta_ddot", "phi_ddot",
+    "l1", "l1_dot", "l1_ddot", "theta_dot", "phi_dot", "theta_ddot", "phi_ddot",
     "Sx", "Sy", "Sz", "Px", "Py", "Pz", "Bx", "By", "Bz", "Vx", "Vy", "Vz", "ax", "ay", "az",
     "wx", "wy", "wz", "dwx", "dwy", "dwz", "w1x", "w1y", "w1z", "dw1x", "dw1y", "dw1z",
-    # derivatives of the chain direction and the joint-angle trigonometry the dynamics reuses
-    "Sdx", "Sdy", "Sdz", "Sddx", "Sddy", "Sddz", "cth", "sth", "cph", "sph",
+    # what the dynamics reuses: derivatives of the chain direction, the joint-angle trigonometry
+    # (theta = atan2(sth, cth), phi = asin(sph)) and the attitude's
+    "Sdx", "Sdy", "Sdz", "Sddx", "Sddy", "Sddz", "cth", "sth", "cph", "sph", "ca", "sa", "cb", "sb",
 ])
 """One leg's kinematic state (see :class:`~wheelleg.envs.mechanism.leg.ChainKinematics` for the
-meaning and units; vectors as x, y, z fields, in the leg frame {A})."""
+meaning and units; vectors as x, y, z fields, in the leg frame {A}). The joint angles themselves
+are left to :data:`KINEMATICS_COLUMNS` of the batch: the hot path needs only their sines and cosines."""
+KINEMATICS_COLUMNS = Kinematics._fields + ("theta", "phi")
+"""The columns :func:`kinematics_batch` writes: the :data:`Kinematics` fields, then theta and phi (rad)."""
 
 Wrench = namedtuple("Wrench", ["F", "M", "f_B1x", "f_B1y", "f_B1z", "n_A1x", "n_A1y", "n_A1z", "det_ratio"])
 """One leg's efforts: screw force F (N), RUPU torque M (N·m), the B1 force (N), the A1 constraint
@@ -123,10 +127,10 @@ def kinematics(alpha, beta, da, db, dda, ddb, p):
     qd = -Sddy * Sz + Sy * Sddz
     n2d = 2.0 * (Sy * Sdy + Sz * Sdz)
     thdd = (qd - thd * n2d) / cph2
-    return Kinematics(l1, l1d, l1dd, math.atan2(sth, cth), math.asin(min(max(sph, -1.0), 1.0)), thd, phid, thdd,
-                      phidd, Sx, Sy, Sz, Px, Py, Pz, Bx, By, Bz, Vx, Vy, Vz, ax, ay, az, wx, wy, wz, dwx, dwy, dwz,
-                      thd, phid * cth, phid * sth, thdd, phidd * cth - thd * phid * sth,
-                      phidd * sth + thd * phid * cth, Sdx, Sdy, Sdz, Sddx, Sddy, Sddz, cth, sth, cph, sph)
+    return Kinematics(l1, l1d, l1dd, thd, phid, thdd, phidd, Sx, Sy, Sz, Px, Py, Pz, Bx, By, Bz, Vx, Vy, Vz,
+                      ax, ay, az, wx, wy, wz, dwx, dwy, dwz, thd, phid * cth, phid * sth, thdd,
+                      phidd * cth - thd * phid * sth, phidd * sth + thd * phid * cth, Sdx, Sdy, Sdz, Sddx, Sddy,
+                      Sddz, cth, sth, cph, sph, ca, sa, cb, sb)
 
 
 @numba.njit(cache=True)
@@ -156,7 +160,7 @@ def wrench(alpha, beta, da, db, dda, ddb, gx, gy, gz, fx, fy, fz, nx, ny, nz, p)
     rotor inertias add to F and M.
     """
     k = kinematics(alpha, beta, da, db, dda, ddb, p)
-    ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
+    ca, sa, cb, sb = k.ca, k.sa, k.cb, k.sb
     exx, exy, exz = cb, sa * sb, -ca * sb
     eyy, eyz = ca, sa
     ezx, ezy, ezz = sb, -sa * cb, ca * cb
@@ -240,26 +244,31 @@ def wrench(alpha, beta, da, db, dda, ddb, gx, gy, gz, fx, fy, fz, nx, ny, nz, p)
 # batch loops behind the numpy API (inputs: contiguous 1-D float64 arrays of one length)
 
 @numba.njit(cache=True)
-def limit_flags_batch(alpha, beta, p, flags, l1):
+def limit_flags_batch(alpha, beta, record, flags, l1):
     """Fill ``flags`` (int64) and ``l1`` (m) of :func:`limit_flags` for each attitude."""
+    p = record[0]
     for i in range(alpha.shape[0]):
         flags[i], l1[i] = limit_flags(alpha[i], beta[i], p)
 
 
 @numba.njit(cache=True)
-def kinematics_batch(rows, p, out):
-    """``out[i]`` = the :data:`Kinematics` fields of ``rows[i]`` = (alpha, beta, rates, accelerations)."""
+def kinematics_batch(rows, record, out):
+    """``out[i]`` = the :data:`KINEMATICS_COLUMNS` of ``rows[i]`` = (alpha, beta, rates, accelerations)."""
+    p = record[0]
     for i in range(rows.shape[0]):
         r = rows[i]
         k = kinematics(r[0], r[1], r[2], r[3], r[4], r[5], p)
         for j in range(len(k)):
             out[i, j] = k[j]
+        out[i, len(k)] = math.atan2(k.sth, k.cth)
+        out[i, len(k) + 1] = math.asin(min(max(k.sph, -1.0), 1.0))
 
 
 @numba.njit(cache=True)
-def wrench_batch(rows, p, out):
+def wrench_batch(rows, record, out):
     """``out[i]`` = the :data:`Wrench` fields of ``rows[i]`` = (alpha, beta, rates, accelerations,
     gravity xyz, force xyz, moment xyz), the 15 arguments of :func:`wrench`."""
+    p = record[0]
     for i in range(rows.shape[0]):
         r = rows[i]
         w = wrench(r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10], r[11], r[12], r[13], r[14], p)

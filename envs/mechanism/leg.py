@@ -258,9 +258,9 @@ def chain_kinematics(alpha, beta, dalpha, dbeta, ddalpha=0.0, ddbeta=0.0, *, par
     if check:
         feasibility(alpha, beta, params).raise_if_infeasible()
     shape, rows = _rows((alpha, beta, da, db, dda, ddb))
-    out = np.empty((rows.shape[0], len(kernels.Kinematics._fields)))
+    out = np.empty((rows.shape[0], len(kernels.KINEMATICS_COLUMNS)))
     kernels.kinematics_batch(rows, params.record, out)
-    k = {name: out[:, j].reshape(shape) for j, name in enumerate(kernels.Kinematics._fields)}
+    k = {name: out[:, j].reshape(shape) for j, name in enumerate(kernels.KINEMATICS_COLUMNS)}
     vec = lambda name: np.stack([k[name + "x"], k[name + "y"], k[name + "z"]], axis=-1)  # noqa: E731
     return ChainKinematics(
         l1=k["l1"], l1_dot=k["l1_dot"], l1_ddot=k["l1_ddot"], theta=k["theta"], phi=k["phi"],
@@ -323,7 +323,7 @@ def inverse_dynamics(alpha, beta, dalpha, dbeta, ddalpha, ddbeta, params: LegPar
     shape, rows = _rows((alpha, beta, da, db, dda, ddb), vectors)
     out = np.empty((rows.shape[0], len(kernels.Wrench._fields)))
     kernels.wrench_batch(rows, params.record, out)
-    if np.any(np.abs(out[:, -1]) < params.record.singular_det):
+    if np.any(np.abs(out[:, -1]) < params.record["singular_det"][0]):
         raise ValueError("leg pose is singular for the dynamics (B1 force not determined)")
     out = out.reshape(shape + (len(kernels.Wrench._fields),))
     return LegWrench(F=out[..., 0], M=out[..., 1], f_B1=out[..., 2:5], n_A1=out[..., 5:8])

@@ -169,9 +169,9 @@ class LegParams:
         return math.hypot(self.h, self.R - self.r)
 
     @cached_property
-    def record(self) -> np.record:
-        """The leg as one numpy record of floats (fields :data:`RECORD_FIELDS`), what the compiled
-        functions of :mod:`~wheelleg.envs.mechanism.kernels` read by field name."""
+    def record(self) -> np.ndarray:
+        """The leg as a (1,) structured array of floats (fields :data:`RECORD_FIELDS`): compiled
+        code takes the array (cheaper to pass than a record) and reads ``record[0].<field>``."""
         Ic = np.add(self.I1, self.I2)  # cylinder and piston turn together: their inertias add
         values = dict(
             h=self.h, r=self.r, R=self.R, l1_min=self.l1_min, l1_max=self.l1_max,
@@ -190,7 +190,8 @@ class LegParams:
                 values[f"{name}{i}{j}"] = I[i, j]
         rec = np.zeros(1, RECORD_DTYPE)
         for name in RECORD_FIELDS:
-            rec[0][name] = values.pop(name)
+            rec[name] = values.pop(name)
         assert not values, f"LegParams.record: fields without a slot: {sorted(values)}"
-        return rec.view(np.recarray)[0]
+        rec.flags.writeable = False
+        return rec
 

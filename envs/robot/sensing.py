@@ -28,7 +28,11 @@ from collections import namedtuple
 import numba
 import numpy as np
 
+from wheelleg.envs import compiled
+from wheelleg.envs.robot import terrain as _terrain
 from wheelleg.envs.robot.terrain import ground_height
+
+compiled.drop_stale_cache(__file__, _terrain.__file__)
 
 TERRAIN_LOOKAHEAD_M = (0.1, 0.2, 0.3)
 """Where the terrain is sampled ahead of each wheel, m."""

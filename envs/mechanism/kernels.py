@@ -51,10 +51,10 @@ def chain_length(alpha, beta, p):
 
 
 @numba.njit(cache=True)
-def limit_flags(alpha, beta, p):
-    """(bit mask of the violated :data:`LIMITS`, chain length l1 in m) for one attitude (rad)."""
+def limit_flags(alpha, beta, p, first_only=False):
+    """(bit mask of the violated :data:`LIMITS`, chain length l1 in m) for one attitude (rad);
+    ``first_only`` returns at the first violated limit (all a yes/no test needs)."""
     h, r, R = p.h, p.r, p.R
-    ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
     l1 = chain_length(alpha, beta, p)
     flags = 0
     if not (p.l1_min <= l1 <= p.l1_max):
@@ -63,6 +63,9 @@ def limit_flags(alpha, beta, p):
         flags |= _ALPHA
     if not (p.beta_lo <= beta <= p.beta_hi):
         flags |= _BETA
+    if first_only and flags:
+        return flags, l1
+    ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
     # the A1 joint angles of the chain direction (B1 - A1) / l1
     dy = R - r * ca - h * sa * cb
     dz = h * ca * cb - r * sa
@@ -70,6 +73,8 @@ def limit_flags(alpha, beta, p):
         flags |= _THETA
     if not (p.phi_lo <= math.asin(min(max(h * sb / l1, -1.0), 1.0)) <= p.phi_hi):
         flags |= _PHI
+    if first_only and flags:
+        return flags, l1
     # the chain's singular poses are at psi - alpha = 0 or pi, psi = atan2(h cos b, r): dl1/dalpha = 0
     gap = math.atan2(h * cb, r) - alpha
     if not (p.transmission_margin <= gap <= math.pi - p.transmission_margin):
@@ -85,7 +90,7 @@ def limit_flags(alpha, beta, p):
 @numba.njit(cache=True)
 def is_feasible(alpha, beta, p):
     """Whether one attitude (rad) is inside the feasible set."""
-    return limit_flags(alpha, beta, p)[0] == 0
+    return limit_flags(alpha, beta, p, True)[0] == 0
 
 
 @numba.njit(cache=True)
@@ -248,7 +253,7 @@ def limit_flags_batch(alpha, beta, record, flags, l1):
     """Fill ``flags`` (int64) and ``l1`` (m) of :func:`limit_flags` for each attitude."""
     p = record[0]
     for i in range(alpha.shape[0]):
-        flags[i], l1[i] = limit_flags(alpha[i], beta[i], p)
+        flags[i], l1[i] = limit_flags(alpha[i], beta[i], p, False)
 
 
 @numba.njit(cache=True)

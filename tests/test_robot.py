@@ -236,6 +236,23 @@ def test_infeasible_targets_are_clamped_into_the_feasible_set():
 
 # ------------------------------------------------------------------------------ on the floor
 
+def run_both(fast: LegCommander, slow: ReferenceCommander, rm, d, steps: int):
+    """Drive into a step with random targets (beyond the feasible set, wheels at random speeds);
+    each control step, run the reference from the compiled pipeline's state, then the compiled
+    one; yield (step, expected report, compiled report) before advancing the physics."""
+    rng = np.random.default_rng(3)
+    P = rm.params
+    for k in range(steps):
+        if k % 5 == 0:
+            a = rng.uniform(*P.leg.alpha_limits, 4) * 1.3
+            b = rng.uniform(*P.leg.beta_limits, 4) * 1.3
+            d.ctrl[rm.act_diff] = rng.uniform(0.0, P.actuators.wheel_speed_max, 2)
+        slow._ref, slow._ctrl_to = fast._ref.copy(), fast._ctrl_to.copy()
+        expected = slow.command(d, a, b)
+        yield k, expected, fast.command(d, a, b)
+        fast.advance(d, FRAME_SKIP)
+
+
 @pytest.mark.parametrize("dynamics_limit", [True, False])
 def test_compiled_pipeline_matches_the_numpy_pipeline(dynamics_limit):
     """The compiled pipeline against the step-by-step numpy reference (tests/reference_pipeline.py,
@@ -244,19 +261,10 @@ def test_compiled_pipeline_matches_the_numpy_pipeline(dynamics_limit):
     and effort limits and the wheel loads all take part."""
     rm, d, fast = make(terrain=Terrain.step_up(0.45, 0.12))
     fast = LegCommander(rm, fast.dt, dynamics_limit=dynamics_limit)
-    slow = ReferenceCommander(fast)
     fast.reset(d)
-    rng = np.random.default_rng(3)
-    P = rm.params
+    slow = ReferenceCommander(fast)
     seen = dict(clipped=0, limited=0)
-    for k in range(400):
-        if k % 5 == 0:
-            a = rng.uniform(*P.leg.alpha_limits, 4) * 1.3
-            b = rng.uniform(*P.leg.beta_limits, 4) * 1.3
-            d.ctrl[rm.act_diff] = rng.uniform(0.0, P.actuators.wheel_speed_max, 2)
-        slow._ref, slow._ctrl_to = fast._ref.copy(), fast._ctrl_to.copy()
-        expected = slow.command(d, a, b)
-        got = fast.command(d, a, b)
+    for k, expected, got in run_both(fast, slow, rm, d, 400):
         for name in expected._fields:
             np.testing.assert_allclose(getattr(got, name), getattr(expected, name), rtol=1e-9, atol=1e-9,
                                        err_msg=f"{name} at control step {k}")
@@ -264,7 +272,6 @@ def test_compiled_pipeline_matches_the_numpy_pipeline(dynamics_limit):
         np.testing.assert_allclose(fast._ctrl_to, slow._ctrl_to, rtol=1e-9, atol=1e-12)
         seen["clipped"] += int(expected.clipped.sum())
         seen["limited"] += int((expected.step_fraction < 1.0).sum())
-        fast.advance(d, FRAME_SKIP)
     assert seen["clipped"] > 50
     assert (seen["limited"] > 50) == dynamics_limit
 
@@ -272,8 +279,8 @@ def test_compiled_pipeline_matches_the_numpy_pipeline(dynamics_limit):
 @pytest.mark.parametrize("stage", ["clamp", "dynamics", "rate"])
 def test_pipeline_comparison_catches_a_changed_stage(stage):
     """The comparison above fails when one stage of the reference is changed: the clamp's
-    feasible set (the A1 joint's theta range, the limit the targets
-    here run into, 1 % narrower at each end), the dynamics (platform mass +1 %), the speed limit (+1 %)."""
+    feasible set (the A1 joint's theta range, the limit the targets here run into, 1 % narrower
+    at each end), the dynamics (platform mass +1 %), the speed limits (+1 %)."""
     rm, d, fast = make(terrain=Terrain.step_up(0.45, 0.12))
     fast = LegCommander(rm, fast.dt)
     fast.reset(d)
@@ -286,20 +293,10 @@ def test_pipeline_comparison_catches_a_changed_stage(stage):
     else:
         slow.act = dataclasses.replace(slow.act, screw_speed_max=1.01 * slow.act.screw_speed_max,
                                        drive_speed_max=1.01 * slow.act.drive_speed_max)
-    rng = np.random.default_rng(3)
-    P = rm.params
     worst = 0.0
-    for k in range(200):
-        if k % 5 == 0:
-            a = rng.uniform(*P.leg.alpha_limits, 4) * 1.3
-            b = rng.uniform(*P.leg.beta_limits, 4) * 1.3
-            d.ctrl[rm.act_diff] = rng.uniform(0.0, P.actuators.wheel_speed_max, 2)
-        slow._ref, slow._ctrl_to = fast._ref.copy(), fast._ctrl_to.copy()
-        expected = slow.command(d, a, b)
-        got = fast.command(d, a, b)
+    for _, expected, got in run_both(fast, slow, rm, d, 200):
         worst = max(worst, float(np.abs(fast._ctrl_to - slow._ctrl_to).max()),
                     float(np.abs(got.actuator_force_model - expected.actuator_force_model).max()))
-        fast.advance(d, FRAME_SKIP)
     assert worst > 1e-6, stage
 
 

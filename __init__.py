@@ -9,9 +9,11 @@ Sub-packages, in the order of the pipeline (paper -> mechanism -> robot -> leg c
     wheelleg.policies        shipped trained policies and scripted baselines
 """
 
-__version__ = "0.3.0"
-"""0.3: sub-package layout, one task registry, reward weights in one ``reward_weights`` dict (the
-per-term kwargs of 0.2 are removed); physics unchanged from 0.2 (4 ms with the wheel drive's inertia)."""
+__version__ = "0.4.0"
+"""0.4: real motors (torque–speed envelope and winding temperature in every physics substep; the
+leg command plans with the same envelope), so policies saved by 0.3 are refused. 0.3: sub-package
+layout, one task registry, reward weights in one ``reward_weights`` dict (the per-term kwargs of
+0.2 removed)."""
 
 from wheelleg.envs.tasks.registry import register_all as _register_all
 

@@ -68,17 +68,34 @@ class LegState(NamedTuple):
     """(4, 3) N·m: contact moment about P plus the wheel drive's reaction on the platform."""
 
 
-def _admissible_fraction(c0: np.ndarray, c1: np.ndarray, limit: float) -> np.ndarray:
-    """Largest s in [0, 1] with |c0 + s (c1 - c0)| <= limit.
-
-    Where even s = 0 violates the limit, the s in [0, 1] that comes closest to it.
-    """
+def _admissible_fraction(c0: np.ndarray, c1: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Largest s in [0, 1] with lo <= c0 + s (c1 - c0) <= hi; where even s = 0 is outside, the s
+    that takes the effort towards zero (or the nearer bound, if zero is outside)."""
     d = c1 - c0
+    inside = (c0 >= lo) & (c0 <= hi)
+    target = np.clip(0.0, lo, hi)
     with np.errstate(divide="ignore", invalid="ignore"):
-        s_hi = np.where(d > 0, (limit - c0) / d, np.where(d < 0, (-limit - c0) / d, np.inf))
-        s_best = np.where(d != 0, -c0 / d, 0.0)
-    return np.clip(np.where(np.abs(c0) <= limit, s_hi, s_best), 0.0, 1.0)
+        s_in = np.where(d > 0, (hi - c0) / d, np.where(d < 0, (lo - c0) / d, np.inf))
+        s_out = np.where(d != 0, (target - c0) / d, 0.0)
+    return np.clip(np.where(inside, s_in, s_out), 0.0, 1.0)
 
+
+def envelope(motor, v, temperature):
+    """(lo, hi) joint force of a DC motor at joint speed v and winding temperature, from its
+    datasheet quantities: |I| <= the (derated) current limit and |R I + Kt ratio v| <= the bus voltage."""
+    s = np.clip((temperature - motor.derate_start) / (motor.max_temperature - motor.derate_start), 0.0, 1.0)
+    i_lim = motor.peak_current - s * (motor.peak_current - motor.rated_current)
+    back_emf = motor.torque_constant * motor.ratio * np.asarray(v, float)
+    i_hi = np.minimum(i_lim, (motor.bus_voltage - back_emf) / motor.resistance)
+    i_lo = np.maximum(-i_lim, (-motor.bus_voltage - back_emf) / motor.resistance)
+    k = motor.torque_constant * motor.ratio * motor.efficiency
+    return k * i_lo, k * i_hi
+
+
+def _over_period(motor, temperature, v_now, v_planned):
+    lo0, hi0 = envelope(motor, v_now, temperature)
+    lo1, hi1 = envelope(motor, v_planned, temperature)
+    return np.maximum(lo0, lo1), np.minimum(hi0, hi1)
 
 
 class ReferenceCommander:
@@ -88,7 +105,10 @@ class ReferenceCommander:
     CLAMP_ITERATIONS = LegCommander.CLAMP_ITERATIONS
 
     def __init__(self, commander: LegCommander):
+        self.commander = commander  # its motors' temperatures
         self.robot, self.params, self.act = commander.robot, commander.params, commander.act
+        m = self.robot.model
+        self._dof_l1 = np.array([m.jnt_dofadr[m.joint(f"{n}_l1").id] for n in self.robot.params.LEG_NAMES])
         self.dt, self.dynamics_limit, self.max_lag = commander.dt, commander.dynamics_limit, commander.max_lag
         self._wheel_root = self.robot.model.body_rootid[self.robot.wheel_bodies]
         self._g_world = np.asarray(self.robot.model.opt.gravity, dtype=float)
@@ -173,8 +193,14 @@ class ReferenceCommander:
                                   gravity=four(s.gravity), check=False)
         frac = np.ones(4)
         if self.dynamics_limit:
-            frac = np.minimum(_admissible_fraction(w.F[:4], w.F[4:8], act.screw_force_max),
-                              _admissible_fraction(w.M[:4], w.M[4:8], act.drive_torque_max))
+            # the motors' envelope over the speeds from now to the planned one, at their temperatures
+            temperature = self.commander.motors.temperature
+            F_lo, F_hi = _over_period(act.screw_motor, temperature[:4], self._qvel[self._dof_l1],
+                                      rate * (l1_t - l1_now) / tau)
+            M_lo, M_hi = _over_period(act.drive_motor, temperature[4:8], self._qvel[self.robot.dof_beta],
+                                      rate * db / tau)
+            frac = np.minimum(_admissible_fraction(w.F[:4], w.F[4:8], F_lo, F_hi),
+                              _admissible_fraction(w.M[:4], w.M[4:8], M_lo, M_hi))
         acc_a, acc_b = frac * acc_a, frac * acc_b
         # the servos' feed-forward: the model's efforts for the reference motion, without the wheel
         # load (feeding the measured load forward would close a loop with no restoring force)
@@ -195,6 +221,7 @@ class ReferenceCommander:
         alpha_target = np.broadcast_to(np.asarray(alpha_target, float), (4,))
         beta_target = np.broadcast_to(np.asarray(beta_target, float), (4,))
         s = self.measure(data)
+        self._qvel = data.qvel.copy()
         a_t, b_t, clipped = self.clamp_to_feasible(alpha_target, beta_target, self._ref[0], self._ref[1])
         a_c, b_c, frac, predicted = self.limit_step(s, a_t, b_t)
         l1, gamma = mech.chain_length(a_c, b_c, self.params), b_c

@@ -116,7 +116,7 @@ def test_rolling_wheels_carry_the_drive_motor_inertia():
     M = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, M)
     a, w = P.actuators, 3.0
-    motor = a.wheel_rotor_inertia * a.wheel_gear_ratio ** 2
+    motor = a.wheel_motor.rotor_inertia * a.wheel_motor.ratio ** 2
     wheel_spin = P.wheel_inertia[2]
     for pair in ((0, 1), (2, 3)):
         v = np.zeros(m.nv)
@@ -276,11 +276,12 @@ def test_compiled_pipeline_matches_the_numpy_pipeline(dynamics_limit):
     assert (seen["limited"] > 50) == dynamics_limit
 
 
-@pytest.mark.parametrize("stage", ["clamp", "dynamics", "rate"])
+@pytest.mark.parametrize("stage", ["clamp", "dynamics", "rate", "motor"])
 def test_pipeline_comparison_catches_a_changed_stage(stage):
     """The comparison above fails when one stage of the reference is changed: the clamp's
     feasible set (the A1 joint's theta range, the limit the targets here run into, 1 % narrower
-    at each end), the dynamics (platform mass +1 %), the speed limits (+1 %)."""
+    at each end), the dynamics (platform mass +1 %), the speed limits (+1 %), the screw motors' envelope
+    (peak current +1 %)."""
     rm, d, fast = make(terrain=Terrain.step_up(0.45, 0.12))
     fast = LegCommander(rm, fast.dt)
     fast.reset(d)
@@ -290,9 +291,12 @@ def test_pipeline_comparison_catches_a_changed_stage(stage):
         slow.params = slow.params.replace(theta_limits=(lo + 0.01 * (hi - lo), hi - 0.01 * (hi - lo)))
     elif stage == "dynamics":
         slow.params = slow.params.replace(m=1.01 * slow.params.m)
-    else:
+    elif stage == "rate":
         slow.act = dataclasses.replace(slow.act, screw_speed_max=1.01 * slow.act.screw_speed_max,
                                        drive_speed_max=1.01 * slow.act.drive_speed_max)
+    else:
+        m = slow.act.screw_motor
+        slow.act = dataclasses.replace(slow.act, screw_motor=dataclasses.replace(m, peak_current=1.01 * m.peak_current))
     worst = 0.0
     for _, expected, got in run_both(fast, slow, rm, d, 200):
         worst = max(worst, float(np.abs(fast._ctrl_to - slow._ctrl_to).max()),
@@ -383,3 +387,33 @@ def test_step_terrain_is_where_it_is_asked():
     geomid = np.zeros(1, np.int32)
     dist = mujoco.mj_ray(rm.model, d, np.array([1.5, 0.0, 1.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geomid)
     assert 1.0 - dist == pytest.approx(0.12)
+
+
+def test_readme_motor_table_matches_the_parameters():
+    """The README's motor table, row by row, against RobotParams (the numbers typed there are checked)."""
+    a = RobotParams().actuators
+    rows = {}
+    for line in README.read_text().splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 12 and cells[0] in ("screw", "drive", "wheel"):
+            rows[cells[0]] = cells
+    assert set(rows) == {"screw", "drive", "wheel"}
+    num = lambda text, k=0: float(re.findall(r"[-+]?\d+(?:\.\d+)?", text)[k])  # noqa: E731
+    for kind, m in (("screw", a.screw_motor), ("drive", a.drive_motor), ("wheel", a.wheel_motor)):
+        r = rows[kind]
+        corner = (m.bus_voltage - m.resistance * m.peak_current) / (m.torque_constant * m.ratio)
+        for got, want in ((num(r[2]), m.torque_constant), (num(r[3]), m.resistance), (num(r[4]), m.peak_current),
+                          (num(r[4], 1), m.rated_current), (num(r[5]), m.ratio), (num(r[6]), m.efficiency),
+                          (num(r[7]), m.peak_force), (num(r[7], 1), m.rated_force), (num(r[8]), m.no_load_speed),
+                          (num(r[9]), corner), (num(r[10]), m.thermal_time_constant),
+                          (num(r[11]), m.thermal_resistance)):
+            assert got == pytest.approx(want, rel=0.01), (kind, r)
+
+
+def test_planned_speeds_leave_force_to_move_the_leg():
+    """The command pipeline plans screw and RUPU speeds where each motor still has at least half its
+    peak force (at the no-load speed it has none, and a leg asked for it would get stuck)."""
+    a = RobotParams().actuators
+    for speed, m in ((a.screw_speed_max, a.screw_motor), (a.drive_speed_max, a.drive_motor)):
+        current = min(m.peak_current, (m.bus_voltage - m.torque_constant * m.ratio * speed) / m.resistance)
+        assert current >= 0.5 * m.peak_current, (speed, current)

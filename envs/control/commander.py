@@ -10,9 +10,11 @@ docs/mechanism.md §7. Per control step, for the four legs in one compiled call
    ``drive_speed_max``.
 3. **dynamics limit**: the acceleration to that velocity is cut back until the Newton–Euler model
    (:func:`~wheelleg.envs.mechanism.inverse_dynamics`, the same compiled equations), loaded with the wheel's measured contact
-   wrench and the leg-frame gravity, predicts |F| <= F_max and |M| <= M_max. F and M are affine
-   in the acceleration, so the largest admissible fraction is solved in closed form; the
-   commanded attitude is where that motion is at the end of the period.
+   wrench and the leg-frame gravity, predicts screw force F and RUPU torque M inside the motors'
+   envelope (:mod:`~wheelleg.envs.robot.motors`: the force each motor can give at its temperature,
+   at both its current and its planned speed). F and M are affine in the acceleration, so the
+   largest admissible fraction is solved in closed form; the commanded attitude is where that
+   motion is at the end of the period.
 4. **inverse kinematics** -> ctrl of the screw (l1) and RUPU (gamma = beta) position servos.
 
 :class:`LegReport` gives, per leg, measured and commanded (alpha, beta), simulated (F, M) read
@@ -29,6 +31,7 @@ import numpy as np
 from wheelleg.envs.control import kernel as leg_kernel
 from wheelleg.envs import mechanism as mech
 from wheelleg.envs.robot.model import RobotModel
+from wheelleg.envs.robot.motors import MotorBank
 
 
 class LegReport(NamedTuple):
@@ -102,6 +105,8 @@ class LegCommander:
         self._setpoint_adr = np.concatenate([robot.setpoint_screw, robot.setpoint_drive]).astype(np.int64)
         self._rate_adr = np.concatenate([robot.act_screw, robot.act_drive]).astype(np.int64)
         self._bound = None  # (data, its arrays the kernel reads): MjData hands out a new view per access
+        self.motors = MotorBank(robot)
+        """The ten motors: their envelope inside every physics substep (:meth:`advance`), their temperatures."""
 
     def _views(self, data: mujoco.MjData) -> tuple:
         if self._bound is None or self._bound[0] is not data:
@@ -115,8 +120,10 @@ class LegCommander:
         return tuple(x.copy() for x in self._ref)
 
     # ------------------------------------------------------------------ the pipeline
-    def reset(self, data: mujoco.MjData) -> None:
-        """Start the reference and the set-point ramps from the current state (after a state reset)."""
+    def reset(self, data: mujoco.MjData, motor_temperature=None) -> None:
+        """Start the reference and the set-point ramps from the current state (after a state reset);
+        the motor windings at ``motor_temperature`` (°C; default ambient)."""
+        self.motors.reset(motor_temperature)
         r = self.robot
         self._ctrl_to = np.concatenate([data.act[r.setpoint_screw], data.act[r.setpoint_drive]])
         q, v = data.qpos, data.qvel
@@ -134,7 +141,8 @@ class LegCommander:
         k = leg_kernel
         out = np.empty((4, len(k.OUTPUT_FIELDS)))
         if not k.command_kernel(self._kernel_constants, self.params.record, self._kernel_indices, self._views(data)[1],
-                                alpha_target, beta_target, self._ref, out, self.CLAMP_ITERATIONS):
+                                self.motors.table, self.motors.state, alpha_target, beta_target, self._ref, out,
+                                self.CLAMP_ITERATIONS):
             raise ValueError("leg pose is singular for the dynamics (B1 force not determined)")
         c = k.OUT
         self._ctrl_from = self._ctrl_to  # the previous set-point, without its lead
@@ -168,4 +176,4 @@ class LegCommander:
     def advance(self, data: mujoco.MjData, n_substeps: int) -> None:
         """Advance the physics one control period in ``n_substeps`` steps, ramping the set-points."""
         self.start_period(data, n_substeps)
-        mujoco.mj_step(self.robot.model, data, nstep=n_substeps)
+        self.motors.step(data, n_substeps)

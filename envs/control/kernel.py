@@ -23,10 +23,12 @@ import numpy as np
 from wheelleg.envs import compiled
 from wheelleg.envs.mechanism import kernels as _mechanism_kernels
 from wheelleg.envs.mechanism.kernels import chain_length, is_feasible, wrench
+from wheelleg.envs.robot import motors as _motors
+from wheelleg.envs.robot.motors import STATE, force_bounds, joint_speed
 
-compiled.drop_stale_cache(__file__, _mechanism_kernels.__file__)
+compiled.drop_stale_cache(__file__, _mechanism_kernels.__file__, _motors.__file__)
 
-CONSTANT_FIELDS = ("tau", "screw_speed_max", "drive_speed_max", "screw_force_max", "drive_torque_max", "period",
+CONSTANT_FIELDS = ("tau", "screw_speed_max", "drive_speed_max", "period",
                    "max_lag", "screw_kp", "drive_kp", "dynamics_limit", "gx", "gy", "gz")
 """The pipeline's constants (see :func:`constants`)."""
 CONSTANT_DTYPE = np.dtype([(name, np.float64) for name in CONSTANT_FIELDS])
@@ -49,12 +51,11 @@ for _names in (CONSTANT_FIELDS, OUTPUT_FIELDS, MjViews._fields):
 
 
 def constants(act, control_dt: float, max_lag: float, dynamics_limit: bool, gravity) -> np.ndarray:
-    """The kernel's constants: actuator limits and servo gains (``act``: ``RobotParams.actuators``),
+    """The kernel's constants: speed limits and servo gains (``act``: ``RobotParams.actuators``),
     control period (s), the reference's allowed lag (rad), the dynamics-limit switch, world gravity
     (m/s²); a (1,) array of :data:`CONSTANT_DTYPE` (an array is cheaper to pass than a record)."""
     values = dict(tau=max(act.attitude_time_constant, control_dt), screw_speed_max=act.screw_speed_max,
-                  drive_speed_max=act.drive_speed_max, screw_force_max=act.screw_force_max,
-                  drive_torque_max=act.drive_torque_max, period=control_dt, max_lag=max_lag,
+                  drive_speed_max=act.drive_speed_max, period=control_dt, max_lag=max_lag,
                   screw_kp=act.screw_kp, drive_kp=act.drive_kp, dynamics_limit=1.0 if dynamics_limit else 0.0,
                   gx=gravity[0], gy=gravity[1], gz=gravity[2])
     rec = np.zeros(1, CONSTANT_DTYPE)
@@ -65,26 +66,39 @@ def constants(act, control_dt: float, max_lag: float, dynamics_limit: bool, grav
 
 
 @numba.njit(cache=True)
-def admissible_fraction(c0, c1, limit):
-    """Largest s in [0, 1] with |c0 + s (c1 - c0)| <= limit; where even s = 0 violates the
-    limit, the s in [0, 1] that comes closest to it."""
+def admissible_fraction(c0, c1, lo, hi):
+    """Largest s in [0, 1] with lo <= c0 + s (c1 - c0) <= hi. Where even s = 0 is outside, the
+    s in [0, 1] that comes closest to zero effort (or to the nearer bound, if zero is outside)."""
     d = c1 - c0
-    if abs(c0) <= limit:
+    if lo <= c0 <= hi:
         if d > 0.0:
-            s = (limit - c0) / d
+            s = (hi - c0) / d
         elif d < 0.0:
-            s = (-limit - c0) / d
+            s = (lo - c0) / d
         else:
             s = 1.0
     else:
-        s = -c0 / d if d != 0.0 else 0.0
+        target = min(max(0.0, lo), hi)
+        s = (target - c0) / d if d != 0.0 else 0.0
     return min(max(s, 0.0), 1.0)
 
 
 @numba.njit(cache=True)
-def command_kernel(constants, leg_record, ix, mj, alpha_target, beta_target, ref, out, iterations):
+def planned_bounds(motor, temperature, v_now, v_planned):
+    """The force bounds (lo, hi) that hold at both the current and the planned joint speed: the
+    motor's envelope over the control period."""
+    lo0, hi0 = force_bounds(motor, v_now, temperature)
+    lo1, hi1 = force_bounds(motor, v_planned, temperature)
+    return max(lo0, lo1), min(hi0, hi1)
+
+
+@numba.njit(cache=True)
+def command_kernel(constants, leg_record, ix, mj, motors, motor_state, alpha_target, beta_target, ref, out,
+                   iterations):
     """One control step for four legs. ``constants``: :func:`constants`; ``leg_record``: ``LegParams.record``;
-    ``ix``: ``RobotModel.leg_indices``; ``mj``: :class:`MjViews`; targets (4,) rad. Updates ``ref`` (rows
+    ``ix``: ``RobotModel.leg_indices``; ``mj``: :class:`MjViews`; ``motors``, ``motor_state``: the
+    :class:`~wheelleg.envs.robot.motors.MotorBank`'s table and state (screw i, RUPU drive 4 + i);
+    targets (4,) rad. Updates ``ref`` (rows
     alpha, beta, their rates; a column per leg) in place and fills ``out`` ((4, len(OUTPUT_FIELDS)),
     columns :data:`OUT`). Returns False if a leg's pose is singular for the dynamics."""
     c, lp = constants[0], leg_record[0]
@@ -142,7 +156,8 @@ def command_kernel(constants, leg_record, ix, mj, alpha_target, beta_target, ref
 
         # ---- rate limit, then the Newton–Euler effort limit on the acceleration
         da, db = a - q_a, b - q_b
-        dl = abs(chain_length(a, b, lp) - chain_length(q_a, q_b, lp))
+        dl_signed = chain_length(a, b, lp) - chain_length(q_a, q_b, lp)
+        dl = abs(dl_signed)
         rate = 1.0
         if dl > 0.0:
             rate = min(rate, c.screw_speed_max * tau / dl)
@@ -161,8 +176,13 @@ def command_kernel(constants, leg_record, ix, mj, alpha_target, beta_target, ref
                 ok_all = False
         frac = 1.0
         if c.dynamics_limit != 0.0:
-            frac = min(admissible_fraction(w0.F, w1.F, c.screw_force_max),
-                       admissible_fraction(w0.M, w1.M, c.drive_torque_max))
+            # the motors' envelope at their temperature, over the speeds from now to the planned one
+            ms, md = motors[i], motors[4 + i]
+            F_lo, F_hi = planned_bounds(ms, motor_state[i, STATE.temperature], joint_speed(ms, mj.qvel),
+                                        rate * dl_signed / tau)
+            M_lo, M_hi = planned_bounds(md, motor_state[4 + i, STATE.temperature], joint_speed(md, mj.qvel),
+                                        rate * db / tau)
+            frac = min(admissible_fraction(w0.F, w1.F, F_lo, F_hi), admissible_fraction(w0.M, w1.M, M_lo, M_hi))
         acc_a *= frac
         acc_b *= frac
         # the servos' feed-forward: the model's efforts for the reference motion, without the wheel

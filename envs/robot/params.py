@@ -104,29 +104,107 @@ class LegMasses:
 
 
 @dataclass(frozen=True)
-class ActuatorParams:
-    """Motor limits. Classes: see the README's robot table."""
+class MotorParams:
+    """One motor kind: a brushless DC motor (BLDC) on the 48 V bus, behind a gear or a ball screw.
 
-    screw_force_max: float = 600.0
-    """RUPR ball screw axial force limit F_max, N (6 mm lead, 100 W BLDC at 2× rated torque)."""
-    screw_rotor_inertia: float = 1.2e-5
-    """Screw motor rotor inertia, kg·m² (100 W BLDC class)."""
-    screw_lead: float = 0.006
-    """Ball screw lead, m per turn."""
-    screw_speed_max: float = 0.5
-    """RUPR screw speed limit, m/s (5000 rpm × 6 mm)."""
+    The motor is a DC machine (the driver's field-oriented control makes a BLDC behave as one):
+    torque ``Kt I``, winding voltage ``R I + Kt ω``, with ``|winding voltage| <= bus_voltage`` and
+    ``|I| <= current limit``. At the joint (through ``ratio`` and ``efficiency``) this gives the
+    available force at joint speed v, in both directions, as ``wheelleg.envs.robot.motors``
+    computes it; braking (force against the motion) obeys the same current limit. Joint units:
+    m and N for the screw, rad and N·m for the gears.
+    """
+
+    kind: str
+    """The real motor class the numbers are taken from."""
+    torque_constant: float
+    """Kt, N·m/A (in SI units also the back-EMF constant, V·s/rad)."""
+    resistance: float
+    """Winding resistance the driver sees (phase to phase), Ω."""
+    peak_current: float
+    """Current limit of the driver, A (peak torque = Kt × this)."""
+    rated_current: float
+    """Continuous current, A: held at ambient temperature it brings the winding to ``max_temperature``."""
+    ratio: float
+    """Motor rad per joint unit: the gear ratio, or 2π / lead (rad/m) for a ball screw."""
+    efficiency: float
+    """Gear or screw efficiency, applied to the joint force in both directions."""
+    rotor_inertia: float
+    """Rotor inertia, kg·m² (reflected onto the joint as rotor × ratio²)."""
+    thermal_time_constant: float
+    """Time constant of the first-order winding temperature model, s."""
+    max_temperature: float = 120.0
+    """Winding temperature limit, °C (class B insulation, 130 °C, with 10 K margin)."""
+    derate_start: float = 100.0
+    """Winding temperature, °C, above which the current limit falls linearly from the peak to the
+    rated current, reached at ``max_temperature``: at the rated current the winding settles at the
+    limit, so the derated motor cannot overheat."""
+    bus_voltage: float = 48.0
+    """Battery bus voltage, V."""
+    ambient_temperature: float = 25.0
+    """Ambient (and starting winding) temperature, °C."""
+
+    @property
+    def thermal_resistance(self) -> float:
+        """Winding-to-ambient thermal resistance, K/W: the one that puts the rated current's copper
+        loss ``rated_current² R`` at ``max_temperature`` in steady state (what "rated" means)."""
+        return (self.max_temperature - self.ambient_temperature) / (self.rated_current ** 2 * self.resistance)
+
+    @property
+    def peak_force(self) -> float:
+        """Joint force (N) or torque (N·m) at the peak current, at stall."""
+        return self.torque_constant * self.peak_current * self.ratio * self.efficiency
+
+    @property
+    def rated_force(self) -> float:
+        """Joint force (N) or torque (N·m) at the rated current."""
+        return self.torque_constant * self.rated_current * self.ratio * self.efficiency
+
+    @property
+    def no_load_speed(self) -> float:
+        """Joint speed (m/s or rad/s) at which the back-EMF reaches the bus voltage."""
+        return self.bus_voltage / (self.torque_constant * self.ratio)
+
+    @property
+    def armature(self) -> float:
+        """Rotor inertia reflected onto the joint, kg (screw) or kg·m² (gears)."""
+        return self.rotor_inertia * self.ratio ** 2
+
+
+def _leg_motor(ratio: float, efficiency: float) -> MotorParams:
+    # 57 mm-frame 100 W, 48 V BLDC (57BLF class): rated 0.32 N·m at 3000 rpm, no-load 5000 rpm
+    # (Kt = 48 V / 523.6 rad/s), 2.5 Ω (30 W of copper loss at the rated point: 77 % efficient);
+    # the driver allows twice the rated current for peaks
+    return MotorParams(kind="57 mm 100 W 48 V BLDC (57BLF class)", torque_constant=48.0 / 523.6, resistance=2.5,
+                       peak_current=2 * 0.32 / (48.0 / 523.6), rated_current=0.32 / (48.0 / 523.6), ratio=ratio,
+                       efficiency=efficiency, rotor_inertia=1.2e-5, thermal_time_constant=60.0)
+
+
+@dataclass(frozen=True)
+class ActuatorParams:
+    """The motors (one :class:`MotorParams` per kind) and the servo gains; see the README's robot table."""
+
+    screw_motor: MotorParams = field(default_factory=lambda: _leg_motor(2 * math.pi / 0.006, 0.9))
+    """RUPR ball screw: the leg motor on a 6 mm-lead ball screw, η = 0.9 (peak 603 N)."""
+    drive_motor: MotorParams = field(default_factory=lambda: _leg_motor(30.0, 0.65))
+    """RUPU drive: the leg motor on a 30:1 strain-wave gear, η = 0.65 (strain-wave gears: 60-80 %,
+    the low end at low speed; peak 12.5 N·m)."""
+    wheel_motor: MotorParams = field(default_factory=lambda: MotorParams(
+        kind="60 mm 200 W 48 V flat outrunner BLDC", torque_constant=0.08, resistance=0.8, peak_current=10.0,
+        rated_current=6.25, ratio=15.0, efficiency=0.9, rotor_inertia=1.2e-4, thermal_time_constant=90.0))
+    """Differential carrier drive: a flat outrunner (rated 0.5 N·m, peak 0.8 N·m, no-load 5700 rpm,
+    0.8 Ω: 31 W of copper loss at the rated point) on a 15:1 gear, η = 0.9 (peak 10.8 N·m on the
+    carrier, each wheel half)."""
+    screw_speed_max: float = 0.4
+    """RUPR screw speed the command pipeline plans up to, m/s: 80 % of the motor's no-load speed
+    (0.5 m/s), where the voltage line still leaves 55 % of the peak force (at the no-load speed the
+    motor has none left to accelerate or hold the leg)."""
     screw_kp: float = 1.2e5
-    """Screw position servo stiffness, N/m (F_max at 5 mm error)."""
+    """Screw position servo stiffness, N/m (the peak force at 5 mm error)."""
     screw_kv: float = 4.0e3
     """Screw position servo damping, N·s/m."""
-    drive_torque_max: float = 12.0
-    """RUPU drive torque limit M_max, N·m (100 W BLDC with a 30:1 strain-wave gear, peak)."""
-    drive_rotor_inertia: float = 1.2e-5
-    """RUPU motor rotor inertia, kg·m²."""
-    drive_gear_ratio: float = 30.0
-    """RUPU strain-wave gear ratio."""
     drive_speed_max: float = 6.0
-    """RUPU drive speed limit, rad/s."""
+    """RUPU drive speed the command pipeline plans up to, rad/s (below its corner speed, 11 rad/s)."""
     drive_kp: float = 150.0
     """RUPU position servo stiffness, N·m/rad."""
     drive_kv: float = 6.0
@@ -134,18 +212,27 @@ class ActuatorParams:
     attitude_time_constant: float = 0.06
     """Time constant, s, with which the command pipeline approaches an attitude target (before
     its speed and dynamics limits): shorter overshoots on the servos' lag, longer is sluggish."""
-    wheel_torque_max: float = 12.0
-    """Differential carrier torque limit, N·m (each wheel gets half: 6 N·m)."""
     wheel_speed_max: float = 20.0
     """Differential carrier (mean wheel) speed limit, rad/s (2 m/s at 0.1 m radius)."""
     wheel_kv: float = 4.0
     """Wheel speed servo gain, N·m per rad/s of carrier speed error."""
-    wheel_rotor_inertia: float = 1.2e-4
-    """Differential drive motor rotor inertia, kg·m² (200 W flat outrunner BLDC, 60 mm class)."""
-    wheel_gear_ratio: float = 15.0
-    """Differential drive gear ratio, motor turns per carrier turn (0.8 N·m motor peak → 12 N·m)."""
     wheel_damping: float = 0.02
     """Viscous friction of each wheel bearing and gear train, N·m·s/rad."""
+
+    @property
+    def screw_force_max(self) -> float:
+        """Peak screw force F_max, N (at stall; the motor model gives less at speed or hot)."""
+        return self.screw_motor.peak_force
+
+    @property
+    def drive_torque_max(self) -> float:
+        """Peak RUPU torque M_max, N·m."""
+        return self.drive_motor.peak_force
+
+    @property
+    def wheel_torque_max(self) -> float:
+        """Peak differential carrier torque, N·m (each wheel gets half)."""
+        return self.wheel_motor.peak_force
 
 
 @dataclass(frozen=True)
@@ -234,8 +321,8 @@ class RobotParams:
             I1=_rod_inertia(ms.cylinder_mass, 2 * ms.cylinder_com, ms.rod_radius),
             I2=_rod_inertia(ms.piston_mass, 2 * ms.piston_com, ms.rod_radius),
             m=m, Ip=Ip, c=c,
-            screw_armature=self.actuators.screw_rotor_inertia * (2 * math.pi / self.actuators.screw_lead) ** 2,
-            drive_armature=self.actuators.drive_rotor_inertia * self.actuators.drive_gear_ratio ** 2,
+            screw_armature=self.actuators.screw_motor.armature,
+            drive_armature=self.actuators.drive_motor.armature,
             gravity=tuple(self.leg_rotation("fl").T @ np.array([0.0, 0.0, -self.gravity])),
             alpha_limits=g.alpha_limits, beta_limits=g.beta_limits, theta_limits=lim, phi_limits=lim,
             transmission_margin=g.transmission_margin, wheel_z_min=g.trunk_clearance,
@@ -255,8 +342,7 @@ class RobotParams:
         lands on the two diagonals only, measured). Without it the wheels are light for their
         speed servo: at 4 ms it rang (tests/benchmarks/timestep_study.py).
         """
-        a = self.actuators
-        return 0.5 * a.wheel_rotor_inertia * a.wheel_gear_ratio ** 2
+        return 0.5 * self.actuators.wheel_motor.armature
 
     # ------------------------------------------------------------------ leg placement
     def leg_side(self, name: str) -> int:

@@ -233,6 +233,9 @@ class WheelLegEnv(gym.Env):
         self._bad_state_warnings = [self.data.warning[int(w)] for w in (
             mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)]
         self._obs_indices = self.robot.leg_indices
+        self._wheel_geoms = np.asarray(self.robot.wheel_geoms, dtype=np.int64)
+        self.robot_weight_n = self.params.total_mass * self.params.gravity
+        """The robot's weight, N (the unit of the wheel-force and cost-of-transport metrics)."""
         self._timing = {"physics_s": 0.0, "total_s": 0.0, "steps": 0}
 
     # ------------------------------------------------------------------ hooks for the tasks
@@ -396,7 +399,7 @@ class WheelLegEnv(gym.Env):
         return False
 
     def _info_base(self, report: LegReport | None, clipped: int) -> dict[str, Any]:
-        d = self.data
+        d, motors = self.data, self.commander.motors
         zeros = np.zeros((4, 2))
         if report is None:
             att = np.stack([d.qpos[self.robot.qpos_alpha], d.qpos[self.robot.qpos_beta]], axis=-1)
@@ -413,6 +416,12 @@ class WheelLegEnv(gym.Env):
             "action_clipped": clipped,
             "diverged": False,
             "is_success": False,
+            "motor_temperature": motors.temperature,
+            "motor_power_mech": motors.power_mech(),
+            "motor_power_elec": motors.power_elec(),
+            "motor_load": motors.load(),
+            "wheel_normal_force": sensing.wheel_normal_forces(self.model, d, self._wheel_geoms),
+            "trunk_angular_velocity": d.qvel[3:6].copy(),
         }
 
     # ------------------------------------------------------------------ rendering

@@ -1,0 +1,201 @@
+"""Real motors: the torque–speed envelope and the winding temperature of every motor, per physics substep.
+
+Each of the ten actuators (four ball screws, four RUPU drives, two differential carriers, in
+:func:`motor_names` order) is a DC motor behind a gear (:class:`~wheelleg.envs.robot.params.MotorParams`).
+At joint speed v (motor speed ω = ratio v) and winding temperature T the driver can push the
+current I within
+
+    -I_lim(T) <= I <= I_lim(T)                      (the current limit)
+    -V <= R I + Kt ω <= V                            (the bus voltage)
+
+so the joint force ``ratio · efficiency · Kt · I`` lies in ``[lo, hi]`` (:func:`force_bounds`):
+the peak force up to the corner speed, then the voltage line down to zero at the no-load speed;
+against the motion (braking) only the current limit binds. ``I_lim`` is the peak current up to
+``derate_start`` and falls linearly to the rated current at ``max_temperature``.
+
+The winding is one thermal mass: ``τ dT/dt = T_ambient + R_th I² R - T``, integrated exactly
+over each substep for the current of that substep. Electrical power from the battery is
+``F v / efficiency + I² R`` (shaft power plus copper loss), clipped at 0: regeneration is not
+returned to the battery (the drivers dump it in their brake resistors), so the energy figures are
+what a battery without regeneration would supply.
+
+:class:`MotorBank` applies the envelope inside every physics substep: before each ``mj_step`` it
+writes each actuator's ``[lo, hi]`` at the speed MuJoCo will compute for that substep into
+``model.actuator_forcerange``, so MuJoCo clamps the servo forces to it; after it, it accounts the
+substep's force and speed (temperature, energy, load). The environment's model is its own, so this
+changes no other model in the process, and there is no global MuJoCo callback to share.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import mujoco
+import numba
+import numpy as np
+
+MOTOR_FIELDS = ("torque_constant", "resistance", "peak_current", "rated_current", "ratio", "efficiency",
+                "thermal_resistance", "thermal_time_constant", "max_temperature", "derate_start", "bus_voltage",
+                "ambient_temperature", "actuator", "dof0", "coef0", "dof1", "coef1")
+"""Per motor: the :class:`MotorParams` quantities, its actuator id, and its joint speed as
+``coef0 qvel[dof0] + coef1 qvel[dof1]`` (MuJoCo's actuator velocity: gear × tendon or joint)."""
+MOTOR_DTYPE = np.dtype([(name, np.float64) for name in MOTOR_FIELDS])
+
+_STATE_COLUMNS = ("temperature", "lo", "hi", "speed", "work", "energy", "load", "substeps")
+STATE = namedtuple("MotorStateColumn", _STATE_COLUMNS)(*range(len(_STATE_COLUMNS)))
+"""Columns of the (10, len(STATE)) motor state, by name: winding temperature (°C); the force
+bounds of the coming substep and the joint speed they were set for; over the current control step
+the signed mechanical work (J), the electrical energy (J), the largest load (|F| over the bound in
+its direction) and the substeps counted."""
+
+
+def motor_names(leg_names) -> tuple[str, ...]:
+    """The ten motors: ``<leg>_screw`` for each leg, ``<leg>_drive`` for each leg, ``front_diff``, ``rear_diff``."""
+    return (*(f"{n}_screw" for n in leg_names), *(f"{n}_drive" for n in leg_names), "front_diff", "rear_diff")
+
+
+@numba.njit(cache=True)
+def current_limit(m, temperature):
+    """The driver's current limit at a winding temperature (°C), A."""
+    if temperature <= m.derate_start:
+        return m.peak_current
+    s = min((temperature - m.derate_start) / (m.max_temperature - m.derate_start), 1.0)
+    return m.peak_current + s * (m.rated_current - m.peak_current)
+
+
+@numba.njit(cache=True)
+def force_bounds(m, v, temperature):
+    """(lo, hi): the joint force (N or N·m) the motor can give at joint speed v and temperature (°C)."""
+    i_lim = current_limit(m, temperature)
+    emf = m.torque_constant * m.ratio * v
+    i_hi = min(i_lim, (m.bus_voltage - emf) / m.resistance)
+    i_lo = max(-i_lim, (-m.bus_voltage - emf) / m.resistance)
+    k = m.ratio * m.efficiency * m.torque_constant
+    return k * i_lo, k * i_hi
+
+
+@numba.njit(cache=True)
+def load_of(force, lo, hi):
+    """|force| over the bound on its side (1 = at the envelope; 0 for no force)."""
+    if force > 0.0:
+        return force / hi if hi > 0.0 else math.inf
+    if force < 0.0:
+        return force / lo if lo < 0.0 else math.inf
+    return 0.0
+
+
+@numba.njit(cache=True)
+def joint_speed(m, qvel):
+    """The motor's joint speed (m/s or rad/s) from ``qvel``: MuJoCo's actuator velocity."""
+    return m.coef0 * qvel[int(m.dof0)] + m.coef1 * qvel[int(m.dof1)]
+
+
+@numba.njit(cache=True)
+def substep(motors, state, qvel, actuator_force, forcerange, dt, account):
+    """Around one ``mj_step``: with ``account``, charge the substep just taken (its actuator force
+    and the speed its bounds were set for); then set the bounds of the next substep from ``qvel``.
+    ``dt``: the substep, s."""
+    for i in range(motors.shape[0]):
+        m = motors[i]
+        row = state[i]
+        a = int(m.actuator)
+        if account:
+            f = actuator_force[a]
+            v = row[STATE.speed]  # MuJoCo's actuator velocity of that substep
+            current = f / (m.ratio * m.efficiency * m.torque_constant)
+            copper = current * current * m.resistance
+            target = m.ambient_temperature + m.thermal_resistance * copper
+            row[STATE.temperature] = target + (row[STATE.temperature] - target) * math.exp(-dt / m.thermal_time_constant)
+            row[STATE.work] += f * v * dt
+            row[STATE.energy] += max(f * v / m.efficiency + copper, 0.0) * dt
+            row[STATE.load] = max(row[STATE.load], load_of(f, row[STATE.lo], row[STATE.hi]))
+            row[STATE.substeps] += 1.0
+        v = joint_speed(m, qvel)
+        lo, hi = force_bounds(m, v, row[STATE.temperature])
+        row[STATE.lo], row[STATE.hi] = lo, hi
+        row[STATE.speed] = v
+        forcerange[a, 0], forcerange[a, 1] = lo, hi
+
+
+def motor_table(robot) -> np.ndarray:
+    """(10,) records of :data:`MOTOR_DTYPE` for a RobotModel: parameters, actuator ids and the
+    speed coefficients read from the compiled model (joint transmission: gear × qvel; the fixed
+    carrier tendon: gear × its coefficients × the wheel joints' qvel)."""
+    m, a = robot.model, robot.params.actuators
+    kinds = [a.screw_motor] * 4 + [a.drive_motor] * 4 + [a.wheel_motor] * 2
+    actuators = [*robot.act_screw, *robot.act_drive, *robot.act_diff]
+    table = np.zeros(len(actuators), MOTOR_DTYPE)
+    for row, params, act in zip(table, kinds, actuators):
+        for name in MOTOR_FIELDS[:12]:
+            row[name] = getattr(params, name)
+        row["actuator"] = act
+        gear = m.actuator_gear[act, 0]
+        if m.actuator_trntype[act] == mujoco.mjtTrn.mjTRN_JOINT:
+            pairs = [(m.jnt_dofadr[m.actuator_trnid[act, 0]], gear)]
+        else:  # a fixed tendon over joints
+            t = m.actuator_trnid[act, 0]
+            adr, num = m.tendon_adr[t], m.tendon_num[t]
+            pairs = [(m.jnt_dofadr[m.wrap_objid[k]], gear * m.wrap_prm[k]) for k in range(adr, adr + num)]
+        if len(pairs) > 2:
+            raise ValueError(f"actuator {act}: a motor's speed may involve at most two joints, got {len(pairs)}")
+        pairs = pairs + [(0, 0.0)] * (2 - len(pairs))
+        (row["dof0"], row["coef0"]), (row["dof1"], row["coef1"]) = pairs
+    return table
+
+
+class MotorBank:
+    """The ten motors of one robot and one MjData: their envelope inside every substep, their
+    temperatures, and what each control step cost.
+
+    Call :meth:`reset` after every state reset and :meth:`step` instead of ``mj_step(nstep=n)``.
+    After a :meth:`step`, :meth:`power_mech`, :meth:`power_elec` and :meth:`load` describe that
+    control period and :attr:`temperature` its end.
+    """
+
+    def __init__(self, robot):
+        self.robot, self.model = robot, robot.model
+        self.names = motor_names(robot.params.LEG_NAMES)
+        self.table = motor_table(robot)
+        self.state = np.zeros((len(self.table), len(STATE)))
+        self._period = 0.0
+        self.reset()
+
+    def reset(self, temperature=None) -> None:
+        """Windings at ``temperature`` (°C, scalar or (10,); default each motor's ambient), the
+        period's accounts cleared."""
+        self.state[:] = 0.0
+        self.state[:, STATE.temperature] = self.table["ambient_temperature"] if temperature is None else temperature
+
+    @property
+    def temperature(self) -> np.ndarray:
+        """(10,) winding temperatures, °C."""
+        return self.state[:, STATE.temperature].copy()
+
+    def step(self, data: mujoco.MjData, n_substeps: int) -> None:
+        """Advance the physics ``n_substeps`` steps, each with the motors' envelope at that substep's speed."""
+        m, st, table = self.model, self.state, self.table
+        dt = m.opt.timestep
+        st[:, STATE.work:] = 0.0
+        qvel, force, forcerange = data.qvel, data.actuator_force, m.actuator_forcerange
+        for k in range(n_substeps):
+            substep(table, st, qvel, force, forcerange, dt, k > 0)
+            mujoco.mj_step(m, data)
+        substep(table, st, qvel, force, forcerange, dt, True)
+        self._period = n_substeps * dt
+
+    def power_mech(self) -> np.ndarray:
+        """(10,) mean mechanical power over the last control period, W (force × speed, signed)."""
+        return self.state[:, STATE.work] / self._period if self._period else np.zeros(len(self.table))
+
+    def power_elec(self) -> np.ndarray:
+        """(10,) mean electrical power drawn from the battery over the last control period, W (>= 0)."""
+        return self.state[:, STATE.energy] / self._period if self._period else np.zeros(len(self.table))
+
+    def load(self) -> np.ndarray:
+        """(10,) largest |force| over the available force in its direction in the last control period."""
+        return self.state[:, STATE.load].copy()
+
+    def bounds(self) -> np.ndarray:
+        """(10, 2) the force bounds (lo, hi) set for the next substep, N or N·m."""
+        return self.state[:, STATE.lo:STATE.hi + 1].copy()

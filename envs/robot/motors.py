@@ -37,8 +37,9 @@ import numpy as np
 
 MOTOR_FIELDS = ("torque_constant", "resistance", "peak_current", "rated_current", "ratio", "efficiency",
                 "thermal_resistance", "thermal_time_constant", "max_temperature", "derate_start", "bus_voltage",
-                "ambient_temperature", "actuator", "dof0", "coef0", "dof1", "coef1")
-"""Per motor: the :class:`MotorParams` quantities, its actuator id, and its joint speed as
+                "ambient_temperature", "strength", "actuator", "dof0", "coef0", "dof1", "coef1")
+"""Per motor: the :class:`MotorParams` quantities, a strength factor on its force envelope (1 for
+the nominal motor; domain randomisation draws it), its actuator id, and its joint speed as
 ``coef0 qvel[dof0] + coef1 qvel[dof1]`` (MuJoCo's actuator velocity: gear × tendon or joint)."""
 MOTOR_DTYPE = np.dtype([(name, np.float64) for name in MOTOR_FIELDS])
 
@@ -71,7 +72,7 @@ def force_bounds(m, v, temperature):
     emf = m.torque_constant * m.ratio * v
     i_hi = min(i_lim, (m.bus_voltage - emf) / m.resistance)
     i_lo = max(-i_lim, (-m.bus_voltage - emf) / m.resistance)
-    k = m.ratio * m.efficiency * m.torque_constant
+    k = m.ratio * m.efficiency * m.torque_constant * m.strength
     return k * i_lo, k * i_hi
 
 
@@ -103,7 +104,7 @@ def substep(motors, state, qvel, actuator_force, forcerange, dt, account):
         if account:
             f = actuator_force[a]
             v = row[STATE.speed]  # MuJoCo's actuator velocity of that substep
-            current = f / (m.ratio * m.efficiency * m.torque_constant)
+            current = f / (m.ratio * m.efficiency * m.torque_constant * m.strength)
             copper = current * current * m.resistance
             target = m.ambient_temperature + m.thermal_resistance * copper
             row[STATE.temperature] = target + (row[STATE.temperature] - target) * math.exp(-dt / m.thermal_time_constant)
@@ -129,6 +130,7 @@ def motor_table(robot) -> np.ndarray:
     for row, params, act in zip(table, kinds, actuators):
         for name in MOTOR_FIELDS[:12]:
             row[name] = getattr(params, name)
+        row["strength"] = 1.0
         row["actuator"] = act
         gear = m.actuator_gear[act, 0]
         if m.actuator_trntype[act] == mujoco.mjtTrn.mjTRN_JOINT:

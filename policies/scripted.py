@@ -8,6 +8,11 @@ step it climbs is the baseline of the StepClimb task.
 wheel speed; the trunk drives a circle whose radius is the baseline of the Turn task.
 
 Run ``python -m wheelleg.policies.scripted step`` or ``... turn`` to print their tables.
+
+The same two as policies of the Gymnasium environments (:data:`SCRIPTED_POLICIES`, classes with
+SB3's ``predict``, on raw observations), so that ``training.evaluate`` measures them through the
+same loop as the learned ones: ``python -m wheelleg.training.evaluate scripted:stance_drive --task
+step_climb`` and ``... scripted:four_wheel_steer --task turn``.
 """
 
 from __future__ import annotations
@@ -121,6 +126,84 @@ def steering_turn(swing: float, wheel_speed: float = 6.0, duration: float = 6.0,
                 turned += (yaw - last + np.pi) % (2 * np.pi) - np.pi
                 last = yaw
     return TurnResult(swing, wheel_speed, circle.radius(), abs(turned) / (data.time - t0))
+
+
+def _swing_action(swing: float, beta_limits: tuple[float, float]) -> float:
+    """The env's swing action (-1..1, see ``envs/tasks/base.py``) of a swing of ``swing`` rad."""
+    return swing / beta_limits[1] if swing >= 0 else swing / -beta_limits[0]
+
+
+class FixedActionPolicy:
+    """A policy that sends the same action (10,) every step, whatever it observes."""
+
+    def __init__(self, action):
+        self.action = np.asarray(action, dtype=np.float32)
+
+    def action_for(self, obs: np.ndarray, index: int, start: bool) -> np.ndarray:
+        """The action for one raw observation of env ``index``; ``start``: its episode's first step."""
+        return self.action
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        """SB3's ``predict``: ``(actions (n, 10), None)`` for raw observations (n, obs_size), or
+        (10,) for one (obs_size,); ``episode_start`` (n,) marks each env's first step (without it,
+        only the first call counts as one)."""
+        obs = np.asarray(obs)
+        batch = np.atleast_2d(obs)
+        first = getattr(self, "_called", False) is False
+        self._called = True
+        start = np.full(len(batch), first) if episode_start is None else np.asarray(episode_start, bool)
+        actions = np.stack([self.action_for(o, i, bool(start[i])) for i, o in enumerate(batch)])
+        return (actions[0] if obs.ndim == 1 else actions), None
+
+
+class StanceDrive(FixedActionPolicy):
+    """The legs-locked baseline of :func:`legs_locked_step_climb` in the env: every leg at the stance
+    (action entries 0..7 = 0), both differentials at ``wheel_speed`` rad/s (action 8, 9 =
+    ``wheel_speed / wheel_speed_max``: 0.4 for 8 rad/s of 20)."""
+
+    def __init__(self, wheel_speed: float = 8.0, params: RobotParams | None = None):
+        u = wheel_speed / (params or RobotParams()).actuators.wheel_speed_max
+        super().__init__([0.0] * 8 + [u, u])
+
+
+class FourWheelSteer(FixedActionPolicy):
+    """The four-wheel steering of :func:`steering_turn` in the Turn env: the front wheels swung
+    ``swing`` rad one way, the rear ones the other, legs at the stance, both differentials at
+    ``wheel_speed`` rad/s, turning the way the command asks at the episode's first step (the sign
+    of the yaw still to go, the first command entry after the base observation; left if >= 0), and
+    holding that steer for the whole episode, as :func:`steering_turn` does.
+
+    :func:`steering_turn` sets beta = side · (steer on a left leg, -steer on a right one) with steer =
+    (s, s, -s, -s) for fl, fr, rl, rr; the env's beta is side · swing, so its swings are (s, -s, -s,
+    s): with the full swing 0.7 rad and ``beta_limits`` ±0.7, action 1, 3, 5, 7 = ±(1, -1, -1, 1);
+    the differentials 6 / 20 = 0.3. Driving forward, s > 0 turns the trunk right (clockwise:
+    measured, a yaw change of -2.4 rad in the first 2 s), so a left turn takes s = -swing.
+    """
+
+    def __init__(self, swing: float = 0.7, wheel_speed: float = 6.0, params: RobotParams | None = None):
+        P = params or RobotParams()
+
+        def action(s: float) -> np.ndarray:
+            a = np.zeros(10)
+            a[[1, 3, 5, 7]] = [_swing_action(v, P.leg.beta_limits) for v in (s, -s, -s, s)]
+            a[8:] = wheel_speed / P.actuators.wheel_speed_max
+            return a
+
+        super().__init__(action(-swing))
+        self.right = action(swing).astype(np.float32)
+
+        self._left: dict[int, bool] = {}
+
+    def action_for(self, obs: np.ndarray, index: int, start: bool) -> np.ndarray:
+        from wheelleg.envs.robot.sensing import BASE_OBS_SIZE
+
+        if start or index not in self._left:
+            self._left[index] = bool(obs[BASE_OBS_SIZE] >= 0)
+        return self.action if self._left[index] else self.right
+
+
+SCRIPTED_POLICIES = {"stance_drive": StanceDrive, "four_wheel_steer": FourWheelSteer}
+"""Name (``training.evaluate scripted:<name>``) -> class of the scripted policies."""
 
 
 def main(argv=None) -> None:

@@ -7,6 +7,10 @@ For each step height (m, ascending) it runs ``--episodes`` episodes of StepClimb
 height with :func:`wheelleg.training.evaluate.evaluate_dir` (seeds ``seed`` .. ``seed + episodes
 - 1``: use seeds the policy was not trained on) and prints the success rate. The capability is the
 highest height at which the rate is at least ``--bar`` (0.9) and at every lower height tried.
+Each height's row also has the means of the motion metrics (:data:`wheelleg.training.metrics.METRIC_KEYS`),
+and its printed line the success, ``effort_at_limit_frac``, ``action_saturation_frac``,
+``peak_wheel_force_weights`` and ``elec_energy_j``. ``POLICY_DIR`` may be ``scripted:stance_drive``
+(the legs-locked baseline).
 """
 
 from __future__ import annotations
@@ -19,23 +23,36 @@ from pathlib import Path
 import yaml
 
 from wheelleg.envs.tasks.registry import TASKS
-from wheelleg.training.evaluate import evaluate_dir, policy_files
+from wheelleg.training.evaluate import SCRIPTED, evaluate_dir, policy_files
+from wheelleg.training.metrics import METRIC_KEYS
 
 ENV_ID = TASKS["step_climb"].env_id
 """The one task with step heights."""
+LINE_METRICS = {"effort_at_limit_frac": "at limit", "action_saturation_frac": "saturated",
+                "peak_wheel_force_weights": "peak wheel/weight", "elec_energy_j": "elec J"}
+"""The motion metrics of each height's printed line: key -> label."""
+
+
+def _fmt(v) -> str:
+    return "n/a" if v is None else f"{v:.3g}"
 
 
 def step_capability(policy_dir, heights, episodes: int = 100, seed: int = 5000, bar: float = 0.9):
     """(highest height passing the bar with every lower one, per-height rows); heights in m."""
-    env_id = yaml.safe_load(policy_files(policy_dir)[2].read_text())["env_id"]
+    scripted = str(policy_dir).startswith(SCRIPTED)
+    env_id = ENV_ID if scripted else yaml.safe_load(policy_files(policy_dir)[2].read_text())["env_id"]
     if env_id != ENV_ID:
         raise SystemExit(f"{policy_dir} is a policy for {env_id}; the step capability needs one for {ENV_ID}")
     rows, best, unbroken = [], 0.0, True
     for h in sorted(heights):
-        s = evaluate_dir(policy_dir, episodes, seed, env_kwargs={"step_height_range": [h, h]})
+        s = evaluate_dir(policy_dir, episodes, seed, env_kwargs={"step_height_range": [h, h]},
+                         task="step_climb" if scripted else None)
         rows.append({"step_height_m": h, "step_height_wheel_radii": s["step_height_wheel_radii"],
-                     "success_rate": s["success_rate"], "mean_return": s["mean_return"]})
-        print(f"  {h:6.3f} m  {s['step_height_wheel_radii']:5.2f} radii  success {s['success_rate']:.2f}", flush=True)
+                     "success_rate": s["success_rate"], "mean_return": s["mean_return"],
+                     **{k: s[k] for k in METRIC_KEYS}})
+        motion = "  ".join(f"{label} {_fmt(s[k])}" for k, label in LINE_METRICS.items())
+        print(f"  {h:6.3f} m  {s['step_height_wheel_radii']:5.2f} radii  success {s['success_rate']:.2f}  {motion}",
+              flush=True)
         unbroken = unbroken and s["success_rate"] >= bar
         if unbroken:
             best = h

@@ -14,7 +14,14 @@ seed ``seed + i``. The summary has ``success_rate``, ``episodes``, ``seed``, ``m
 ``per_episode``, the mean over the episodes of each ``episode_metrics`` entry of the task's
 :class:`~wheelleg.envs.tasks.registry.TaskSpec` (StepClimb: ``step_height_m``,
 ``step_height_wheel_radii``; Turn: ``turn_radius_m``, ``yaw_rate_rad_s``) and its ``best_success``
-key if it has one (StepClimb: ``highest_climbed_m``).
+key if it has one (StepClimb: ``highest_climbed_m``), and the motion-quality metrics of
+:mod:`wheelleg.training.metrics` (``METRIC_KEYS``: per episode, and their mean over the episodes
+that have a value; ``None`` where no episode has one).
+
+A scripted baseline of :mod:`wheelleg.policies.scripted` runs through the same loop, without
+normalisation: ``POLICY_DIR`` = ``scripted:<name>`` (``scripted:stance_drive``,
+``scripted:four_wheel_steer``) with ``--task``, e.g. ``python -m wheelleg.training.evaluate
+scripted:stance_drive --task step_climb --episodes 20 --seed 1000``.
 """
 
 from __future__ import annotations
@@ -30,7 +37,12 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
-from wheelleg.envs.tasks.registry import TaskSpec, by_env_id
+from wheelleg.envs.tasks.registry import TASKS, TaskSpec, by_env_id
+from wheelleg.training.metrics import METRIC_KEYS, MotionMetrics, env_constants, mean_ignoring_none, \
+    reports_transport
+
+SCRIPTED = "scripted:"
+"""Prefix of a scripted baseline's name in place of a policy folder."""
 
 REDUCE = {"last": lambda v: v[-1], "mean": np.mean, "mean_abs": lambda v: np.mean(np.abs(v)),
           "max": np.max, "max_abs": lambda v: np.max(np.abs(v))}
@@ -46,24 +58,31 @@ class ConsecutiveSeeds(gym.Wrapper):
 
     VecEnvs reset finished episodes themselves, without a seed; this keeps "episode i uses seed +
     i" under SB3's ``evaluate_policy``. Each step's ``info["episode_return"]`` is the return so far
-    summed in float64 (the VecEnv hands rewards on as float32, Monitor rounds to 1e-6).
+    summed in float64 (the VecEnv hands rewards on as float32, Monitor rounds to 1e-6), and
+    ``info["reset_x_position"]`` the trunk x at the episode's reset (m; the cost of transport's start).
     """
 
     def __init__(self, env: gym.Env):
         super().__init__(env)
         self._next_seed: int | None = None
         self._return = 0.0
+        self._x0: float | None = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         seed = self._next_seed if seed is None else seed
         self._next_seed = None if seed is None else seed + 1
         self._return = 0.0
-        return self.env.reset(seed=seed, options=options)
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._x0 = info.get("x_position")
+        return obs, info
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._return += float(reward)
-        return obs, reward, terminated, truncated, {**info, "episode_return": self._return}
+        extra = {"episode_return": self._return}
+        if self._x0 is not None:
+            extra["reset_x_position"] = self._x0
+        return obs, reward, terminated, truncated, {**info, **extra}
 
 
 def eval_vec_env(env_fn):
@@ -126,16 +145,38 @@ def load_policy(policy_dir: str | os.PathLike, env_kwargs: dict[str, Any] | None
     return model, venv, config, kwargs
 
 
-class _Episodes:
-    """``evaluate_policy``'s callback: the per-step values of the task's metrics, grouped by episode."""
+def load_scripted(name: str, task: str | None, env_kwargs: dict[str, Any] | None = None, render: bool = False):
+    """(policy, evaluation VecEnv, config, env_kwargs) of a scripted baseline: ``name`` =
+    ``scripted:<name>`` of :data:`wheelleg.policies.scripted.SCRIPTED_POLICIES`, run on ``task``
+    (a :data:`~wheelleg.envs.tasks.registry.TASKS` name) without normalisation."""
+    from wheelleg.policies.scripted import SCRIPTED_POLICIES
 
-    def __init__(self, spec: TaskSpec, video: bool):
+    short = name[len(SCRIPTED):] if name.startswith(SCRIPTED) else name
+    if short not in SCRIPTED_POLICIES:
+        raise SystemExit(f"unknown scripted policy {short!r}; known: {sorted(SCRIPTED_POLICIES)}")
+    if task not in TASKS:
+        raise SystemExit(f"a scripted policy needs --task, one of {sorted(TASKS)} (got {task!r})")
+    kwargs = dict(env_kwargs or {})
+    mode = {"render_mode": "rgb_array"} if render else {}
+    venv = eval_vec_env(lambda: gym.make(f"wheelleg:{TASKS[task].env_id}", **kwargs, **mode))
+    return SCRIPTED_POLICIES[short](), venv, {"env_id": TASKS[task].env_id}, kwargs
+
+
+class _Episodes:
+    """``evaluate_policy``'s callback: the per-step values of the task's metrics and the motion
+    metrics (:class:`~wheelleg.training.metrics.MotionMetrics`), grouped by episode."""
+
+    def __init__(self, spec: TaskSpec, video: bool, dt: float, robot_weight_n: float):
         self.spec, self.rows, self._steps = spec, [], []
         self.frames: list[np.ndarray] | None = [] if video else None
+        self._new_motion = lambda: MotionMetrics(dt, robot_weight_n, reports_transport(spec))
+        self._motion = self._new_motion()
 
     def __call__(self, locals_: dict[str, Any], globals_: dict[str, Any]) -> None:
         info, done = locals_["info"], locals_["done"]
         self._steps.append([info[k] for k in self.spec.episode_metrics])
+        # the info of an episode's last step is still that episode's (the auto-reset comes after)
+        self._motion.add(np.asarray(locals_["actions"])[locals_["i"]], info)
         # on the last step the VecEnv has already reset the env: that frame is the next episode's
         if self.frames is not None and not self.rows and not done:
             self.frames.append(locals_["env"].get_images()[0])
@@ -146,8 +187,9 @@ class _Episodes:
                "steps": len(self._steps)}
         for (key, how), v in zip(self.spec.episode_metrics.items(), values):
             row[key] = float(REDUCE[how](v))
+        row.update(self._motion.result())
         self.rows.append(row)
-        self._steps = []
+        self._steps, self._motion = [], self._new_motion()
 
 
 def run_episodes(model, venv, spec: TaskSpec, episodes: int, seed: int, deterministic: bool = True,
@@ -158,7 +200,7 @@ def run_episodes(model, venv, spec: TaskSpec, episodes: int, seed: int, determin
     """
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    episodes_cb = _Episodes(spec, video is not None)
+    episodes_cb = _Episodes(spec, video is not None, *env_constants(venv.unwrapped.envs[0]))
     venv.seed(seed)
     evaluate_policy(model, venv, n_eval_episodes=episodes, deterministic=deterministic, warn=False,
                     callback=episodes_cb)
@@ -175,15 +217,21 @@ def run_episodes(model, venv, spec: TaskSpec, episodes: int, seed: int, determin
     if spec.best_success:
         metric, name = spec.best_success
         summary[name] = float(max((r[metric] for r in rows if r["success"]), default=0.0))
+    for key in METRIC_KEYS:
+        summary[key] = mean_ignoring_none(r[key] for r in rows)
     summary["per_episode"] = rows
     return summary
 
 
 def evaluate_dir(policy_dir, episodes: int = 20, seed: int = 0, env_kwargs: dict | None = None,
                  json_out: str | os.PathLike | None = None, video: str | None = None,
-                 deterministic: bool = True) -> dict[str, Any]:
-    """The summary of ``episodes`` episodes of a saved policy (see the module docstring); also written to ``json_out``."""
-    model, venv, config, kwargs = load_policy(policy_dir, env_kwargs, render=video is not None)
+                 deterministic: bool = True, task: str | None = None) -> dict[str, Any]:
+    """The summary of ``episodes`` episodes of a saved policy, or of a scripted one on ``task`` (see
+    the module docstring); also written to ``json_out``."""
+    if str(policy_dir).startswith(SCRIPTED):
+        model, venv, config, kwargs = load_scripted(str(policy_dir), task, env_kwargs, render=video is not None)
+    else:
+        model, venv, config, kwargs = load_policy(policy_dir, env_kwargs, render=video is not None)
     spec = by_env_id(config["env_id"])
     summary = run_episodes(model, venv, spec, episodes, seed, deterministic, video)
     venv.close()
@@ -194,18 +242,21 @@ def evaluate_dir(policy_dir, episodes: int = 20, seed: int = 0, env_kwargs: dict
 
 
 def print_table(summary: dict[str, Any]) -> None:
-    """The summary's headline numbers, one a line: the common ones and the task's metrics."""
+    """The summary's headline numbers, one a line: the common ones, the task's metrics and the
+    motion metrics (``n/a`` where none)."""
     spec = by_env_id(summary["env_id"])
-    keys = ["success_rate", "episodes", "mean_return", *spec.episode_metrics, *(spec.best_success or ())[1:]]
+    keys = ["success_rate", "episodes", "mean_return", *spec.episode_metrics, *(spec.best_success or ())[1:],
+            *METRIC_KEYS]
     print(f"{summary['env_id']}  {summary['policy_dir']}  env_kwargs={json.dumps(summary['env_kwargs'])}")
     for k in keys:
-        v = summary[k]
-        print(f"  {k:<26} {v:.4g}" if isinstance(v, float) else f"  {k:<26} {v}")
+        v = summary.get(k)
+        print(f"  {k:<26} {v:.4g}" if isinstance(v, float) else f"  {k:<26} {'n/a' if v is None else v}")
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Evaluate a saved wheelleg policy.")
-    parser.add_argument("policy_dir")
+    parser.add_argument("policy_dir", help="a policy folder, a checkpoint .zip, or scripted:<name> (with --task)")
+    parser.add_argument("--task", choices=sorted(TASKS), help="the task of a scripted:<name> policy")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--seed", type=int, default=1000)
     parser.add_argument("--env-kwargs", default="{}", help="JSON dict of environment kwargs")
@@ -220,7 +271,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.video:
         os.environ.setdefault("MUJOCO_GL", "egl")
     summary = evaluate_dir(args.policy_dir, args.episodes, args.seed, env_kwargs, args.json, args.video,
-                           deterministic=not args.stochastic)
+                           deterministic=not args.stochastic, task=args.task)
     print_table(summary)
 
 

@@ -145,8 +145,11 @@ def test_two_environments_in_one_process_do_not_share_motor_state():
         for _ in range(steps):
             a = rng.uniform(-1, 1, 10).astype(np.float32)
             for e in envs:
-                obs, *_ , info = e.step(a if e.action_space.shape == (10,) else e.action_space.sample())
+                obs, _, terminated, truncated, info = e.step(a if e.action_space.shape == (10,)
+                                                             else e.action_space.sample())
                 out[id(e)].append(np.concatenate([obs, info.get("motor_temperature", [])]))
+                if terminated or truncated:
+                    e.reset()
         return [np.array(out[id(e)]) for e in envs]
 
     alone = episode([gym.make("WheelLeg/StepClimb-v0")])[0]

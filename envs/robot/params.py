@@ -7,17 +7,115 @@ composite of the platform bracket and the wheel, so no number is typed twice.
 
 Units: metres, kilograms, seconds, radians, newtons, newton-metres. The reasons behind the
 values are in the README's robot table.
+
+Every field is checked when its dataclass is made (``__post_init__``, so also by
+:meth:`RobotParams.replace` and ``dataclasses.replace``): a value of the wrong type raises
+``TypeError``, one out of its range ``ValueError``, each naming ``Class.field``, the value and the
+range. The ranges are in the field docstrings: lengths, masses, gains and times > 0 (clearances,
+dampings and inertias >= 0), angles inside their quarter turn, gravity > 0 (its magnitude: it
+points down, world -z), friction > 0.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
 
 from wheelleg.envs.mechanism import LegParams
+
+
+# ---------------------------------------------------------------------------- argument checks
+# Shared by the parameter sets here and by the environments (wheelleg.envs.tasks): every value is
+# checked where it enters, so a wrong one fails there, naming itself, instead of deep in MuJoCo.
+
+INF = math.inf
+
+POSITIVE = (0.0, INF, True)
+"""Rule of :func:`check_fields`: (low, high, low end open): ``> 0``."""
+NON_NEGATIVE = (0.0, INF, False)
+"""``>= 0``."""
+
+
+def _interval(low: float, high: float, low_open: bool, unit: str) -> str:
+    text = f"{'(' if low_open else '['}{low:.6g}, {high:.6g}{')' if high == INF else ']'}"
+    return f"{text} {unit}" if unit else text
+
+
+def check_real(name: str, value, low: float = -INF, high: float = INF, *, low_open: bool = False,
+               unit: str = "") -> float:
+    """``value`` as a float: a real number (a bool is not one), finite, in ``low..high`` (the low end
+    open if ``low_open``, the high end closed). Raises ``TypeError`` for a non-number and
+    ``ValueError`` for a value out of range, both naming ``name``, the value and the range."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a real number, got {value!r} ({type(value).__name__})")
+    x = float(value)
+    if not (math.isfinite(x) and (low < x if low_open else low <= x) and x <= high):
+        raise ValueError(f"{name} must be a finite number in {_interval(low, high, low_open, unit)}, got {value!r}")
+    return x
+
+
+def check_int(name: str, value, low: int = 1, high: float = INF) -> int:
+    """``value`` as an int in ``[low, high]``; a float with a whole value (5.0) is taken, 2.7 is not."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be an integer, got {value!r} ({type(value).__name__})")
+    if not isinstance(value, numbers.Integral) and not float(value).is_integer():
+        raise ValueError(f"{name} must be a whole number in {_interval(low, high, False, '')}, got {value!r}")
+    n = int(value)
+    if not low <= n <= high:
+        raise ValueError(f"{name} must be a whole number in {_interval(low, high, False, '')}, got {value!r}")
+    return n
+
+
+def check_bool(name: str, value) -> bool:
+    """``value`` if it is a bool (numpy's too); 0, 1 or "yes" raise ``TypeError``."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be True or False, got {value!r} ({type(value).__name__})")
+    return bool(value)
+
+
+def check_type(name: str, value, kind: type):
+    """``value`` if it is a ``kind``, else ``TypeError``."""
+    if not isinstance(value, kind):
+        raise TypeError(f"{name} must be a {kind.__name__}, got {value!r} ({type(value).__name__})")
+    return value
+
+
+def check_vector(name: str, value, n: int) -> tuple:
+    """``value`` as a tuple of ``n`` entries: a sequence (or 1-D array) of that length, not a string."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or np.ndim(value) != 1 or len(value) != n:
+        raise TypeError(f"{name} must be a sequence of {n} numbers, got {value!r} ({type(value).__name__})")
+    return tuple(value)
+
+
+def check_range(name: str, value, low: float, high: float, *, low_open: bool = False, unit: str = "",
+                strict: bool = False) -> tuple[float, float]:
+    """``value`` as a ``(lo, hi)`` pair of floats with both ends in ``low..high`` (as :func:`check_real`)
+    and ``lo <= hi`` (``lo < hi`` if ``strict``)."""
+    lo, hi = (check_real(f"{name}[{i}]", v, low, high, low_open=low_open, unit=unit)
+              for i, v in enumerate(check_vector(name, value, 2)))
+    if hi < lo or (strict and hi == lo):
+        raise ValueError(f"{name} must be (low, high) with low {'<' if strict else '<='} high, both in "
+                         f"{_interval(low, high, low_open, unit)}, got {value!r}")
+    return lo, hi
+
+
+def check_choice(name: str, value, choices) -> str:
+    """``value`` if it is one of ``choices``, else ``ValueError`` listing them."""
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")
+    return value
+
+
+def check_fields(obj, **rules: tuple[float, float, bool]) -> None:
+    """:func:`check_real` on the named fields of a dataclass, each with a rule (low, high, low end
+    open) such as :data:`POSITIVE`; the messages say ``Class.field``."""
+    cls = type(obj).__name__
+    for name, (low, high, low_open) in rules.items():
+        check_real(f"{cls}.{name}", getattr(obj, name), low, high, low_open=low_open)
 
 
 def _rod_inertia(mass: float, length: float, radius: float) -> tuple[float, float, float]:
@@ -34,6 +132,8 @@ def _disc_inertia(mass: float, radius: float, width: float) -> tuple[float, floa
 
 @dataclass(frozen=True)
 class TrunkParams:
+    """The trunk box; every length and the mass > 0."""
+
     length: float = 0.60
     """Trunk box length along x, m."""
     width: float = 0.30
@@ -43,11 +143,17 @@ class TrunkParams:
     mass: float = 11.0
     """Trunk mass with battery, the 6 leg motors and the 2 drive motors, kg."""
     hip_x: float = 0.22
-    """Hips O at x = ±hip_x from the trunk centre, m."""
+    """Hips O at x = ±hip_x from the trunk centre, m (0 < hip_x <= length / 2: on the trunk's sides)."""
+
+    def __post_init__(self):
+        check_fields(self, length=POSITIVE, width=POSITIVE, height=POSITIVE, mass=POSITIVE)
+        check_real("TrunkParams.hip_x", self.hip_x, 0.0, self.length / 2, low_open=True, unit="m (length / 2)")
 
 
 @dataclass(frozen=True)
 class WheelParams:
+    """One wheel; every field > 0."""
+
     radius: float = 0.10
     """Wheel radius, m."""
     width: float = 0.05
@@ -55,12 +161,21 @@ class WheelParams:
     mass: float = 0.6
     """Wheel mass (tyre and rim), kg."""
     friction: float = 1.0
-    """Tyre–ground sliding friction coefficient (rubber on concrete)."""
+    """Tyre–ground sliding friction coefficient (rubber on concrete), > 0."""
+
+    def __post_init__(self):
+        check_fields(self, radius=POSITIVE, width=POSITIVE, mass=POSITIVE, friction=POSITIVE)
 
 
 @dataclass(frozen=True)
 class LegGeometry:
-    """The RUPU–RUPR mechanism's dimensions and limits (names as in the paper)."""
+    """The RUPU–RUPR mechanism's dimensions and limits (names as in the paper).
+
+    Ranges: ``R``, ``r``, ``h``, ``l1_min`` > 0 m, ``l1_max`` > ``l1_min``; ``alpha_limits`` and
+    ``beta_limits`` (low, high) with low < high inside (-π/2, π/2) rad (``beta_limits`` around 0,
+    the straight swing the action's 0 maps onto); ``chain_joint_limit`` in (0, π/2] rad;
+    ``transmission_margin`` in [0, π/2) rad; ``trunk_clearance`` >= 0 m.
+    """
 
     R: float = 0.10
     """|OA1|, m: the RUPR screw's base joint sits R above the hip."""
@@ -84,9 +199,23 @@ class LegGeometry:
     trunk_clearance: float = 0.01
     """Least gap between the wheel's inner rim and the trunk's side, m."""
 
+    def __post_init__(self):
+        check_fields(self, R=POSITIVE, r=POSITIVE, h=POSITIVE, l1_min=POSITIVE, trunk_clearance=NON_NEGATIVE,
+                     chain_joint_limit=(0.0, math.pi / 2, True))
+        check_real("LegGeometry.l1_max", self.l1_max, self.l1_min, low_open=True, unit="m (above l1_min)")
+        # a quarter turn is where the hinges fold flat: the mechanism's equations are singular there
+        quarter = math.pi / 2 - 1e-9
+        check_range("LegGeometry.alpha_limits", self.alpha_limits, -quarter, quarter, unit="rad", strict=True)
+        lo, hi = check_range("LegGeometry.beta_limits", self.beta_limits, -quarter, quarter, unit="rad", strict=True)
+        if not lo <= 0.0 <= hi:
+            raise ValueError(f"LegGeometry.beta_limits must contain 0 (the straight swing), got {self.beta_limits!r}")
+        check_real("LegGeometry.transmission_margin", self.transmission_margin, 0.0, quarter, unit="rad")
+
 
 @dataclass(frozen=True)
 class LegMasses:
+    """The leg's moving parts: masses, radii and centre distances > 0, ``platform_com`` in [0, 1]."""
+
     platform_mass: float = 0.4
     """Moving platform (the bracket from U8 to the wheel axle), kg; a rod along OP."""
     platform_com: float = 0.5
@@ -102,6 +231,10 @@ class LegMasses:
     rod_radius: float = 0.015
     """Radius used for the rod inertias of cylinder, piston and bracket, m."""
 
+    def __post_init__(self):
+        check_fields(self, platform_mass=POSITIVE, platform_com=(0.0, 1.0, False), cylinder_mass=POSITIVE,
+                     cylinder_com=POSITIVE, piston_mass=POSITIVE, piston_com=POSITIVE, rod_radius=POSITIVE)
+
 
 @dataclass(frozen=True)
 class MotorParams:
@@ -113,6 +246,12 @@ class MotorParams:
     available force at joint speed v, in both directions, as ``wheelleg.envs.robot.motors``
     computes it; braking (force against the motion) obeys the same current limit. Joint units:
     m and N for the screw, rad and N·m for the gears.
+
+    Ranges: ``kind`` a non-empty string; ``torque_constant``, ``resistance``, ``peak_current``,
+    ``ratio``, ``thermal_time_constant``, ``bus_voltage`` > 0; ``rated_current`` in
+    (0, ``peak_current``]; ``efficiency`` in (0, 1]; ``rotor_inertia`` >= 0;
+    ``ambient_temperature`` above absolute zero (-273.15 °C), ``max_temperature`` above it and
+    ``derate_start`` in [``ambient_temperature``, ``max_temperature``).
     """
 
     kind: str
@@ -143,6 +282,20 @@ class MotorParams:
     """Battery bus voltage, V."""
     ambient_temperature: float = 25.0
     """Ambient (and starting winding) temperature, °C."""
+
+    def __post_init__(self):
+        if not check_type("MotorParams.kind", self.kind, str):
+            raise ValueError(f"MotorParams.kind must be a non-empty string, got {self.kind!r}")
+        check_fields(self, torque_constant=POSITIVE, resistance=POSITIVE, peak_current=POSITIVE, ratio=POSITIVE,
+                     efficiency=(0.0, 1.0, True), rotor_inertia=NON_NEGATIVE, thermal_time_constant=POSITIVE,
+                     bus_voltage=POSITIVE, ambient_temperature=(-273.15, INF, True))
+        check_real("MotorParams.rated_current", self.rated_current, 0.0, self.peak_current, low_open=True,
+                   unit="A (up to peak_current)")
+        check_real("MotorParams.max_temperature", self.max_temperature, self.ambient_temperature, low_open=True,
+                   unit="°C (above ambient_temperature)")
+        # the derating line runs from derate_start to max_temperature: it needs a length
+        check_real("MotorParams.derate_start", self.derate_start, self.ambient_temperature,
+                   math.nextafter(self.max_temperature, -INF), unit="°C (ambient_temperature to below max_temperature)")
 
     @property
     def thermal_resistance(self) -> float:
@@ -182,7 +335,12 @@ def _leg_motor(ratio: float, efficiency: float) -> MotorParams:
 
 @dataclass(frozen=True)
 class ActuatorParams:
-    """The motors (one :class:`MotorParams` per kind) and the servo gains; see the README's robot table."""
+    """The motors (one :class:`MotorParams` per kind) and the servo gains; see the README's robot table.
+
+    Ranges: the three motors are :class:`MotorParams`; the speed limits in (0, the motor's
+    no-load speed] (a planned speed above it cannot be reached); stiffnesses, gains and
+    ``attitude_time_constant`` > 0; dampings (``*_kv`` of the position servos, ``wheel_damping``) >= 0.
+    """
 
     screw_motor: MotorParams = field(default_factory=lambda: _leg_motor(2 * math.pi / 0.006, 0.9))
     """RUPR ball screw: the leg motor on a 6 mm-lead ball screw, η = 0.9 (peak 603 N)."""
@@ -219,6 +377,16 @@ class ActuatorParams:
     wheel_damping: float = 0.02
     """Viscous friction of each wheel bearing and gear train, N·m·s/rad."""
 
+    def __post_init__(self):
+        for name in ("screw_motor", "drive_motor", "wheel_motor"):
+            check_type(f"ActuatorParams.{name}", getattr(self, name), MotorParams)
+        check_fields(self, screw_kp=POSITIVE, screw_kv=NON_NEGATIVE, drive_kp=POSITIVE, drive_kv=NON_NEGATIVE,
+                     attitude_time_constant=POSITIVE, wheel_kv=POSITIVE, wheel_damping=NON_NEGATIVE)
+        for speed, motor in (("screw_speed_max", self.screw_motor), ("drive_speed_max", self.drive_motor),
+                             ("wheel_speed_max", self.wheel_motor)):
+            check_real(f"ActuatorParams.{speed}", getattr(self, speed), 0.0, motor.no_load_speed, low_open=True,
+                       unit="(up to the motor's no-load speed)")
+
     @property
     def screw_force_max(self) -> float:
         """Peak screw force F_max, N (at stall; the motor model gives less at speed or hot)."""
@@ -235,8 +403,17 @@ class ActuatorParams:
         return self.wheel_motor.peak_force
 
 
+INTEGRATORS = ("euler", "implicit", "implicitfast", "rk4")
+"""MuJoCo's integrators (``mjtIntegrator``), by the names :attr:`SimParams.integrator` takes."""
+
+
 @dataclass(frozen=True)
 class SimParams:
+    """The simulation. Ranges: ``timestep`` in (0, ``control_period``] s; ``control_period`` > 0 s;
+    ``integrator`` one of :data:`INTEGRATORS`; ``iterations`` a whole number >= 1; ``loop_solref``
+    (time constant > 0 s, damping ratio > 0); ``loop_solimp`` (dmin, dmax, width) with
+    0 < dmin <= dmax < 1 and width > 0 m."""
+
     timestep: float = 0.004
     """Physics step, s: its climb stays within 2 mm of a 0.5 ms reference and its loops closed
     within 0.63 mm, 63 % of the 5 mm and 1 mm bars; 5 ms passes at 98 % of a bar, too close to
@@ -255,6 +432,19 @@ class SimParams:
     loop further (timestep_study.py)."""
     loop_solimp: tuple[float, float, float] = (0.99, 0.999, 0.001)
     """solimp of the B1 loop closure (near-rigid)."""
+
+    def __post_init__(self):
+        check_fields(self, control_period=POSITIVE)
+        check_real("SimParams.timestep", self.timestep, 0.0, self.control_period, low_open=True,
+                   unit="s (up to control_period)")
+        check_choice("SimParams.integrator", self.integrator, INTEGRATORS)
+        check_int("SimParams.iterations", self.iterations, 1)
+        for i, v in enumerate(check_vector("SimParams.loop_solref", self.loop_solref, 2)):
+            check_real(f"SimParams.loop_solref[{i}]", v, 0.0, low_open=True)
+        dmin, dmax, width = check_vector("SimParams.loop_solimp", self.loop_solimp, 3)
+        check_real("SimParams.loop_solimp[0]", dmin, 0.0, 1.0, low_open=True)
+        check_real("SimParams.loop_solimp[1]", dmax, dmin, math.nextafter(1.0, 0.0), unit="(dmin to below 1)")
+        check_real("SimParams.loop_solimp[2]", width, 0.0, low_open=True, unit="m")
 
     @property
     def frame_skip(self) -> int:
@@ -277,9 +467,18 @@ class RobotParams:
     actuators: ActuatorParams = field(default_factory=ActuatorParams)
     sim: SimParams = field(default_factory=SimParams)
     gravity: float = 9.81
-    """Magnitude of gravity, m/s² (world -z)."""
+    """Magnitude of gravity, m/s², > 0: it points down, world -z (a negative value would point it up)."""
     stance_alpha: float = -0.35
-    """Nominal stance: alpha of every leg, rad (wheel pressed down, trunk raised h·sin 0.35)."""
+    """Nominal stance: alpha of every leg, rad (wheel pressed down, trunk raised h·sin 0.35); inside
+    ``geometry.alpha_limits`` (the action's 0 maps onto it)."""
+
+    def __post_init__(self):
+        for name, kind in (("trunk", TrunkParams), ("wheel", WheelParams), ("geometry", LegGeometry),
+                           ("masses", LegMasses), ("actuators", ActuatorParams), ("sim", SimParams)):
+            check_type(f"RobotParams.{name}", getattr(self, name), kind)
+        check_fields(self, gravity=POSITIVE)
+        lo, hi = self.geometry.alpha_limits
+        check_real("RobotParams.stance_alpha", self.stance_alpha, lo, hi, unit="rad (geometry.alpha_limits)")
 
     LEG_NAMES = ("fl", "fr", "rl", "rr")
     """Legs in the order used everywhere (actions, observations, info): front-left, front-right,

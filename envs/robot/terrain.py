@@ -15,6 +15,8 @@ import mujoco
 import numba
 import numpy as np
 
+from wheelleg.envs.robot.params import POSITIVE, check_fields, check_real, check_type
+
 MAX_BLOCKS = 6
 """Box geoms reserved in the model for terrain blocks."""
 _PARK_Z = -1.0
@@ -22,6 +24,8 @@ _PARK_Z = -1.0
 
 @dataclass(frozen=True)
 class Block:
+    """A slab; every field finite, ``x_end`` > ``x_start``, ``height`` and ``width`` > 0 (else ``ValueError``)."""
+
     x_start: float
     """Near edge, m."""
     x_end: float
@@ -32,17 +36,21 @@ class Block:
     """Extent across (world y), m."""
 
     def __post_init__(self):
-        if not (self.x_end > self.x_start and self.height > 0 and self.width > 0):
-            raise ValueError(f"terrain block needs x_end > x_start, height > 0, width > 0: {self}")
+        check_real("Block.x_start", self.x_start, unit="m")
+        check_real("Block.x_end", self.x_end, self.x_start, low_open=True, unit="m (beyond x_start)")
+        check_fields(self, height=POSITIVE, width=POSITIVE)
 
 
 @dataclass(frozen=True)
 class Terrain:
     blocks: tuple[Block, ...] = ()
     friction: float = 1.0
-    """Sliding friction of floor and blocks (MuJoCo combines it with the tyre's by max)."""
+    """Sliding friction of floor and blocks (MuJoCo combines it with the tyre's by max), > 0."""
 
     def __post_init__(self):
+        for i, block in enumerate(check_type("Terrain.blocks", self.blocks, tuple)):
+            check_type(f"Terrain.blocks[{i}]", block, Block)
+        check_fields(self, friction=POSITIVE)
         if len(self.blocks) > MAX_BLOCKS:
             raise ValueError(f"at most {MAX_BLOCKS} terrain blocks, got {len(self.blocks)}")
 

@@ -41,11 +41,34 @@ clipped (and counted in ``info["action_clipped"]``); NaN or inf raise ``ValueErr
 Observation, a flat ``Box`` of float64: the base observation of :mod:`wheelleg.envs.robot.sensing`
 (``BASE_OBS_SIZE`` = 59 values; the table and the slices, ``OBSERVATION_LAYOUT``, are there),
 then the task's command.
+
+Checks. Every constructor argument and reset option is checked where it enters (the ranges are in
+:class:`WheelLegEnv` and the tasks' docstrings; the robot's in :mod:`wheelleg.envs.robot.params`):
+a value of the wrong type raises ``TypeError``, one out of range ``ValueError``, naming the
+argument, the value and the allowed range; an unknown reset option raises ``ValueError`` listing
+the known ones (:attr:`WheelLegEnv.reset_options`). Nothing is checked per step but the action and
+one flag: ``step()`` before the first ``reset()``, or after the episode terminated (success, fall
+or a diverged simulation), raises :class:`ResetNeeded`, also on the unwrapped env. Truncation
+is the ``TimeLimit`` wrapper's: the env does not know about it.
+
+Copies. ``pickle`` and ``copy.deepcopy`` of the (unwrapped) env give an independent env that goes
+on bit for bit: the MuJoCo model and data are copied whole (MuJoCo pickles them), the views into
+them (the commander's, the action's ``ctrl``, the warning counters) are made anew, the renderer is
+left behind (a copy makes its own on its first ``render()``).
+
+Rendering. ``rgb_array`` and ``depth_array`` render offscreen; on Linux with neither ``MUJOCO_GL``
+nor a display (``DISPLAY``, ``WAYLAND_DISPLAY``) set, the first ``render()`` sets
+``MUJOCO_GL=egl``. If no OpenGL context can be made it raises ``RuntimeError`` saying what to
+set (``MUJOCO_GL=egl`` with a GPU's EGL, ``osmesa`` for software rendering, ``glfw`` with a
+display); ``human`` needs a display.
 """
 
 from __future__ import annotations
 
+import copy
 import math
+import os
+import sys
 import time
 from types import MappingProxyType
 from typing import Any, Mapping
@@ -58,7 +81,7 @@ from gymnasium import spaces
 
 from wheelleg.envs.control.commander import LegCommander, LegReport
 from wheelleg.envs.robot.model import RobotModel, yaw_of_quat
-from wheelleg.envs.robot.params import RobotParams
+from wheelleg.envs.robot.params import RobotParams, check_bool, check_choice, check_int, check_real, check_type
 from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT, TERRAIN_LOOKAHEAD_M  # noqa: F401
 from wheelleg.envs.robot import sensing
 from wheelleg.envs.robot.terrain import Terrain, apply_terrain
@@ -71,6 +94,15 @@ DEFAULT_CAMERA_CONFIG = {
     "elevation": -20.0,
     "azimuth": 135.0,
 }
+
+
+MAX_RENDER_SIZE = 16384
+"""Largest ``width`` or ``height``, pixels: the offscreen framebuffer grows to fit (the model's is
+1280 × 960), up to this, about the largest render buffer OpenGL drivers make."""
+
+
+class ResetNeeded(gym.error.ResetNeeded, RuntimeError):
+    """``step()`` before the first ``reset()`` or after the episode terminated."""
 
 
 ACTION_SCALE = np.dtype([("alpha_low", np.float64), ("alpha_stance", np.float64), ("alpha_high", np.float64),
@@ -129,17 +161,20 @@ def _mean_square_change(action, previous_action):
 class WheelLegEnv(gym.Env):
     """Base class; use :class:`~wheelleg.envs.tasks.step_climb.StepClimbEnv` or :class:`~wheelleg.envs.tasks.turn.TurnEnv`.
 
-    Args:
+    Args (the allowed values in brackets; others raise ``ValueError``, wrong types ``TypeError``):
         frame_skip: physics steps per control step; default ``robot_params.sim.frame_skip``
-            (5 steps of 4 ms: 50 Hz control).
-        robot_params: the robot; default ``RobotParams()``.
+            (5 steps of 4 ms: 50 Hz control). [a whole number from 1 to ``1 s / timestep``
+            (a control period up to 1 s); 5.0 is taken as 5, 2.7 refused]
+        robot_params: the robot; default ``RobotParams()``. [a ``RobotParams``, itself checked]
         reset_noise_scale: scale of the uniform noise on the initial attitudes (rad) and trunk
-            position (m, times 0.1).
+            position (m, times 0.1). [0 up to the stance's least margin from the joint limits,
+            ``min(stance_alpha - alpha_low, alpha_high - stance_alpha, -beta_low, beta_high)``
+            (0.35 rad for the default robot), so the initial attitudes stay inside them]
         observation_noise_scale: standard deviation of Gaussian noise added to the observation
-            (in its units; 0 disables).
-        dynamics_limit: apply the Newton–Euler effort limit in the leg command pipeline.
+            (in its units; 0 disables). [>= 0]
+        dynamics_limit: apply the Newton–Euler effort limit in the leg command pipeline. [a bool]
         fall_tilt_rad: tilt of the trunk's up axis from vertical that counts as a fall (as does the
-            trunk touching the floor).
+            trunk touching the floor). [(0, π] rad; π: only touching counts]
         reward_weights: weight of each reward term by name, over :attr:`default_reward_weights`
             (signed: penalties negative; 0 turns a term off). An unknown name or a non-finite
             weight raises ``ValueError``. The per-term kwargs of 0.2 (``success_reward``,
@@ -147,6 +182,12 @@ class WheelLegEnv(gym.Env):
             are removed in 0.3, use ``reward_weights``; passing one raises ``TypeError``.
         default_camera_config, render_mode, width, height, camera_id, camera_name, visual_options:
             as in Gymnasium's MuJoCo environments; the default camera follows the trunk.
+            [``default_camera_config``: a mapping of ``mujoco.MjvCamera`` fields, a tracked body
+            that exists; ``render_mode``: one of ``metadata["render_modes"]`` or None;
+            ``width``, ``height``: whole numbers from 1 to :data:`MAX_RENDER_SIZE`;
+            ``camera_id``: -1 (the camera ``default_camera_config`` sets up) or the id of a
+            camera of the model, ``0 .. model.ncam - 1``; ``camera_name``: the name of one
+            (the model has ``"track"``); not both; ``visual_options``: ``mjtVisFlag`` -> bool]
     """
 
     metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 50}
@@ -156,6 +197,9 @@ class WheelLegEnv(gym.Env):
     default_reward_weights: Mapping[str, float] = MappingProxyType(
         {"success": 20.0, "fall": -10.0, "effort": -0.1, "action_rate": -0.05})
     """Term name -> default weight. A task puts its own terms first: the reward is summed in this order."""
+
+    reset_options: tuple[str, ...] = ()
+    """The keys ``reset(options=...)`` takes; another raises ``ValueError``."""
 
     def __init__(
         self,
@@ -180,18 +224,24 @@ class WheelLegEnv(gym.Env):
         """Term name -> weight of this environment."""
         self._reward_terms = term_table(type(self), self.reward_weights)
         self._reward_zeros = {f"reward_{name}": 0.0 for name in self.reward_weights}
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
-        self.params = robot_params or RobotParams()
+        if render_mode is not None:
+            check_choice("render_mode", render_mode, self.metadata["render_modes"])
+        self.params = RobotParams() if robot_params is None else check_type("robot_params", robot_params, RobotParams)
+        timestep = self.params.sim.timestep
         if frame_skip is None:
             frame_skip = self.params.sim.frame_skip
-        if frame_skip < 1:
-            raise ValueError(f"frame_skip must be >= 1, got {frame_skip}")
-        self.frame_skip = int(frame_skip)
-        self.reset_noise_scale = float(reset_noise_scale)
-        self.observation_noise_scale = float(observation_noise_scale)
-        self.fall_tilt_rad = float(fall_tilt_rad)
+        self.frame_skip = check_int("frame_skip", frame_skip, 1, math.floor(1.0 / timestep))
+        leg = self.params.leg
+        margin = min(self.params.stance_alpha - leg.alpha_limits[0], leg.alpha_limits[1] - self.params.stance_alpha,
+                     -leg.beta_limits[0], leg.beta_limits[1])
+        self.reset_noise_scale = check_real("reset_noise_scale", reset_noise_scale, 0.0, margin,
+                                            unit="rad (the stance's margin from the joint limits)")
+        self.observation_noise_scale = check_real("observation_noise_scale", observation_noise_scale, 0.0)
+        dynamics_limit = check_bool("dynamics_limit", dynamics_limit)
+        self.fall_tilt_rad = check_real("fall_tilt_rad", fall_tilt_rad, 0.0, math.pi, low_open=True, unit="rad")
         self._fall_up_z = math.cos(self.fall_tilt_rad)
+        self.width = check_int("width", width, 1, MAX_RENDER_SIZE)
+        self.height = check_int("height", height, 1, MAX_RENDER_SIZE)
         self.robot = RobotModel.build(self.params)
         self.model = self.robot.model
         self.data = mujoco.MjData(self.model)
@@ -202,25 +252,22 @@ class WheelLegEnv(gym.Env):
         self.wheel_radius = self.params.wheel.radius
         """Wheel radius, m."""
 
-        leg = self.params.leg
         scale = self._action_scale = np.zeros(1, ACTION_SCALE)
         scale["alpha_low"], scale["alpha_high"] = leg.alpha_limits
         scale["alpha_stance"] = self.params.stance_alpha
         scale["beta_low"], scale["beta_high"] = leg.beta_limits
         scale["wheel_speed_max"] = self.params.actuators.wheel_speed_max
         self._side = self.robot.side
-        self._ctrl = self.data.ctrl  # a view: MjData's arrays stay where they are
         self._diff_adr = np.asarray(self.robot.act_diff, dtype=np.int64)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(10,), dtype=np.float32)
         n = BASE_OBS_SIZE + self.command_size
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
 
         self.render_mode = render_mode
-        self.width, self.height = width, height
-        cam = dict(DEFAULT_CAMERA_CONFIG if default_camera_config is None else default_camera_config)
-        if cam.get("trackbodyid") == 1:
-            cam["trackbodyid"] = self.robot.trunk_body
-        self._camera = (cam, camera_id, camera_name, visual_options or {})
+        vis = self.model.vis.global_
+        vis.offwidth, vis.offheight = max(vis.offwidth, self.width), max(vis.offheight, self.height)
+        self._camera = (self._camera_config(default_camera_config), *self._camera_choice(camera_id, camera_name),
+                        _visual_options(visual_options))
         self._renderer = None
         self._floor_geom = self.model.geom("floor").id
         act = self.params.actuators
@@ -229,16 +276,82 @@ class WheelLegEnv(gym.Env):
         self._action = self._prev_action
         self._success = self._fell = False
         self._last_obs = np.zeros(n)
-        # live views of MjData's warning counters (mj_resetData zeroes them)
-        self._bad_state_warnings = [self.data.warning[int(w)] for w in (
-            mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)]
+        self._bind_views()
+        self._reset_needed = "step() before the first reset()"
+        """Why step() must wait for a reset ("" while an episode runs): one flag, tested per step."""
         self._obs_indices = self.robot.leg_indices
         self._wheel_geoms = np.asarray(self.robot.wheel_geoms, dtype=np.int64)
         self.robot_weight_n = self.params.total_mass * self.params.gravity
         """The robot's weight, N (the unit of the wheel-force and cost-of-transport metrics)."""
         self._timing = {"physics_s": 0.0, "total_s": 0.0, "steps": 0}
 
+    def _bind_views(self) -> None:
+        """The views into MjData read per step (MjData's arrays stay where they are); a copy makes its own."""
+        self._ctrl = self.data.ctrl
+        # live views of MjData's warning counters (mj_resetData zeroes them)
+        self._bad_state_warnings = [self.data.warning[int(w)] for w in (
+            mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)]
+
+    def _camera_config(self, config: Mapping[str, Any] | None) -> dict[str, Any]:
+        """``default_camera_config`` tried on a scratch ``MjvCamera``: MuJoCo would fail on it at the
+        first render (a bad tracked body ends the process), long after the mistake."""
+        cam = dict(DEFAULT_CAMERA_CONFIG if config is None else check_type("default_camera_config", config, Mapping))
+        if cam.get("trackbodyid") == 1:
+            cam["trackbodyid"] = self.robot.trunk_body
+        scratch = mujoco.MjvCamera()
+        fields = [f for f in dir(scratch) if not f.startswith("_")]
+        for key, value in cam.items():
+            if key not in fields:
+                raise ValueError(f"default_camera_config: unknown key {key!r}; mujoco.MjvCamera fields: {fields}")
+            kind = type(getattr(scratch, key)).__name__
+            try:  # the way Gymnasium's renderer sets them
+                if isinstance(value, np.ndarray):
+                    getattr(scratch, key)[:] = value
+                else:
+                    setattr(scratch, key, value)
+            except (TypeError, ValueError):
+                raise TypeError(f"default_camera_config[{key!r}] must fit MjvCamera.{key} (a {kind}"
+                                f"{' of 3' if kind == 'ndarray' else ''}), got {value!r}") from None
+            if not np.all(np.isfinite(getattr(scratch, key))):
+                raise ValueError(f"default_camera_config[{key!r}] must be finite, got {value!r}")
+        kinds = list(mujoco.mjtCamera.__members__)
+        check_int("default_camera_config['type']", int(scratch.type), 0, len(kinds) - 1)
+        # -1 is "none", which only the camera types that do not use the id may have
+        tracking = scratch.type == mujoco.mjtCamera.mjCAMERA_TRACKING
+        fixed = scratch.type == mujoco.mjtCamera.mjCAMERA_FIXED
+        check_int("default_camera_config['trackbodyid']", scratch.trackbodyid, 0 if tracking else -1,
+                  self.model.nbody - 1)
+        check_int("default_camera_config['fixedcamid']", scratch.fixedcamid, 0 if fixed else -1, self.model.ncam - 1)
+        check_real("default_camera_config['distance']", scratch.distance, 0.0, low_open=True, unit="m")
+        return cam
+
+    def _camera_choice(self, camera_id: int | None, camera_name: str | None) -> tuple[int | None, str | None]:
+        """(camera_id, camera_name) checked against the model's cameras: MuJoCo ends the process on a
+        camera id it does not have."""
+        cameras = [mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(self.model.ncam)]
+        known = f"-1 (the camera default_camera_config sets up) or the model's cameras {dict(enumerate(cameras))}"
+        if camera_id is not None and camera_name is not None:
+            raise ValueError(f"camera_id={camera_id!r} and camera_name={camera_name!r}: give one of them, not both")
+        if camera_id is not None:
+            try:
+                camera_id = check_int("camera_id", camera_id, -1, self.model.ncam - 1)
+            except ValueError as e:
+                raise ValueError(f"{e}: {known}") from None
+        if camera_name is not None:
+            check_type("camera_name", camera_name, str)
+            if mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, camera_name) < 0:
+                raise ValueError(f"camera_name {camera_name!r} is not a camera of the model; cameras: {cameras}")
+        return camera_id, camera_name
+
     # ------------------------------------------------------------------ hooks for the tasks
+    def _check_options(self, options: Mapping[str, Any]) -> dict[str, Any]:
+        """The reset options, checked (a task checks its values after this, and returns them)."""
+        unknown = set(options) - set(self.reset_options)
+        if unknown:
+            raise ValueError(f"reset(options=...): unknown option(s) {', '.join(sorted(map(repr, unknown)))}; "
+                             f"{type(self).__name__} takes {list(self.reset_options)}")
+        return dict(options)
+
     def _sample_task(self, options: dict[str, Any]) -> Terrain:
         """Choose the episode's terrain and command; return the terrain."""
         return Terrain.flat(self.params.wheel.friction)
@@ -287,8 +400,11 @@ class WheelLegEnv(gym.Env):
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        # everything is checked before anything changes: a refused reset leaves the env as it was
+        if seed is not None:
+            seed = check_int("seed", seed, 0)
+        options = self._check_options({} if options is None else check_type("options", options, Mapping))
         super().reset(seed=seed)
-        options = dict(options or {})
         self.terrain = self._sample_task(options)
         apply_terrain(self.model, self.terrain)
         mujoco.mj_resetData(self.model, self.data)
@@ -309,9 +425,12 @@ class WheelLegEnv(gym.Env):
         self._last_report = None
         obs = self._observation()
         self._last_obs = obs
+        self._reset_needed = ""
         return obs, self._info_base(None, clipped=0)
 
     def step(self, action):
+        if self._reset_needed:
+            raise ResetNeeded(f"{type(self).__name__}.step(): {self._reset_needed}; call reset() first")
         t0 = time.perf_counter()
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (10,):
@@ -339,6 +458,7 @@ class WheelLegEnv(gym.Env):
             # keep the last good observation; the episode ends here
             info = self._info_base(report, clipped)
             info["diverged"] = True
+            self._reset_needed = "the episode ended: the simulation diverged"
             self._account(t0, t1, t2)
             return self._last_obs.copy(), 0.0, True, False, info
 
@@ -356,6 +476,8 @@ class WheelLegEnv(gym.Env):
         info["fell"] = fell
         self._prev_action = a  # after the reward: action_rate compares with the previous action
         self._last_obs = obs
+        if terminated:
+            self._reset_needed = f"the episode ended ({'success' if success else 'fall'})"
         self._account(t0, t1, t2)
         if self.render_mode == "human":
             self.render()
@@ -429,13 +551,37 @@ class WheelLegEnv(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode= to gymnasium.make")
             return None
-        if self._renderer is None:
-            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+        if self._renderer is not None:
+            return self._renderer.render(self.render_mode)
+        from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
 
-            cam, camera_id, camera_name, vopt = self._camera
-            self._renderer = MujocoRenderer(self.model, self.data, cam, self.width, self.height,
-                                            camera_id=camera_id, camera_name=camera_name, visual_options=vopt)
-        return self._renderer.render(self.render_mode)
+        backend = _pick_gl_backend(self.render_mode)
+        cam, camera_id, camera_name, vopt = self._camera
+        renderer = MujocoRenderer(self.model, self.data, cam, self.width, self.height,
+                                  camera_id=camera_id, camera_name=camera_name, visual_options=vopt)
+        try:  # the GL context is made on the first frame
+            frame = renderer.render(self.render_mode)
+        except Exception as e:  # noqa: BLE001 - GL failures come as FatalError, RuntimeError, ImportError...
+            raise RuntimeError(
+                f"render(): no OpenGL context with MUJOCO_GL={backend!r} ({type(e).__name__}: {e}). Set MUJOCO_GL "
+                "before the first render: egl (headless, a GPU driver's libEGL), osmesa (headless, software "
+                "libOSMesa) or glfw (a display); render_mode='human' needs a display") from e
+        self._renderer = renderer
+        return frame
+
+    # ------------------------------------------------------------------ copies
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        # views into MjData and a GL context cannot be copied; __setstate__ makes the views anew
+        del state["_ctrl"], state["_bad_state_warnings"]
+        state["_renderer"] = None
+        commander = state["commander"] = copy.copy(self.commander)
+        commander._bound = None  # its cached views of MjData: it rebinds to the data it is given
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._bind_views()
 
     def close(self):
         if self._renderer is not None:
@@ -448,3 +594,26 @@ class WheelLegEnv(gym.Env):
         n = max(self._timing["steps"], 1)
         return {"physics_s_per_step": self._timing["physics_s"] / n,
                 "total_s_per_step": self._timing["total_s"] / n, "steps": self._timing["steps"]}
+
+
+def _visual_options(options: Mapping[Any, Any] | None) -> dict[int, bool]:
+    """``visual_options`` checked: ``mjtVisFlag`` (or its int) -> bool."""
+    checked = {}
+    for flag, on in check_type("visual_options", {} if options is None else options, Mapping).items():
+        if isinstance(flag, mujoco.mjtVisFlag):
+            flag = int(flag)
+        flag = check_int("visual_options key (an mjtVisFlag)", flag, 0, int(mujoco.mjtVisFlag.mjNVISFLAG) - 1)
+        checked[flag] = check_bool(f"visual_options[{flag}]", on)
+    return checked
+
+
+def _pick_gl_backend(render_mode: str) -> str | None:
+    """MUJOCO_GL for the first render: EGL where Linux has no display and none is set (Gymnasium's
+    renderer would try GLFW first, and MuJoCo fails fatally on the context it leaves)."""
+    headless = sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if headless and render_mode == "human":
+        raise RuntimeError("render_mode='human' opens a window and needs a display (DISPLAY or WAYLAND_DISPLAY "
+                           "is unset); use render_mode='rgb_array' on a headless machine")
+    if headless and not os.environ.get("MUJOCO_GL"):
+        os.environ["MUJOCO_GL"] = "egl"
+    return os.environ.get("MUJOCO_GL")

@@ -10,8 +10,9 @@ The default weights are the class attribute ``default_reward_weights``; the cons
 
 from __future__ import annotations
 
-import math
 from typing import Any, Callable, Mapping
+
+from wheelleg.envs.robot.params import check_real, check_type
 
 REMOVED_KWARGS = {
     # 0.2 kwarg: (term, sign of the 0.3 weight for the same reward)
@@ -36,15 +37,13 @@ def per_second(term: Callable[[Any], float]) -> Callable[[Any], float]:
 def merge_weights(defaults: Mapping[str, float], given: Mapping[str, float] | None) -> dict[str, float]:
     """``defaults`` with the entries of ``given`` over them (in the order of ``defaults``).
 
-    Raises ``ValueError`` on a name that is not a term of ``defaults`` or on a non-finite weight."""
+    Raises ``ValueError`` on a name that is not a term of ``defaults`` or on a non-finite weight,
+    ``TypeError`` if ``given`` is not a mapping or a weight not a number."""
     weights = dict(defaults)
-    for name, weight in (given or {}).items():
+    for name, weight in check_type("reward_weights", {} if given is None else given, Mapping).items():
         if name not in weights:
             raise ValueError(f"reward_weights: unknown reward term {name!r}; known terms: {sorted(weights)}")
-        weight = float(weight)
-        if not math.isfinite(weight):
-            raise ValueError(f"reward_weights[{name!r}] must be finite, got {weight}")
-        weights[name] = weight
+        weights[name] = check_real(f"reward_weights[{name!r}]", weight)
     return weights
 
 

@@ -10,7 +10,14 @@ resting on the step's edge is not a fall) and on a diverging simulation; the tim
 The difficulty can change between episodes: ``env.unwrapped.set_step_height_range((lo, hi))``
 (e.g. from a curriculum callback, also through ``VecEnv.env_method``) or
 ``reset(options={"step_height_range": (lo, hi)})`` for one episode;
-``reset(options={"step_height": h, "step_distance": d})`` fixes both exactly.
+``reset(options={"step_height": h, "step_distance": d})`` fixes both exactly (either alone fixes
+that one; ``step_height`` with ``step_height_range`` is refused, one would be ignored).
+
+Ranges (else ``ValueError``; a wrong type ``TypeError``): step heights in (0, :func:`max_step_height`]
+(0.378 m, 3.8 wheel radii, for the default robot: the highest a wheel's lowest point can be
+lifted above the floor, so a higher step cannot even be touched from above); step distances in
+[0.05, :func:`max_step_distance`] m (20 m for the default robot: as far as it drives in the
+episode at its top speed); ``max_speed`` > 0.
 
 Command (2 values appended to the base observation): the step height (m) and the distance of its
 edge ahead of the front wheels' centres (m).
@@ -37,9 +44,32 @@ import numba
 import numpy as np
 
 from wheelleg.envs.robot.model import RobotModel
+from wheelleg.envs.robot.params import RobotParams, check_range, check_real
 from wheelleg.envs.robot.terrain import Terrain
 from wheelleg.envs.tasks.base import WheelLegEnv
+from wheelleg.envs.tasks.registry import TASKS
 from wheelleg.envs.tasks.rewards import per_second
+
+MIN_STEP_DISTANCE = 0.05
+"""Least distance of the step's edge ahead of the front wheels, m (the robot must start off it)."""
+
+
+def max_step_height(params: RobotParams) -> float:
+    """The highest step this robot's geometry can meet, m: the highest a wheel's lowest point gets above
+    the floor, with the hips at their highest (the other legs pressed fully down, alpha at the low
+    end of ``alpha_limits``) and that wheel lifted fully (alpha at the high end). Hip height above
+    the wheel's lowest point at attitude a: ``-h sin a + radius cos a + width/2 |sin a|`` (the rim
+    of a wheel whose axle is tilted by a), as :attr:`RobotParams.nominal_ride_height`."""
+    h, w = params.geometry.h, params.wheel
+    def hip_over_rim(a):  # noqa: E306
+        return -h * math.sin(a) + w.radius * math.cos(a) + 0.5 * w.width * abs(math.sin(a))
+    low, high = params.geometry.alpha_limits
+    return hip_over_rim(low) - hip_over_rim(high)
+
+
+def max_step_distance(params: RobotParams) -> float:
+    """The farthest step edge, m: as far as the robot drives in the task's episode at its top wheel speed."""
+    return TASKS["step_climb"].episode_seconds * params.actuators.wheel_speed_max * params.wheel.radius
 
 
 def on_top_of_step(robot: RobotModel, data: mujoco.MjData, edge_x: float, height: float) -> bool:
@@ -66,10 +96,11 @@ def _wheels_on_step(site_xpos, site_p, trunk_pos, edge_x, height, wheel_radius, 
 class StepClimbEnv(WheelLegEnv):
     """Climb a step. See the module docstring for the task, the reward and the options.
 
-    Args:
-        step_height_range: (low, high) step height, m.
-        step_distance_range: (low, high) distance of the step edge ahead of the front wheels, m.
-        max_speed: forward speed above which progress is not paid, m/s.
+    Args (ranges in the module docstring):
+        step_height_range: (low, high) step height, m; 0 < low <= high <= :func:`max_step_height`.
+        step_distance_range: (low, high) distance of the step edge ahead of the front wheels, m;
+            0.05 <= low <= high <= :func:`max_step_distance`.
+        max_speed: forward speed above which progress is not paid, m/s; > 0.
         **kwargs: :class:`~wheelleg.envs.tasks.base.WheelLegEnv` arguments, ``reward_weights``
             among them. ``progress_weight``, ``climb_weight``, ``success_reward``,
             ``fall_penalty``, ``effort_weight``, ``action_rate_weight``: removed in 0.3, use
@@ -77,6 +108,8 @@ class StepClimbEnv(WheelLegEnv):
     """
 
     command_size = 2
+
+    reset_options = ("step_height_range", "step_height", "step_distance")
 
     default_reward_weights = MappingProxyType({"progress": 1.0, "climb": 20.0, **WheelLegEnv.default_reward_weights})
 
@@ -87,22 +120,40 @@ class StepClimbEnv(WheelLegEnv):
         max_speed: float = 0.8,
         **kwargs,
     ):
+        self.max_speed = check_real("max_speed", max_speed, 0.0, low_open=True, unit="m/s")
+        super().__init__(**kwargs)  # the ranges below depend on the robot
+        self.max_step_height = max_step_height(self.params)
+        """Highest step height this robot takes, m (:func:`max_step_height`)."""
+        self.max_step_distance = max_step_distance(self.params)
+        """Farthest step distance, m (:func:`max_step_distance`)."""
         self.set_step_height_range(step_height_range)
-        lo, hi = step_distance_range
-        if not 0.05 <= lo <= hi:
-            raise ValueError(f"step_distance_range must be (low, high) with 0.05 <= low <= high, got {step_distance_range}")
-        self.step_distance_range = (float(lo), float(hi))
-        self.max_speed = float(max_speed)
+        self.step_distance_range = self._distance("step_distance_range", step_distance_range, check_range)
         self.step_height = 0.0
         self.step_edge_x = 0.0
-        super().__init__(**kwargs)
+
+    def _height(self, name: str, value, check=check_real):
+        return check(name, value, 0.0, self.max_step_height, low_open=True, unit="m (max_step_height)")
+
+    def _distance(self, name: str, value, check=check_real):
+        return check(name, value, MIN_STEP_DISTANCE, self.max_step_distance, unit="m (max_step_distance)")
 
     def set_step_height_range(self, step_height_range: tuple[float, float]) -> None:
         """Change the range step heights are drawn from (m), from the next reset on."""
-        lo, hi = (float(x) for x in step_height_range)
-        if not 0.0 < lo <= hi:
-            raise ValueError(f"step_height_range must be (low, high) with 0 < low <= high (m), got {step_height_range}")
-        self.step_height_range = (lo, hi)
+        self.step_height_range = self._height("step_height_range", step_height_range, check_range)
+
+    def _check_options(self, options):
+        options = super()._check_options(options)
+        if "step_height" in options and "step_height_range" in options:
+            raise ValueError("reset options 'step_height' and 'step_height_range' both given: step_height fixes "
+                             "the height, the range would be ignored; give one")
+        if "step_height_range" in options:
+            options["step_height_range"] = self._height("reset option 'step_height_range'",
+                                                        options["step_height_range"], check_range)
+        if "step_height" in options:
+            options["step_height"] = self._height("reset option 'step_height'", options["step_height"])
+        if "step_distance" in options:
+            options["step_distance"] = self._distance("reset option 'step_distance'", options["step_distance"])
+        return options
 
     def _sample_task(self, options: dict[str, Any]) -> Terrain:
         rng = self.np_random

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from wheelleg.envs.robot.params import check_range, check_real
 from wheelleg.envs.robot.terrain import Terrain
 from wheelleg.envs.tasks.base import WheelLegEnv
 from wheelleg.envs.tasks.rewards import per_second
@@ -98,18 +99,26 @@ def path_radius(points, min_span: float = 1e-3) -> float:
     return circle.radius()
 
 
+FULL_TURN = 2 * np.pi + 1e-9
+"""Largest turn angle, rad: 2π, with room for 2π written out in decimals."""
+
+
 class TurnEnv(WheelLegEnv):
     """Turn by a commanded yaw on a small radius. See the module docstring.
 
-    Args:
-        turn_angle_range: (low, high) magnitude of the commanded yaw change, rad (high <= 2π).
-        success_radius: the trunk centre must stay within this distance of its start, m.
+    Args (else ``ValueError``; a wrong type ``TypeError``):
+        turn_angle_range: (low, high) magnitude of the commanded yaw change, rad; 0 < low <= high <= 2π.
+        success_radius: the trunk centre must stay within this distance of its start, m; > 0.
+
+    The reset option ``turn_angle`` (rad, signed) must be nonzero, at most 2π in magnitude.
         **kwargs: :class:`~wheelleg.envs.tasks.base.WheelLegEnv` arguments, ``reward_weights``
             among them. ``turn_weight``, ``drift_weight``, ``success_reward``, ``fall_penalty``,
             ``effort_weight``, ``action_rate_weight``: removed in 0.3, use ``reward_weights``.
     """
 
     command_size = 3
+
+    reset_options = ("turn_angle",)
 
     default_reward_weights = MappingProxyType({"turn": 2.0, "drift": -20.0, **WheelLegEnv.default_reward_weights})
 
@@ -119,13 +128,21 @@ class TurnEnv(WheelLegEnv):
         success_radius: float = 0.15,
         **kwargs,
     ):
-        lo, hi = (float(x) for x in turn_angle_range)
-        if not 0.0 < lo <= hi <= 2 * np.pi + 1e-9:
-            raise ValueError(f"turn_angle_range must be (low, high) with 0 < low <= high <= 2π, got {turn_angle_range}")
-        self.turn_angle_range = (lo, hi)
-        self.success_radius = float(success_radius)
+        self.turn_angle_range = check_range("turn_angle_range", turn_angle_range, 0.0, FULL_TURN, low_open=True,
+                                            unit="rad (a full turn)")
+        self.success_radius = check_real("success_radius", success_radius, 0.0, low_open=True, unit="m")
         self.turn_angle = 0.0
         super().__init__(**kwargs)
+
+    def _check_options(self, options):
+        options = super()._check_options(options)
+        if "turn_angle" in options:
+            angle = check_real("reset option 'turn_angle'", options["turn_angle"], -FULL_TURN, FULL_TURN,
+                               unit="rad (a full turn either way)")
+            if angle == 0.0:
+                raise ValueError("reset option 'turn_angle' must be nonzero (its sign is the direction), got 0")
+            options["turn_angle"] = angle
+        return options
 
     def _sample_task(self, options: dict[str, Any]) -> Terrain:
         rng = self.np_random

@@ -266,7 +266,7 @@ def test_turn_info_and_radius():
         rel = pts - pts[0]
         p = np.linalg.lstsq(np.c_[rel, np.ones(len(rel))], (rel ** 2).sum(1), rcond=None)[0]
         assert c.radius() == pytest.approx(np.sqrt(p[2] + p[:2] @ p[:2] / 4), rel=1e-9)
-    env = gym.make("WheelLeg/Turn-v0")
+    env = gym.make("WheelLeg/Turn-v0", max_yaw_rate=None)
     obs, _ = env.reset(seed=0, options={"turn_angle": np.pi})
     assert obs[-3] == pytest.approx(np.pi)
     _, _, _, _, info = env.step(np.zeros(10, np.float32))
@@ -283,6 +283,16 @@ def test_turn_info_and_radius():
     reward = u._sum_rewards(info)
     assert info["reward_turn"] == pytest.approx(u.reward_weights["turn"] * (np.pi - 0.5))
     assert reward == sum(info.values())
+    # with the default commanded peak yaw rate, progress faster than it is not paid
+    capped = gym.make("WheelLeg/Turn-v0").unwrapped
+    capped.reset(seed=0, options={"turn_angle": np.pi})
+    capped._progress = 0.0
+    capped._yaw_unwrapped = capped._start_yaw + 0.5  # 0.5 rad in one 20 ms step: 25 rad/s
+    capped._update_task_state()
+    assert capped._reward_turn() == pytest.approx(capped.max_yaw_rate * capped.dt)
+    capped._yaw_unwrapped = capped._start_yaw + 0.5 - 0.2  # turning away costs in full
+    capped._update_task_state()
+    assert capped._reward_turn() == pytest.approx(-0.2)
     # the start point in the trunk's heading frame: put the trunk 0.2 m east of its start, facing
     # north; the start (west of it) is then 0.2 m to its left (heading-frame y = +0.2)
     u = env.unwrapped

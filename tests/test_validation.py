@@ -67,6 +67,9 @@ _BASE_KWARGS = [
     ("camera_id", V, [99, -2, 1, 1.5]), ("camera_id", T, ["0"]),
     ("camera_name", V, ["nope", ""]), ("camera_name", T, [3]),
     ("visual_options", V, [{999: True}, {-1: True}]), ("visual_options", T, [{0: "yes"}, {"a": True}, "x"]),
+    ("action_filter_hz", V, [0.0, -1.0, 26.0, nan, inf]), ("action_filter_hz", T, ["4"]),
+    ("wheel_impact_threshold", V, [0.0, -1.0, nan]), ("wheel_impact_threshold", T, ["1"]),
+    ("randomize", T, ["yes", 1, [("friction", (0.4, 1.0))]]),
 ]
 ENV_KWARG_ROWS = [row(cls, exc, **{key: value}) for cls in ENV_CLASSES for key, exc, values in _BASE_KWARGS
                   for value in values]
@@ -95,7 +98,22 @@ _TASK_KWARGS = [
     ("TurnEnv", "turn_angle_range", V, [(0, 1), (1, 7), (2, 1), (nan, 1), (-1, 1)]),
     ("TurnEnv", "turn_angle_range", T, ["pi", (1,), 3.0]),
     ("TurnEnv", "success_radius", V, [0.0, -1.0, nan, inf]), ("TurnEnv", "success_radius", T, ["0.1"]),
+    ("TurnEnv", "max_yaw_rate", V, [0.0, -1.5, nan, inf]), ("TurnEnv", "max_yaw_rate", T, ["1.5"]),
 ]
+# the randomisation's own keys and ranges (named in the message by their key)
+for cls in ENV_CLASSES:
+    ENV_KWARG_ROWS += [
+        row(cls, V, "'frction'", randomize={"frction": (0.4, 1.0)}),
+        row(cls, V, "'friction'", randomize={"friction": (1.0, 0.4)}),
+        row(cls, V, "'friction'", randomize={"friction": (0.0, 1.0)}),
+        row(cls, T, "'friction'", randomize={"friction": 0.5}),
+        row(cls, V, "'latency_s'", randomize={"latency_s": (-0.01, 0.02)}),
+        row(cls, V, "'payload_kg'", randomize={"payload_kg": (nan, 1.0)}),
+        row(cls, V, "'motor_strength'", randomize={"motor_strength": (1.1, 0.9)}),
+        row(cls, V, "'push_speed_m_s'", randomize={"push_speed_m_s": -0.5}),
+        row(cls, V, "'noise_scale'", randomize={"noise_scale": nan}),
+        row(cls, V, "'push_interval_s'", randomize={"push_interval_s": (0.0, 1.0)}),
+    ]
 ENV_KWARG_ROWS += [row(cls, exc, **{key: value}) for cls, key, exc, values in _TASK_KWARGS for value in values]
 
 # ------------------------------------------------------------------ reset arguments
@@ -335,7 +353,7 @@ def test_headless_render_picks_egl_or_says_what_to_set():
         assert line.startswith("ERROR") and "MUJOCO_GL" in line and "egl" in line
 
 
-INPUTS_TRIED = 357
+INPUTS_TRIED = 408
 """The number of bad inputs in :data:`ROWS` (the README cites it); test_inputs_tried keeps it true."""
 
 

@@ -173,7 +173,24 @@ class LegCommander:
         self.advance(data, n_substeps)
         return report
 
-    def advance(self, data: mujoco.MjData, n_substeps: int) -> None:
-        """Advance the physics one control period in ``n_substeps`` steps, ramping the set-points."""
+    def advance(self, data: mujoco.MjData, n_substeps: int, latency: int = 0, hold_ctrl=None) -> None:
+        """Advance the physics one control period in ``n_substeps`` steps, ramping the set-points.
+
+        ``latency`` (substeps, < ``n_substeps``): the new command arrives that late; until then the
+        servo set-points hold where the last period left them and the actuators in ``hold_ctrl``
+        (a dict of actuator id -> ctrl, e.g. the differentials' previous speeds) keep those values;
+        then the set-points ramp to their new values over the rest of the period."""
+        if latency:
+            act, ctrl = self._views(data)[2]
+            new = {a: float(ctrl[a]) for a in (hold_ctrl or {})}
+            for a, value in (hold_ctrl or {}).items():
+                ctrl[a] = value
+            ctrl[self._rate_adr] = 0.0
+            self.motors.step(data, latency)
+            for a, value in new.items():
+                ctrl[a] = value
+            self.start_period(data, n_substeps - latency)
+            self.motors.step(data, n_substeps - latency, continue_period=True)
+            return
         self.start_period(data, n_substeps)
         self.motors.step(data, n_substeps)

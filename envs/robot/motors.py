@@ -174,17 +174,21 @@ class MotorBank:
         """(10,) winding temperatures, °C."""
         return self.state[:, STATE.temperature].copy()
 
-    def step(self, data: mujoco.MjData, n_substeps: int) -> None:
-        """Advance the physics ``n_substeps`` steps, each with the motors' envelope at that substep's speed."""
+    def step(self, data: mujoco.MjData, n_substeps: int, continue_period: bool = False) -> None:
+        """Advance the physics ``n_substeps`` steps, each with the motors' envelope at that substep's
+        speed. ``continue_period``: add to the accounts of the period begun by the previous call (a
+        control period split in two, as action latency does) instead of starting a new one."""
         m, st, table = self.model, self.state, self.table
         dt = m.opt.timestep
-        st[:, STATE.work:] = 0.0
+        if not continue_period:
+            st[:, STATE.work:] = 0.0
+            self._period = 0.0
         qvel, force, forcerange = data.qvel, data.actuator_force, m.actuator_forcerange
         for k in range(n_substeps):
             substep(table, st, qvel, force, forcerange, dt, k > 0)
             mujoco.mj_step(m, data)
         substep(table, st, qvel, force, forcerange, dt, True)
-        self._period = n_substeps * dt
+        self._period += n_substeps * dt
 
     def power_mech(self) -> np.ndarray:
         """(10,) mean mechanical power over the last control period, W (force × speed, signed)."""

@@ -14,7 +14,17 @@ the signed weight carries the sign (penalties have negative weights). The terms 
 * ``fall`` (default -10): 1 on the step the robot falls (and does not succeed);
 * ``effort`` (default -0.1): mean squared screw force and RUPU drive torque over their limits,
   per second;
-* ``action_rate`` (default -0.05): mean squared change of the (clipped) action, per second.
+* ``action_rate`` (default -0.05): mean squared change of the (clipped) action, per second;
+* ``action_smoothness`` (default 0): mean squared second difference of the action, per second;
+* ``motor_power`` (default 0): the motors' electrical power over the robot's weight (m/s), per second;
+* ``wheel_impact`` (default 0): wheel normal forces above ``wheel_impact_threshold`` robot weights,
+  summed over the wheels (in weights), per second;
+* ``roll_pitch_rate`` (default 0): squared trunk roll and pitch rate (rad²/s²), per second.
+
+The four regularisation terms are off by default (so the tasks' rewards are what they were); the
+training configs turn them on. ``action_filter_hz`` puts a first-order low-pass filter between the
+policy and the robot, and ``randomize`` draws the robot and its world per episode
+(:mod:`wheelleg.envs.tasks.randomize`); both are off by default.
 
 A step first updates the task's state (:meth:`WheelLegEnv._update_task_state`), then asks whether
 the task succeeded (:meth:`WheelLegEnv._is_success`); the episode terminates on success or a fall.
@@ -85,6 +95,7 @@ from wheelleg.envs.robot.params import RobotParams, check_bool, check_choice, ch
 from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT, TERRAIN_LOOKAHEAD_M  # noqa: F401
 from wheelleg.envs.robot import sensing
 from wheelleg.envs.robot.terrain import Terrain, apply_terrain
+from wheelleg.envs.tasks.randomize import Randomization, Randomizer
 from wheelleg.envs.tasks.rewards import merge_weights, per_second, reject_removed_kwargs, term_table
 
 DEFAULT_CAMERA_CONFIG = {
@@ -180,6 +191,15 @@ class WheelLegEnv(gym.Env):
             weight raises ``ValueError``. The per-term kwargs of 0.2 (``success_reward``,
             ``fall_penalty``, ``effort_weight``, ``action_rate_weight``, the tasks' ``*_weight``)
             are removed in 0.3, use ``reward_weights``; passing one raises ``TypeError``.
+        action_filter_hz: cut-off of a first-order low-pass filter between the policy's action and
+            the actuators, Hz (None: off, the default). The observation's ``previous_action`` is
+            then the filtered action the robot executes; the action-rate terms and the motion
+            metrics see the policy's own. [None or (0, control rate / 2]]
+        wheel_impact_threshold: wheel normal force, in robot weights, above which the
+            ``wheel_impact`` term charges (standing, each wheel carries a quarter). [> 0]
+        randomize: domain randomisation (:mod:`~wheelleg.envs.tasks.randomize`): True for the
+            defaults, a dict of :class:`~wheelleg.envs.tasks.randomize.Randomization` fields to
+            change, None/False off (the default). Every draw comes from the episode's seed.
         default_camera_config, render_mode, width, height, camera_id, camera_name, visual_options:
             as in Gymnasium's MuJoCo environments; the default camera follows the trunk.
             [``default_camera_config``: a mapping of ``mujoco.MjvCamera`` fields, a tracked body
@@ -195,8 +215,11 @@ class WheelLegEnv(gym.Env):
     command_size = 0
 
     default_reward_weights: Mapping[str, float] = MappingProxyType(
-        {"success": 20.0, "fall": -10.0, "effort": -0.1, "action_rate": -0.05})
-    """Term name -> default weight. A task puts its own terms first: the reward is summed in this order."""
+        {"success": 20.0, "fall": -10.0, "effort": -0.1, "action_rate": -0.05,
+         "action_smoothness": 0.0, "motor_power": 0.0, "wheel_impact": 0.0, "roll_pitch_rate": 0.0})
+    """Term name -> default weight. A task puts its own terms first: the reward is summed in this
+    order. The regularisation terms (``action_smoothness``, ``motor_power``, ``wheel_impact``,
+    ``roll_pitch_rate``) are off by default; the training configs set them."""
 
     reset_options: tuple[str, ...] = ()
     """The keys ``reset(options=...)`` takes; another raises ``ValueError``."""
@@ -210,6 +233,9 @@ class WheelLegEnv(gym.Env):
         dynamics_limit: bool = True,
         fall_tilt_rad: float = 1.0,
         reward_weights: Mapping[str, float] | None = None,
+        action_filter_hz: float | None = None,
+        wheel_impact_threshold: float = 1.0,
+        randomize: bool | Mapping[str, Any] | None = None,
         default_camera_config: dict[str, Any] | None = None,
         render_mode: str | None = None,
         width: int = 640,
@@ -248,6 +274,17 @@ class WheelLegEnv(gym.Env):
         self.dt = self.frame_skip * self.model.opt.timestep
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
         self.commander = LegCommander(self.robot, self.dt, dynamics_limit=dynamics_limit)
+        self.action_filter_hz = None if action_filter_hz is None else check_real(
+            "action_filter_hz", action_filter_hz, 0.0, 0.5 / self.dt, low_open=True, unit="Hz")
+        # first-order low-pass, exact for a step held over one control period
+        self._filter_gain = 1.0 if self.action_filter_hz is None else \
+            1.0 - math.exp(-2.0 * math.pi * self.action_filter_hz * self.dt)
+        self.wheel_impact_threshold = check_real("wheel_impact_threshold", wheel_impact_threshold, 0.0,
+                                                 low_open=True, unit="robot weights")
+        self.randomization = Randomization.from_option(randomize)
+        """The domain randomisation in force (None: off)."""
+        self._randomizer = None if self.randomization is None else \
+            Randomizer(self.randomization, self.robot, self.commander, self.frame_skip)
         self.terrain = Terrain.flat(self.params.wheel.friction)
         self.wheel_radius = self.params.wheel.radius
         """Wheel radius, m."""
@@ -274,6 +311,9 @@ class WheelLegEnv(gym.Env):
         self._effort_scale = np.array([act.screw_force_max, act.drive_torque_max])
         self._prev_action = np.zeros(10)
         self._action = self._prev_action
+        self._prev_prev_action = self._prev_action
+        self._applied = np.zeros(10)
+        self._wheel_force = np.zeros(4)
         self._success = self._fell = False
         self._last_obs = np.zeros(n)
         self._bind_views()
@@ -386,6 +426,28 @@ class WheelLegEnv(gym.Env):
     def _reward_action_rate(self) -> float:
         return _mean_square_change(self._action, self._prev_action)
 
+    @per_second
+    def _reward_action_smoothness(self) -> float:
+        """Mean squared second difference of the policy's action (Wheel-Legged-Gym's action_smooth)."""
+        return _mean_square_change(self._action - self._prev_action, self._prev_action - self._prev_prev_action)
+
+    @per_second
+    def _reward_motor_power(self) -> float:
+        """Electrical power of all motors over the robot's weight, m/s (W per N)."""
+        return float(self.commander.motors.power_elec().sum()) / self.robot_weight_n
+
+    @per_second
+    def _reward_wheel_impact(self) -> float:
+        """Sum over wheels of the normal force above ``wheel_impact_threshold``, in robot weights."""
+        excess = self._wheel_force / self.robot_weight_n - self.wheel_impact_threshold
+        return float(np.maximum(excess, 0.0).sum())
+
+    @per_second
+    def _reward_roll_pitch_rate(self) -> float:
+        """Squared trunk roll and pitch rate, rad²/s² (trunk frame)."""
+        w = self.data.qvel
+        return float(w[3] * w[3] + w[4] * w[4])
+
     def _sum_rewards(self, info: dict[str, Any]) -> float:
         """Sum the weighted terms into the reward, each into ``info["reward_<name>"]``."""
         info.update(self._reward_zeros)
@@ -407,6 +469,9 @@ class WheelLegEnv(gym.Env):
         super().reset(seed=seed)
         self.terrain = self._sample_task(options)
         apply_terrain(self.model, self.terrain)
+        if self._randomizer is not None:
+            self._randomizer.sample(self.np_random)
+            mujoco.mj_setConst(self.model, self.data)  # the masses' derived quantities
         mujoco.mj_resetData(self.model, self.data)
         rng, s = self.np_random, self.reset_noise_scale
         p = self.params
@@ -417,7 +482,9 @@ class WheelLegEnv(gym.Env):
         self.robot.set_stance(self.data, alpha, beta, trunk_xyz=(xy[0], xy[1], z))
         self.commander.reset(self.data)
         self._prev_action = np.zeros(10)
-        self._action = self._prev_action
+        self._action = self._prev_prev_action = self._prev_action
+        self._applied = np.zeros(10)
+        self._wheel_force = np.zeros(4)
         self._success = self._fell = False
         self._start_xy = self.data.qpos[:2].copy()
         self._start_yaw = yaw_of_quat(self.data.qpos[3:7])
@@ -437,15 +504,31 @@ class WheelLegEnv(gym.Env):
             raise ValueError(f"action must have shape (10,), got {a.shape}")
         d = self.data
         clipped_a, alpha, beta = np.empty(10), np.empty(4), np.empty(4)
-        clipped = _map_action(a, self._action_scale, self._side, clipped_a, alpha, beta, self._ctrl, self._diff_adr)
+        if self._filter_gain != 1.0:
+            if not np.isfinite(a).all():
+                raise ValueError(f"action has NaN or inf entries: {a.tolist()}")
+            a = np.clip(a, -1.0, 1.0)
+            self._applied = self._applied + self._filter_gain * (a - self._applied)
+            applied = self._applied
+        else:
+            applied = a
+        held = {int(i): float(self._ctrl[i]) for i in self._diff_adr} if self._randomizer is not None else None
+        clipped = _map_action(applied, self._action_scale, self._side, clipped_a, alpha, beta, self._ctrl,
+                              self._diff_adr)
         if clipped < 0:
             raise ValueError(f"action has NaN or inf entries: {a.tolist()}")
-        a = clipped_a
+        if self._filter_gain != 1.0:
+            self._applied = clipped_a
+        else:
+            a = clipped_a
+        if self._randomizer is not None:
+            self._randomizer.push(d, self.np_random)
         report = self.commander.command(d, alpha, beta)
         t1 = time.perf_counter()
         diverged = False
         try:
-            self.commander.advance(d, self.frame_skip)
+            latency = 0 if self._randomizer is None else self._randomizer.draw.latency_substeps
+            self.commander.advance(d, self.frame_skip, latency=min(latency, self.frame_skip - 1), hold_ctrl=held)
         except mujoco.FatalError:  # pragma: no cover - MuJoCo raises on hard failures only
             diverged = True
         t2 = time.perf_counter()
@@ -463,7 +546,7 @@ class WheelLegEnv(gym.Env):
             return self._last_obs.copy(), 0.0, True, False, info
 
         self._track_yaw()
-        obs = self._observation(a)
+        obs = self._observation(clipped_a)
         self._fell = fell = self._fallen()
         self._update_task_state()
         self._success = success = bool(self._is_success())
@@ -474,6 +557,7 @@ class WheelLegEnv(gym.Env):
         reward = self._sum_rewards(info)
         info.update(self._task_info())
         info["fell"] = fell
+        self._prev_prev_action = self._prev_action
         self._prev_action = a  # after the reward: action_rate compares with the previous action
         self._last_obs = obs
         if terminated:
@@ -497,6 +581,8 @@ class WheelLegEnv(gym.Env):
         obs[BASE_OBS_SIZE:] = self._command()
         if self.observation_noise_scale > 0:
             obs += self.np_random.normal(0.0, self.observation_noise_scale, obs.shape)
+        if self._randomizer is not None:
+            obs += self._randomizer.noise(OBSERVATION_LAYOUT, obs.shape[0], self.np_random)
         return obs
 
     def _track_yaw(self) -> None:
@@ -542,7 +628,7 @@ class WheelLegEnv(gym.Env):
             "motor_power_mech": motors.power_mech(),
             "motor_power_elec": motors.power_elec(),
             "motor_load": motors.load(),
-            "wheel_normal_force": sensing.wheel_normal_forces(self.model, d, self._wheel_geoms),
+            "wheel_normal_force": sensing.wheel_normal_forces(self.model, d, self._wheel_geoms, self._wheel_force).copy(),
             "trunk_angular_velocity": d.qvel[3:6].copy(),
         }
 

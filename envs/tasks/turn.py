@@ -109,6 +109,9 @@ class TurnEnv(WheelLegEnv):
     Args (else ``ValueError``; a wrong type ``TypeError``):
         turn_angle_range: (low, high) magnitude of the commanded yaw change, rad; 0 < low <= high <= 2π.
         success_radius: the trunk centre must stay within this distance of its start, m; > 0.
+        max_yaw_rate: the commanded peak yaw rate, rad/s (the pace of a real wheel-legged robot:
+            Ascento turns at 1.1 rad/s): the ``turn`` term pays yaw progress up to this rate and
+            no faster (turning away still costs in full). None: no cap. [None or > 0]
 
     The reset option ``turn_angle`` (rad, signed) must be nonzero, at most 2π in magnitude.
         **kwargs: :class:`~wheelleg.envs.tasks.base.WheelLegEnv` arguments, ``reward_weights``
@@ -126,11 +129,14 @@ class TurnEnv(WheelLegEnv):
         self,
         turn_angle_range: tuple[float, float] = (np.pi / 2, 2 * np.pi),
         success_radius: float = 0.15,
+        max_yaw_rate: float | None = 1.5,
         **kwargs,
     ):
         self.turn_angle_range = check_range("turn_angle_range", turn_angle_range, 0.0, FULL_TURN, low_open=True,
                                             unit="rad (a full turn)")
         self.success_radius = check_real("success_radius", success_radius, 0.0, low_open=True, unit="m")
+        self.max_yaw_rate = None if max_yaw_rate is None else check_real("max_yaw_rate", max_yaw_rate, 0.0,
+                                                                         low_open=True, unit="rad/s")
         self.turn_angle = 0.0
         super().__init__(**kwargs)
 
@@ -177,7 +183,9 @@ class TurnEnv(WheelLegEnv):
         return self._progress >= abs(self.turn_angle) and self._distance_m <= self.success_radius
 
     def _reward_turn(self) -> float:
-        return self._turned
+        if self.max_yaw_rate is None:
+            return self._turned
+        return min(self._turned, self.max_yaw_rate * self.dt)
 
     @per_second
     def _reward_drift(self) -> float:

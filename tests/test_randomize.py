@@ -1,0 +1,132 @@
+"""Domain randomisation, the action filter and the regularisation reward terms."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import wheelleg  # noqa: F401
+from wheelleg.envs.robot.sensing import OBSERVATION_LAYOUT
+from wheelleg.envs.tasks.randomize import OBSERVATION_NOISE, Randomization
+
+
+def rollout(env, seed, steps=40, action_seed=1):
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(action_seed)
+    out = [obs]
+    for _ in range(steps):
+        obs, _, term, trunc, _ = env.step(rng.uniform(-0.5, 0.5, 10).astype(np.float32))
+        out.append(obs)
+        if term or trunc:
+            break
+    return np.array(out)
+
+
+def test_a_seeded_randomised_episode_is_reproducible():
+    a = rollout(gym.make("WheelLeg/StepClimb-v0", randomize=True), seed=3)
+    b = rollout(gym.make("WheelLeg/StepClimb-v0", randomize=True), seed=3)
+    c = rollout(gym.make("WheelLeg/StepClimb-v0", randomize=True), seed=4)
+    np.testing.assert_array_equal(a, b)
+    assert a.shape != c.shape or not np.array_equal(a, c)
+
+
+def test_draws_stay_in_their_ranges_and_do_not_accumulate():
+    env = gym.make("WheelLeg/Turn-v0", randomize=True).unwrapped
+    m, trunk = env.model, env.robot.trunk_body
+    nominal_trunk = env._randomizer._nominal["body_mass"][trunk]
+    nominal_legs = env._randomizer._nominal["body_mass"][env._randomizer._leg_bodies]
+    c = Randomization()
+    masses, frictions, strengths, latencies = [], [], [], []
+    for seed in range(40):
+        env.reset(seed=seed)
+        d = env._randomizer.draw
+        masses.append(m.body_mass[trunk] - nominal_trunk)
+        frictions.append(m.geom_friction[env.robot.wheel_geoms[0], 0])
+        strengths.append(env.commander.motors.table["strength"].copy())
+        latencies.append(d.latency_substeps)
+        massive = nominal_legs > 0  # the chains' joint frames are massless bodies
+        scale = m.body_mass[env._randomizer._leg_bodies][massive] / nominal_legs[massive]
+        assert np.all((scale >= c.link_mass_scale[0] - 1e-12) & (scale <= c.link_mass_scale[1] + 1e-12))
+    assert min(masses) >= c.payload_kg[0] - 1e-9 and max(masses) <= c.payload_kg[1] + 1e-9
+    assert np.mean(masses) == pytest.approx(np.mean(c.payload_kg), abs=0.6)  # not drifting off
+    assert min(frictions) >= c.friction[0] and max(frictions) <= c.friction[1]
+    s = np.array(strengths)
+    assert s.min() >= c.motor_strength[0] and s.max() <= c.motor_strength[1] and s.std() > 0.02
+    assert set(latencies) <= set(range(0, env.frame_skip + 1)) and len(set(latencies)) > 2
+    # off again: the nominal robot
+    plain = gym.make("WheelLeg/Turn-v0").unwrapped
+    plain.reset(seed=0)
+    assert plain.model.body_mass[trunk] == nominal_trunk
+
+
+def test_latency_delays_the_response_by_whole_substeps():
+    """With 20 ms of latency (all five 4 ms substeps but the last), the legs answer a lift later."""
+    def lift(latency):
+        env = gym.make("WheelLeg/StepClimb-v0", reset_noise_scale=0.0,
+                       randomize={"latency_s": (latency, latency), "friction": (1.0, 1.0), "payload_kg": (0.0, 0.0),
+                                  "link_mass_scale": (1.0, 1.0), "motor_strength": (1.0, 1.0), "push_speed_m_s": 0.0,
+                                  "noise_scale": 0.0}).unwrapped
+        env.reset(seed=0)
+        a = np.zeros(10, np.float32)
+        a[0] = 1.0  # lift the front-left wheel
+        env.step(a)
+        return env.data.qvel[env.robot.dof_alpha[0]], env._randomizer.draw.latency_substeps
+    v0, n0 = lift(0.0)
+    v1, n1 = lift(0.02)
+    assert n0 == 0 and n1 == 5
+    assert v0 > 0.5 and abs(v1) < 0.5 * v0
+
+
+def test_pushes_kick_the_trunk():
+    env = gym.make("WheelLeg/Turn-v0", randomize={"push_interval_s": (0.1, 0.1), "push_speed_m_s": 0.5}).unwrapped
+    env.reset(seed=1)
+    for _ in range(20):
+        env.step(np.zeros(10, np.float32))
+    log = env._randomizer.draw.push_log
+    assert len(log) >= 2 and all(0 <= speed <= 0.5 for _, speed, _ in log)
+
+
+def test_observation_noise_has_the_documented_scale_per_channel():
+    env = gym.make("WheelLeg/StepClimb-v0", randomize={"noise_scale": 1.0}).unwrapped
+    env.reset(seed=0)
+    samples = np.array([env._randomizer.noise(OBSERVATION_LAYOUT, env.observation_space.shape[0], env.np_random)
+                        for _ in range(4000)])
+    for name, sl in OBSERVATION_LAYOUT.items():
+        assert samples[:, sl].std() == pytest.approx(OBSERVATION_NOISE[name], rel=0.05, abs=1e-12), name
+    assert np.all(samples[:, sl.stop:] == 0)  # the command is exact
+
+
+def test_action_filter_is_a_first_order_low_pass():
+    hz = 2.0
+    env = gym.make("WheelLeg/Turn-v0", action_filter_hz=hz).unwrapped
+    env.reset(seed=0)
+    gain = 1 - math.exp(-2 * math.pi * hz * env.dt)
+    a = np.zeros(10, np.float32)
+    a[8:] = 1.0
+    prev = OBSERVATION_LAYOUT["previous_action"]
+    for k in range(1, 6):
+        obs, *_ = env.step(a)
+        np.testing.assert_allclose(obs[prev][8:], 1 - (1 - gain) ** k, rtol=1e-12)
+
+
+def test_regularisation_terms_read_what_they_say():
+    weights = {"action_smoothness": -1.0, "motor_power": -1.0, "wheel_impact": -1.0, "roll_pitch_rate": -1.0}
+    env = gym.make("WheelLeg/StepClimb-v0", reward_weights=weights, wheel_impact_threshold=0.2).unwrapped
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    actions = [rng.uniform(-1, 1, 10).astype(np.float32) for _ in range(3)]
+    for a in actions:
+        _, _, term, _, info = env.step(a)
+        assert not term
+    a2, a1, a0 = (np.clip(np.asarray(x, float), -1, 1) for x in actions[::-1])
+    dt, weight = env.dt, env.robot_weight_n
+    assert info["reward_action_smoothness"] == pytest.approx(-np.mean((a2 - 2 * a1 + a0) ** 2) * dt, rel=1e-9)
+    assert info["reward_motor_power"] == pytest.approx(-info["motor_power_elec"].sum() / weight * dt, rel=1e-9)
+    excess = np.maximum(info["wheel_normal_force"] / weight - 0.2, 0).sum()
+    assert info["reward_wheel_impact"] == pytest.approx(-excess * dt, rel=1e-9, abs=1e-15)
+    w = info["trunk_angular_velocity"]
+    assert info["reward_roll_pitch_rate"] == pytest.approx(-(w[0] ** 2 + w[1] ** 2) * dt, rel=1e-9)
+    assert info["reward_motor_power"] < 0

@@ -1,4 +1,8 @@
-"""The policies shipped in policies/: they load, climb a modest step, and make half turns."""
+"""The policies shipped in policies/: they load, climb a modest step, and make half turns.
+
+They load through the safe loader; a folder still in SB3's pickle format (model.zip, until
+``python -m wheelleg.training.policy_io convert policies/<task> --trust-pickle`` has been run on
+it) is loaded with ``trust_pickle=True``: these files are the project's own."""
 
 from __future__ import annotations
 
@@ -9,28 +13,34 @@ import pytest
 
 from wheelleg.envs.robot.params import RobotParams
 from wheelleg.envs.tasks.registry import TASKS
-from wheelleg.training import evaluate
+from wheelleg.training import evaluate, policy_io
 
 POLICIES = Path(__file__).resolve().parents[1] / "policies"
 
 
-def shipped(task: str) -> Path:
+def shipped(task: str) -> tuple[Path, bool]:
+    """(folder, whether it is in SB3's pickle format) of a shipped policy."""
     path = POLICIES / task
-    if not (path / "model.zip").exists():
-        pytest.skip(f"no shipped policy in {path} (see the open training issue)")
-    return path
+    if (path / policy_io.WEIGHTS).exists():
+        return path, False
+    if (path / policy_io.SB3_MODEL).exists():
+        return path, True
+    pytest.skip(f"no shipped policy in {path} (see the open training issue)")
+
+
+def evaluate_shipped(task: str, **kwargs):
+    path, sb3 = shipped(task)
+    return evaluate.evaluate_dir(path, trust_pickle=sb3, **kwargs)
 
 
 def test_step_climb_policy_climbs_a_modest_step():
-    summary = evaluate.evaluate_dir(shipped("step_climb"), episodes=5, seed=777,
-                                    env_kwargs={"step_height_range": [0.08, 0.08]})
+    summary = evaluate_shipped("step_climb", episodes=5, seed=777, env_kwargs={"step_height_range": [0.08, 0.08]})
     assert summary["success_rate"] >= 0.8, summary["per_episode"]
 
 
 def test_turn_policy_makes_half_turns_on_a_small_radius():
     trunk_length = RobotParams().trunk.length
-    summary = evaluate.evaluate_dir(shipped("turn"), episodes=4, seed=777,
-                                    env_kwargs={"turn_angle_range": [math.pi, math.pi]})
+    summary = evaluate_shipped("turn", episodes=4, seed=777, env_kwargs={"turn_angle_range": [math.pi, math.pi]})
     assert summary["success_rate"] >= 0.75, summary["per_episode"]
     assert summary["yaw_rate_rad_s"] >= 0.5 and summary["turn_radius_m"] <= 0.25 * trunk_length, summary
 
@@ -38,7 +48,7 @@ def test_turn_policy_makes_half_turns_on_a_small_radius():
 @pytest.mark.parametrize("task", sorted(TASKS))
 def test_summary_has_the_metrics_of_the_task(task):
     spec = TASKS[task]
-    summary = evaluate.evaluate_dir(shipped(task), episodes=2, seed=3)
+    summary = evaluate_shipped(task, episodes=2, seed=3)
     assert summary["env_id"] == spec.env_id and len(summary["per_episode"]) == 2
     for key in ("success_rate", "episodes", "seed", "mean_return", *spec.episode_metrics):
         assert math.isfinite(summary[key]), key
@@ -53,5 +63,6 @@ def test_summary_has_the_metrics_of_the_task(task):
 
 def test_evaluate_writes_a_video(tmp_path):
     out = tmp_path / "climb.mp4"
-    evaluate.main([str(shipped("step_climb")), "--episodes", "1", "--seed", "7", "--video", str(out)])
+    path, sb3 = shipped("step_climb")
+    evaluate.main([str(path), "--episodes", "1", "--seed", "7", "--video", str(out), *["--trust-pickle"] * sb3])
     assert out.stat().st_size > 10_000

@@ -1,15 +1,23 @@
-"""Training and evaluation commands: a short run writes a complete run folder that evaluate loads."""
+"""Training and evaluation commands: a short run writes a complete run folder that evaluate loads;
+kill -9 and Ctrl-C lose nothing."""
 
 from __future__ import annotations
 
 import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
 import yaml
 
 from wheelleg.envs.tasks.registry import TASKS
-from wheelleg.training import evaluate, train
+from wheelleg.training import evaluate, run_folder, train
+from wheelleg.training.policy_io import PolicyFormatError, load_tensors
 
 SHORT = ["n_timesteps=2048", "n_envs=2", "n_steps=512", "batch_size=256", "eval_freq=1024", "eval_episodes=1",
          "checkpoint_freq=1024"]
@@ -24,20 +32,25 @@ def short_run(tmp_path_factory) -> Path:
 
 
 def test_short_run_writes_a_complete_folder(short_run):
-    for name in ("model.zip", "vecnormalize.pkl", "config.yml", "progress.csv", "learning_curve.png", "eval.json"):
+    for name in ("policy.pt", "normalization.npz", "config.yml", "progress.csv", "learning_curve.png", "eval.json"):
         assert (short_run / name).is_file(), name
-    checkpoints = list((short_run / "checkpoints").glob("rl_model_*_steps.zip"))
-    assert len(checkpoints) == 2  # checkpoint_freq=1024 of 2048 steps
+    assert not list(short_run.rglob("*.zip")) and not list(short_run.rglob("*.pkl"))  # nothing needs pickle
+    checkpoints = run_folder.checkpoints_newest_first(short_run / "checkpoints")
+    assert [c.name for c in checkpoints] == ["rl_model_2048_steps", "rl_model_1024_steps"]  # every 1024 of 2048
     for c in checkpoints:  # each with the normalisation and the curriculum state that --resume reads
-        steps = c.name.split("_")[-2]
-        assert (c.parent / f"rl_model_vecnormalize_{steps}_steps.pkl").is_file()
-        state = json.loads((c.parent / f"rl_model_state_{steps}_steps.json").read_text())
-        assert state["num_timesteps"] == int(steps) and state["curriculum"]["step_height_range"][0] == 0.05
-    assert train.newest_checkpoint(short_run / "checkpoints")[0].name == "rl_model_2048_steps.zip"
+        steps = int(c.name.split("_")[-2])
+        assert run_folder.incomplete_reason(c) is None
+        assert {"policy.pt", "optimizer.pt", "normalization.npz", "state.json"} <= set(
+            json.loads((c / "complete.json").read_text())["files"])
+        state = json.loads((c / "state.json").read_text())
+        assert state["num_timesteps"] == steps and state["curriculum"]["step_height_range"][0] == 0.05
+    assert train.newest_checkpoint(short_run / "checkpoints").name == "rl_model_2048_steps"
     config = yaml.safe_load((short_run / "config.yml").read_text())
     assert config["env_id"] == "WheelLeg/StepClimb-v0" and config["seed"] == 3
     assert config["n_timesteps"] == 2048 and config["env_kwargs"]["step_height_range"] == [0.05, 0.06]
     assert config["training"]["env_steps"] >= 2048
+    assert config["policy_architecture"]["net_arch"] == {"pi": [128, 128], "vf": [128, 128]}
+    assert config["policy_architecture"]["normalize"] is True
     summary = json.loads((short_run / "eval.json").read_text())
     assert summary["episodes"] == config["eval_episodes"] and 0.0 <= summary["success_rate"] <= 1.0
 
@@ -57,13 +70,42 @@ def test_evaluate_loads_the_run_and_writes_json(short_run, tmp_path):
     assert again["mean_return"] == pytest.approx(summary["mean_return"], rel=0, abs=0)
 
 
-def test_resume_continues_from_the_checkpoint(short_run):
+def test_a_foreign_checkpoint_is_refused(short_run, tmp_path, capsys):
+    import shutil
+
+    run = tmp_path / "copy"
+    shutil.copytree(short_run, run)
+    config = yaml.safe_load((run / "config.yml").read_text())
+    config["seed"] = 4  # as if a seed-4 run had been written into the folder of the seed-3 one
+    (run / "config.yml").write_text(yaml.safe_dump(config))
+    with pytest.raises(SystemExit) as exit_:
+        train.main(["--resume", str(run), "--no-progress-bar"])
+    assert exit_.value.code == 2 and "seed = 3" in capsys.readouterr().err
+    config["seed"] = 3
+    (run / "config.yml").write_text(yaml.safe_dump(config))
+    marker = run / "checkpoints" / "rl_model_2048_steps" / "complete.json"
+    marker.write_text(marker.read_text().replace("StepClimb", "Turn"))
+    with pytest.raises(SystemExit) as exit_:
+        train.main(["--resume", str(run), "--no-progress-bar"])
+    assert exit_.value.code == 2 and "env_id = 'WheelLeg/Turn-v0'" in capsys.readouterr().err
+
+
+def test_resume_continues_from_the_checkpoint(short_run, capsys):
     # a curriculum state the run never reached (it starts at 0.06 m): the resumed run must start from it
-    *_, state_json = train.newest_checkpoint(short_run / "checkpoints")
+    state_json = train.newest_checkpoint(short_run / "checkpoints") / "state.json"
     state = json.loads(state_json.read_text())
     state["curriculum"]["step_height_range"] = [0.05, 0.07]
     state_json.write_text(json.dumps(state))
+    # an edited file no longer matches its hash: refresh the marker as a complete checkpoint would have it
+    marker = json.loads((state_json.parent / "complete.json").read_text())
+    marker["files"]["state.json"] = __import__("hashlib").sha256(state_json.read_bytes()).hexdigest()
+    (state_json.parent / "complete.json").write_text(json.dumps(marker))
+    rows_before = (short_run / "progress.csv").read_text().splitlines()
     train.main(["--resume", str(short_run), "--no-progress-bar", "--set", "n_timesteps=3072"])
+    assert "resuming from" in capsys.readouterr().out
+    rows_after = (short_run / "progress.csv").read_text().splitlines()
+    # the log goes on: the first session's rows are kept, the new ones follow
+    assert rows_after[1:len(rows_before)] == rows_before[1:] and len(rows_after) > len(rows_before)
     config = yaml.safe_load((short_run / "config.yml").read_text())
     assert config["training"]["env_steps"] >= 3072
     assert config["training"]["final_step_height_range"][1] >= 0.07
@@ -88,13 +130,13 @@ def test_ctrl_c_saves_a_checkpoint_that_evaluate_and_resume_read(tmp_path, monke
             "eval_episodes=1", "checkpoint_freq=100000"]
     with pytest.raises(SystemExit) as exit_:
         train.main(["--task", "turn", "--seed", "2", "--run-dir", str(run), "--no-progress-bar", "--set", *tiny])
-    assert exit_.value.code == 130 and not (run / "model.zip").exists()
-    model_zip, norm_pkl, state_json = train.newest_checkpoint(run / "checkpoints")
-    assert model_zip.name == "rl_model_192_steps.zip" and norm_pkl.is_file()
-    assert json.loads(state_json.read_text())["num_timesteps"] == 192
+    assert exit_.value.code == 130 and not (run / "policy.pt").exists()
+    checkpoint = train.newest_checkpoint(run / "checkpoints")
+    assert checkpoint.name == "rl_model_192_steps" and (checkpoint / "normalization.npz").is_file()
+    assert json.loads((checkpoint / "state.json").read_text())["num_timesteps"] == 192
     # an interrupted run folder is evaluated at its newest checkpoint, which is also a policy itself
-    at_run, at_zip = (evaluate.evaluate_dir(p, episodes=1, seed=0) for p in (run, model_zip))
-    assert at_run["mean_return"] == at_zip["mean_return"] and at_run["episodes"] == 1
+    at_run, at_checkpoint = (evaluate.evaluate_dir(p, episodes=1, seed=0) for p in (run, checkpoint))
+    assert at_run["mean_return"] == at_checkpoint["mean_return"] and at_run["episodes"] == 1
     monkeypatch.setattr(PPO, "learn", learn)
     train.main(["--resume", str(run), "--no-progress-bar"])
     assert yaml.safe_load((run / "config.yml").read_text())["training"]["env_steps"] >= 256
@@ -110,7 +152,7 @@ def test_task_choices_are_the_registry():
 def test_a_policy_for_another_environment_is_refused(short_run, tmp_path):
     bad = tmp_path / "bad"
     bad.mkdir()
-    for name in ("model.zip", "vecnormalize.pkl"):
+    for name in ("policy.pt", "normalization.npz"):
         (bad / name).write_bytes((short_run / name).read_bytes())
     config = yaml.safe_load((short_run / "config.yml").read_text())
     config["observation_shape"] = [99]
@@ -123,14 +165,14 @@ def test_a_policy_for_another_environment_is_refused(short_run, tmp_path):
     (bad / "config.yml").write_text(yaml.safe_dump(config))
     with pytest.raises(evaluate.PolicyMismatch, match="wheelleg_version"):
         evaluate.load_policy(bad)
-    with pytest.raises(SystemExit, match="not a policy folder"):
+    with pytest.raises(PolicyFormatError, match="not a policy folder"):
         evaluate.load_policy(tmp_path)
 
 
 def test_config_overrides():
     config = train.apply_overrides(train.load_config("turn"), ["n_envs=3", "env_kwargs.success_radius=0.2"])
     assert config["n_envs"] == 3 and config["env_kwargs"]["success_radius"] == 0.2
-    with pytest.raises(SystemExit):
+    with pytest.raises(ValueError, match="--set"):
         train.apply_overrides(config, ["no_equals_sign"])
     assert train._policy_kwargs("dict(log_std_init=-1.0, net_arch=dict(pi=[8], vf=[8]))")["log_std_init"] == -1.0
 
@@ -145,10 +187,12 @@ def test_export_matches_predict(short_run, tmp_path):
     path = export_policy(short_run, tmp_path / "policy.pt2")
     deployed = torch.export.load(str(path)).module()
     model, norm, config, kwargs = evaluate.load_policy(short_run)
+    norm.close()
     env = gym.make(config["env_id"], **kwargs)
     obs = [env.reset(seed=0)[0]]
-    for _ in range(20):
-        obs.append(env.step(env.action_space.sample())[0])
+    for i in range(20):
+        o, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        obs.append(env.reset(seed=i + 1)[0] if terminated or truncated else o)
     obs = np.array(obs)
     expected, _ = model.predict(norm.normalize_obs(obs), deterministic=True)
     got = deployed(torch.as_tensor(obs, dtype=torch.float32)).detach().numpy()
@@ -175,15 +219,13 @@ def test_rl_zoo_trains_the_registered_env(tmp_path):
 
 def test_same_seed_same_run(tmp_path):
     import torch
-    from stable_baselines3 import PPO
-
     tiny = ["n_timesteps=256", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=2", "eval_freq=0",
             "eval_episodes=1", "checkpoint_freq=100000"]
     params = []
     for name in ("a", "b"):
         train.main(["--task", "turn", "--seed", "11", "--run-dir", str(tmp_path / name), "--no-progress-bar",
                     "--set", *tiny])
-        params.append(PPO.load(tmp_path / name / "model.zip", device="cpu").policy.state_dict())
+        params.append(load_tensors(tmp_path / name / "policy.pt"))
     for key in params[0]:
         assert torch.equal(params[0][key], params[1][key]), key
 
@@ -203,3 +245,80 @@ def test_capability_table(short_run, tmp_path):
             break
         expected = h
     assert result["highest_step_m"] == expected
+
+
+# ------------------------------------------------------------------------------ kill -9 and Ctrl-C
+RUNAWAY = ["n_timesteps=1000000", "n_steps=64", "batch_size=64", "n_epochs=1", "eval_freq=0", "eval_episodes=1"]
+"""A run that would go on for long: the tests stop it."""
+
+
+def _start(args: list[str], out: Path) -> subprocess.Popen:
+    # a session of its own: the signals go to the process group, workers included, as a terminal's would
+    cmd = [sys.executable, "-m", "wheelleg.training.train", "--no-progress-bar", *args]
+    return subprocess.Popen(cmd, stdout=(out.with_suffix(".out")).open("w"), stderr=(out.with_suffix(".err")).open("w"),
+                            start_new_session=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+
+
+def _newest_complete_steps(run: Path) -> int:
+    try:
+        return int(run_folder.newest_complete(run / "checkpoints", say=lambda _: None)[1]["num_timesteps"])
+    except run_folder.CheckpointError:
+        return 0
+
+
+def _wait_for_checkpoint_after(run: Path, steps: int, proc: subprocess.Popen, timeout: float = 90.0) -> None:
+    deadline = time.monotonic() + timeout
+    while _newest_complete_steps(run) <= steps:
+        assert proc.poll() is None, f"training ended early (rc {proc.returncode})"
+        assert time.monotonic() < deadline, "no new checkpoint"
+        time.sleep(0.05)
+
+
+def test_kill_9_resume_takes_the_newest_complete_checkpoint(tmp_path, capfd):
+    run, rng = tmp_path / "killed", random.Random(os.getpid())
+    before = 0
+    for i in range(3):  # killed at a random moment after a checkpoint, often in the middle of the next one
+        args = ["--resume", str(run)] if i else ["--task", "turn", "--seed", "4", "--run-dir", str(run), "--set",
+                                                 *RUNAWAY, "n_envs=1", "checkpoint_freq=64"]
+        proc = _start(args, tmp_path / f"session{i}")
+        _wait_for_checkpoint_after(run, before, proc)
+        time.sleep(rng.uniform(0.0, 0.4))
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        if i:  # each resumed session started from the newest complete checkpoint the kill before left
+            out = (tmp_path / f"session{i}.out").read_text()
+            assert f"resuming from {run / 'checkpoints' / f'rl_model_{before}_steps'} at {before} steps" in out, out
+        before = _newest_complete_steps(run)
+    # a newest checkpoint cut short (its policy.pt truncated) is skipped for the one before it
+    newest, previous = [c for c in run_folder.checkpoints_newest_first(run / "checkpoints")
+                        if run_folder.incomplete_reason(c) is None][:2]
+    weights = newest / "policy.pt"
+    weights.write_bytes(weights.read_bytes()[: weights.stat().st_size // 2])
+    steps = int(previous.name.split("_")[-2])
+    capfd.readouterr()
+    train.main(["--resume", str(run), "--no-progress-bar", "--set", f"n_timesteps={steps + 64}"])
+    out, err = capfd.readouterr()
+    assert f"skipping checkpoint {newest.name}: policy.pt does not match its sha256" in err
+    assert f"resuming from {previous} at {steps} steps" in out
+    assert yaml.safe_load((run / "config.yml").read_text())["training"]["env_steps"] == steps + 64
+
+
+def test_ctrl_c_to_the_process_group_saves_and_exits_130(tmp_path):
+    run = tmp_path / "interrupted"
+    proc = _start(["--task", "turn", "--seed", "6", "--run-dir", str(run), "--set", *RUNAWAY, "n_envs=2",
+                   "checkpoint_freq=128"], tmp_path / "session")
+    _wait_for_checkpoint_after(run, 0, proc)
+    time.sleep(random.uniform(0.0, 0.4))
+    os.killpg(proc.pid, signal.SIGINT)
+    try:
+        rc = proc.wait(timeout=60)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        pytest.fail("training hung after Ctrl-C")
+    err = (tmp_path / "session.err").read_text()
+    assert rc == 130 and "Traceback" not in err, err
+    assert "interrupted: checkpoint saved" in (tmp_path / "session.out").read_text()
+    checkpoint = train.newest_checkpoint(run / "checkpoints")
+    policy, venv, *_ = evaluate.load_policy(checkpoint)
+    venv.close()
+    assert list(policy.observation_space.shape) == yaml.safe_load((run / "config.yml").read_text())["observation_shape"]

@@ -10,7 +10,8 @@ highest height at which the rate is at least ``--bar`` (0.9) and at every lower 
 Each height's row also has the means of the motion metrics (:data:`wheelleg.training.metrics.METRIC_KEYS`),
 and its printed line the success, ``effort_at_limit_frac``, ``action_saturation_frac``,
 ``peak_wheel_force_weights`` and ``elec_energy_j``. ``POLICY_DIR`` may be ``scripted:stance_drive``
-(the legs-locked baseline).
+(the legs-locked baseline); a folder in SB3's pickle format needs ``--trust-pickle`` (see
+:mod:`wheelleg.training.policy_io`). ``--bar`` is in (0, 1], heights in (0, 1] m, ``--episodes`` >= 1.
 """
 
 from __future__ import annotations
@@ -25,28 +26,42 @@ import yaml
 from wheelleg.envs.tasks.registry import TASKS
 from wheelleg.training.evaluate import SCRIPTED, evaluate_dir, policy_files
 from wheelleg.training.metrics import METRIC_KEYS
+from wheelleg.training.run_folder import USER_ERRORS
+from wheelleg.training.validation import SEED_MAX, ConfigError, check_float, check_int, float_flag, int_flag, \
+    output_file, seed_flag
 
 ENV_ID = TASKS["step_climb"].env_id
 """The one task with step heights."""
 LINE_METRICS = {"effort_at_limit_frac": "at limit", "action_saturation_frac": "saturated",
                 "peak_wheel_force_weights": "peak wheel/weight", "elec_energy_j": "elec J"}
 """The motion metrics of each height's printed line: key -> label."""
+MAX_HEIGHT = 1.0
+"""m: ten wheel radii, past anything the robot could climb; a larger value is a unit mistake."""
 
 
 def _fmt(v) -> str:
     return "n/a" if v is None else f"{v:.3g}"
 
 
-def step_capability(policy_dir, heights, episodes: int = 100, seed: int = 5000, bar: float = 0.9):
-    """(highest height passing the bar with every lower one, per-height rows); heights in m."""
+def step_capability(policy_dir, heights, episodes: int = 100, seed: int = 5000, bar: float = 0.9,
+                    trust_pickle: bool = False):
+    """(highest height passing the bar with every lower one, per-height rows); heights in m (each in
+    (0, 1]), ``bar`` in (0, 1], ``episodes`` >= 1; ``ValueError`` otherwise."""
+    check_float("bar", bar, 0, 1, lo_open=True)
+    check_int("episodes", episodes, 1)
+    check_int("seed", seed, 0, SEED_MAX)
+    if not heights:
+        raise ConfigError("heights: give at least one step height")
+    for h in heights:
+        check_float("heights", h, 0, MAX_HEIGHT, lo_open=True)
     scripted = str(policy_dir).startswith(SCRIPTED)
-    env_id = ENV_ID if scripted else yaml.safe_load(policy_files(policy_dir)[2].read_text())["env_id"]
+    env_id = ENV_ID if scripted else (yaml.safe_load(policy_files(policy_dir).config.read_text()) or {}).get("env_id")
     if env_id != ENV_ID:
-        raise SystemExit(f"{policy_dir} is a policy for {env_id}; the step capability needs one for {ENV_ID}")
+        raise ConfigError(f"{policy_dir} is a policy for {env_id}; the step capability needs one for {ENV_ID}")
     rows, best, unbroken = [], 0.0, True
     for h in sorted(heights):
         s = evaluate_dir(policy_dir, episodes, seed, env_kwargs={"step_height_range": [h, h]},
-                         task="step_climb" if scripted else None)
+                         task="step_climb" if scripted else None, trust_pickle=trust_pickle)
         rows.append({"step_height_m": h, "step_height_wheel_radii": s["step_height_wheel_radii"],
                      "success_rate": s["success_rate"], "mean_return": s["mean_return"],
                      **{k: s[k] for k in METRIC_KEYS}})
@@ -62,14 +77,21 @@ def step_capability(policy_dir, heights, episodes: int = 100, seed: int = 5000, 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("policy_dir")
-    parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--seed", type=int, default=5000)
-    parser.add_argument("--bar", type=float, default=0.9)
-    parser.add_argument("--heights", type=float, nargs="+", default=[0.10, 0.12, 0.14, 0.15, 0.16, 0.18, 0.20])
-    parser.add_argument("--json")
+    parser.add_argument("--episodes", type=int_flag(1), default=100, help="episodes per height, >= 1")
+    parser.add_argument("--seed", type=seed_flag, default=5000)
+    parser.add_argument("--bar", type=float_flag(0, 1, lo_open=True), default=0.9, help="success rate in (0, 1]")
+    parser.add_argument("--heights", type=float_flag(0, MAX_HEIGHT, lo_open=True), nargs="+",
+                        default=[0.10, 0.12, 0.14, 0.15, 0.16, 0.18, 0.20], help=f"m, each in (0, {MAX_HEIGHT}]")
+    parser.add_argument("--json", type=output_file)
+    parser.add_argument("--trust-pickle", action="store_true",
+                        help="allow SB3 model.zip/vecnormalize.pkl (unpickling runs code they carry)")
     args = parser.parse_args(argv)
     print(f"{args.policy_dir}: {args.episodes} episodes per height from seed {args.seed}")
-    best, rows = step_capability(args.policy_dir, args.heights, args.episodes, args.seed, args.bar)
+    try:
+        best, rows = step_capability(args.policy_dir, args.heights, args.episodes, args.seed, args.bar,
+                                     args.trust_pickle)
+    except USER_ERRORS as exc:
+        parser.error(str(exc))
     from wheelleg.envs.robot.params import RobotParams
 
     radius = RobotParams().wheel.radius

@@ -6,10 +6,15 @@
 e.g. ``python -m wheelleg.training.evaluate policies/step_climb --episodes 100 --seed 1000
 --env-kwargs '{"step_height_range": [0.12, 0.12]}' --json eval.json``.
 
-The folder holds ``model.zip``, ``vecnormalize.pkl`` and ``config.yml`` (written by
-``wheelleg.training.train``); a run folder without a final ``model.zip`` (an interrupted run) is
-evaluated at its newest checkpoint, and ``RUN/checkpoints/rl_model_<steps>_steps.zip`` at that one. A policy saved for another environment id or wheelleg version,
-or for other observation or action sizes, is refused with a message saying which. Episode i uses
+The folder holds ``policy.pt``, ``normalization.npz`` and ``config.yml`` (written by
+``wheelleg.training.train``; the format of :mod:`wheelleg.training.policy_io`, read without
+pickle); a run folder without a final ``policy.pt`` (an interrupted run) is evaluated at its newest
+complete checkpoint, and ``RUN/checkpoints/rl_model_<steps>_steps`` at that one. SB3's
+``model.zip``/``vecnormalize.pkl`` (and checkpoint ``.zip``) are read only with ``--trust-pickle``:
+unpickling runs whatever code the files carry. A folder whose config says it was trained with
+normalisation but that lacks the statistics is refused, and so is a policy saved for another
+environment id or wheelleg version, or for other observation or action sizes, with a message
+saying which. Bad flags (``--episodes 0``, ``--seed -1``, ``--env-kwargs '[1]'``) exit with status 2. Episode i uses
 seed ``seed + i``. The summary has ``success_rate``, ``episodes``, ``seed``, ``mean_return``,
 ``per_episode``, the mean over the episodes of each ``episode_metrics`` entry of the task's
 :class:`~wheelleg.envs.tasks.registry.TaskSpec` (StepClimb: ``step_height_m``,
@@ -38,6 +43,11 @@ import numpy as np
 import yaml
 
 from wheelleg.envs.tasks.registry import TASKS, TaskSpec, by_env_id
+from wheelleg.training import run_folder
+from wheelleg.training.policy_io import SB3_MODEL, WEIGHTS, PolicyFiles, PolicyFormatError, normalized, \
+    read_policy, safe_files, sb3_files
+from wheelleg.training.validation import ConfigError, check_int, int_flag, json_object_flag, output_file, seed_flag, \
+    SEED_MAX
 from wheelleg.training.metrics import METRIC_KEYS, MotionMetrics, env_constants, mean_ignoring_none, \
     reports_transport
 
@@ -92,57 +102,70 @@ def eval_vec_env(env_fn):
     return DummyVecEnv([lambda: ConsecutiveSeeds(env_fn())])
 
 
-def policy_files(path: str | os.PathLike) -> tuple[Path, Path, Path]:
-    """(model .zip, VecNormalize .pkl, config.yml) of a policy: a folder's final ones, else (a run
-    interrupted) its newest checkpoint's; or a checkpoint ``.zip`` of a run's ``checkpoints/``."""
-    from wheelleg.training.train import checkpoint_files, newest_checkpoint
+def policy_files(path: str | os.PathLike) -> PolicyFiles:
+    """The files of a policy: a folder's final ones, else (a run interrupted) its newest complete
+    checkpoint's; a checkpoint folder ``RUN/checkpoints/rl_model_<steps>_steps``; or SB3's pickle
+    files (``model.zip``, a checkpoint ``.zip``), which :func:`load_policy` reads only when trusted."""
+    from wheelleg.training.train import newest_sb3_checkpoint, sb3_checkpoint_files
 
     d = Path(path)
     if d.suffix == ".zip":
-        return (*checkpoint_files(d)[:2], d.parent.parent / "config.yml")
-    if (d / "model.zip").exists() or not (d / "checkpoints").is_dir():
-        return d / "model.zip", d / "vecnormalize.pkl", d / "config.yml"
-    return (*newest_checkpoint(d / "checkpoints")[:2], d / "config.yml")
+        model_zip, norm_pkl, _ = sb3_checkpoint_files(d)
+        return PolicyFiles(model_zip, norm_pkl, d.parent.parent / "config.yml", pickle=True)
+    if d.is_dir() and run_folder.CHECKPOINT_DIR.fullmatch(d.name):
+        reason = run_folder.incomplete_reason(d)
+        if reason:
+            raise PolicyFormatError(f"checkpoint {d} is incomplete: {reason}")
+        return safe_files(d, d.parent.parent / "config.yml")
+    if (d / WEIGHTS).exists():
+        return safe_files(d)
+    if (d / SB3_MODEL).exists():
+        return sb3_files(d)
+    checkpoints = d / "checkpoints"
+    if run_folder.checkpoints_newest_first(checkpoints):
+        return safe_files(run_folder.newest_complete(checkpoints)[0], d / "config.yml")
+    sb3 = newest_sb3_checkpoint(checkpoints)
+    if sb3 is not None:
+        return PolicyFiles(sb3[0], sb3[1], d / "config.yml", pickle=True)
+    raise PolicyFormatError(f"{d} is not a policy folder: {WEIGHTS} is missing (and no checkpoint)")
 
 
-def load_policy(policy_dir: str | os.PathLike, env_kwargs: dict[str, Any] | None = None, render: bool = False):
-    """(model, evaluation VecEnv, config, env_kwargs) of a saved policy (see :func:`policy_files`),
-    checked against the environment.
+def load_policy(policy_dir: str | os.PathLike, env_kwargs: dict[str, Any] | None = None, render: bool = False,
+                trust_pickle: bool = False):
+    """(policy, evaluation VecEnv, config, env_kwargs) of a saved policy (see :func:`policy_files`),
+    checked against the environment; the policy is SB3's ``ActorCriticPolicy`` (``predict``).
 
-    The VecEnv (see :func:`eval_vec_env`) is wrapped in the saved ``VecNormalize`` statistics, frozen
-    and with raw rewards, when the folder has them. The version-and-shape check is written here
-    because SB3's ``PPO.load(env=...)`` compares spaces only: a policy saved by other physics (another
-    wheelleg version) with the same spaces would load silently.
+    The safe format is read without pickle (:func:`wheelleg.training.policy_io.read_policy`); SB3's
+    ``.zip``/``.pkl`` only with ``trust_pickle``. The VecEnv (see :func:`eval_vec_env`) is wrapped
+    in the saved normalisation statistics, frozen and with raw rewards; a folder whose config says it
+    was normalised but lacks the statistics is refused. The version-and-shape check is written here
+    because SB3 compares spaces only: a policy saved by other physics (another wheelleg version)
+    with the same spaces would load silently.
     """
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecNormalize
-
     from wheelleg.training.train import env_signature
 
     d = Path(policy_dir)
-    model_zip, norm_pkl, config_yml = policy_files(d)
-    for path in (model_zip, config_yml):
+    files = policy_files(d)
+    for path in (files.weights, files.config):
         if not path.exists():
-            raise SystemExit(f"{d} is not a policy folder: {path.name} is missing")
-    config = yaml.safe_load(config_yml.read_text())
+            raise PolicyFormatError(f"{d} is not a policy folder: {path.name} is missing")
+    config = yaml.safe_load(files.config.read_text())
+    if not isinstance(config, dict) or "env_id" not in config:
+        raise PolicyFormatError(f"{files.config} is not a policy config (a mapping with env_id)")
     kwargs = {**(config.get("env_kwargs") or {}), **(env_kwargs or {})}
     now = env_signature(config["env_id"], kwargs)
     for key in ("wheelleg_version", "observation_shape", "action_shape"):
         if key in config and config[key] != now[key]:
             raise PolicyMismatch(f"policy in {d} was saved for {key} = {config[key]}, but the environment "
                                  f"has {now[key]}; retrain it, or evaluate with the matching wheelleg version")
-    model = PPO.load(model_zip, device="cpu")
-    if list(model.observation_space.shape) != now["observation_shape"] or \
-            list(model.action_space.shape) != now["action_shape"]:
-        raise PolicyMismatch(f"policy in {d} has observation {model.observation_space.shape} / action "
-                             f"{model.action_space.shape}, the environment {now['observation_shape']} / "
-                             f"{now['action_shape']}")
     mode = {"render_mode": "rgb_array"} if render else {}
     venv = eval_vec_env(lambda: gym.make(f"wheelleg:{config['env_id']}", **kwargs, **mode))
-    if norm_pkl.exists():
-        venv = VecNormalize.load(str(norm_pkl), venv)
-        venv.training, venv.norm_reward = False, False
-    return model, venv, config, kwargs
+    try:
+        policy, stats = read_policy(files, config, venv.observation_space, venv.action_space, trust_pickle)
+    except BaseException:
+        venv.close()
+        raise
+    return policy, (normalized(venv, stats) if stats is not None else venv), config, kwargs
 
 
 def load_scripted(name: str, task: str | None, env_kwargs: dict[str, Any] | None = None, render: bool = False):
@@ -225,13 +248,22 @@ def run_episodes(model, venv, spec: TaskSpec, episodes: int, seed: int, determin
 
 def evaluate_dir(policy_dir, episodes: int = 20, seed: int = 0, env_kwargs: dict | None = None,
                  json_out: str | os.PathLike | None = None, video: str | None = None,
-                 deterministic: bool = True, task: str | None = None) -> dict[str, Any]:
-    """The summary of ``episodes`` episodes of a saved policy, or of a scripted one on ``task`` (see
-    the module docstring); also written to ``json_out``."""
+                 deterministic: bool = True, task: str | None = None, trust_pickle: bool = False) -> dict[str, Any]:
+    """The summary of ``episodes`` (>= 1) episodes of a saved policy, or of a scripted one on ``task``
+    (see the module docstring); also written to ``json_out``. ``trust_pickle``: see :func:`load_policy`."""
+    check_int("episodes", episodes, 1)
+    check_int("seed", seed, 0, SEED_MAX)
+    if env_kwargs is not None and not isinstance(env_kwargs, dict):
+        raise ConfigError(f"env_kwargs must be a dict, got {env_kwargs!r}")
     if str(policy_dir).startswith(SCRIPTED):
         model, venv, config, kwargs = load_scripted(str(policy_dir), task, env_kwargs, render=video is not None)
     else:
-        model, venv, config, kwargs = load_policy(policy_dir, env_kwargs, render=video is not None)
+        model, venv, config, kwargs = load_policy(policy_dir, env_kwargs, render=video is not None,
+                                                  trust_pickle=trust_pickle)
+        if task is not None and TASKS[task].env_id != config["env_id"]:
+            venv.close()
+            raise PolicyMismatch(f"--task {task} is {TASKS[task].env_id}, but {policy_dir} is a policy for "
+                                 f"{config['env_id']}")
     spec = by_env_id(config["env_id"])
     summary = run_episodes(model, venv, spec, episodes, seed, deterministic, video)
     venv.close()
@@ -255,23 +287,24 @@ def print_table(summary: dict[str, Any]) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Evaluate a saved wheelleg policy.")
-    parser.add_argument("policy_dir", help="a policy folder, a checkpoint .zip, or scripted:<name> (with --task)")
+    parser.add_argument("policy_dir", help="a policy folder, a checkpoint, or scripted:<name> (with --task)")
     parser.add_argument("--task", choices=sorted(TASKS), help="the task of a scripted:<name> policy")
-    parser.add_argument("--episodes", type=int, default=20)
-    parser.add_argument("--seed", type=int, default=1000)
-    parser.add_argument("--env-kwargs", default="{}", help="JSON dict of environment kwargs")
-    parser.add_argument("--json", help="write the summary here")
-    parser.add_argument("--video", help="write an MP4 of the first episode here")
+    parser.add_argument("--episodes", type=int_flag(1), default=20, help="episodes, >= 1")
+    parser.add_argument("--seed", type=seed_flag, default=1000, help=f"seed of episode 0, 0..{SEED_MAX}")
+    parser.add_argument("--env-kwargs", type=json_object_flag, default={}, help="JSON object of environment kwargs")
+    parser.add_argument("--json", type=output_file, help="write the summary here")
+    parser.add_argument("--video", type=output_file, help="write an MP4 of the first episode here")
     parser.add_argument("--stochastic", action="store_true", help="sample actions instead of the mean")
+    parser.add_argument("--trust-pickle", action="store_true",
+                        help="allow SB3 model.zip/vecnormalize.pkl (unpickling runs code they carry)")
     args = parser.parse_args(argv)
-    try:
-        env_kwargs = json.loads(args.env_kwargs)
-    except json.JSONDecodeError as exc:
-        raise SystemExit(f"--env-kwargs is not JSON: {exc}")
     if args.video:
         os.environ.setdefault("MUJOCO_GL", "egl")
-    summary = evaluate_dir(args.policy_dir, args.episodes, args.seed, env_kwargs, args.json, args.video,
-                           deterministic=not args.stochastic, task=args.task)
+    try:
+        summary = evaluate_dir(args.policy_dir, args.episodes, args.seed, args.env_kwargs, args.json, args.video,
+                               deterministic=not args.stochastic, task=args.task, trust_pickle=args.trust_pickle)
+    except run_folder.USER_ERRORS as exc:
+        parser.error(str(exc))
     print_table(summary)
 
 

@@ -2,25 +2,32 @@
 
     python -m wheelleg.training.train --task step_climb                      # training/configs/step_climb.yml
     python -m wheelleg.training.train --task turn --set n_timesteps=500000 --seed 3
-    python -m wheelleg.training.train --resume runs/step_climb_s0           # continue after Ctrl-C
+    python -m wheelleg.training.train --resume runs/step_climb_s0           # continue after Ctrl-C or a kill
 
 A run writes one folder (default ``runs/<task>_s<seed>``) holding everything a later evaluation
-needs: ``model.zip``, ``vecnormalize.pkl``, ``config.yml`` (the exact resolved config, with the
-environment's id, version and spaces), ``progress.csv`` and ``learning_curve.png``, TensorBoard
-event files, ``checkpoints/`` (SB3's ``CheckpointCallback``: ``rl_model_<steps>_steps.zip``,
-``rl_model_vecnormalize_<steps>_steps.pkl``, and ``rl_model_state_<steps>_steps.json`` with the
-curriculum state), and ``eval.json`` (the evaluation summary of the final policy). Ctrl-C saves a
-checkpoint; ``--resume`` continues from the newest one. The tasks and their config files come from
-:data:`wheelleg.envs.tasks.registry.TASKS`.
+needs, none of it read with pickle: ``policy.pt`` and ``normalization.npz`` (the policy folder
+format of :mod:`wheelleg.training.policy_io`), ``config.yml`` (the exact resolved config, with the
+environment's id, version and spaces and the ``policy_architecture``), ``progress.csv`` and
+``learning_curve.png`` (appended across resumes: the curve covers the whole run), TensorBoard
+event files, ``checkpoints/rl_model_<steps>_steps/`` (see :mod:`wheelleg.training.run_folder`:
+written atomically, ``complete.json`` last), and ``eval.json`` (the evaluation summary of the final
+policy).
+
+A folder that already holds a run is refused unless ``--resume`` (continue it from its newest
+complete checkpoint; one written by another env id or seed is refused) or ``--overwrite`` (empty it
+first). Ctrl-C saves a checkpoint and exits with status 130. A run folder written by SB3's own
+checkpoints (``rl_model_<steps>_steps.zip``) resumes only with ``--trust-pickle``. Every config key
+and flag is checked first (:mod:`wheelleg.training.validation`). The tasks and their config files
+come from :data:`wheelleg.envs.tasks.registry.TASKS`.
 """
 
 from __future__ import annotations
 
 import argparse
-import ast
 import json
 import os
 import re
+import signal
 import sys
 import time
 from importlib import resources
@@ -31,45 +38,61 @@ import numpy as np
 import yaml
 
 from wheelleg.envs.tasks.registry import TASKS
+from wheelleg.training import run_folder
+from wheelleg.training.policy_io import (PolicyFormatError, architecture, atomic_write,
+                                         load_stats, normalization_stats, normalized, pickle_refused, write_policy)
+from wheelleg.training.validation import SEED_MAX, ConfigError, check_int, policy_kwargs, seed_flag, \
+    validate_config
 
 PPO_KEYS = ("n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "learning_rate", "clip_range",
             "ent_coef", "vf_coef", "max_grad_norm", "policy_kwargs")
+FROZEN_ON_RESUME = ("env_id", "policy", "policy_kwargs", "normalize")
+"""Config keys a resumed run must keep: the checkpoint's network and statistics depend on them."""
+USER_ERRORS = run_folder.USER_ERRORS
+_policy_kwargs = policy_kwargs
 
 
 # ------------------------------------------------------------------------------ config
+def _read_yaml(path: Path, what: str):
+    try:
+        return yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ConfigError(f"{what} {path}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{what} {path} is not valid YAML: {exc}") from None
+
+
 def load_config(task: str | None = None, path: str | os.PathLike | None = None) -> dict[str, Any]:
     """The YAML hyperparameters of a task (shipped under training/configs) or of a file."""
     if path is None:
         if task not in TASKS:
-            raise SystemExit(f"unknown task {task!r}; choose one of {sorted(TASKS)}")
-        text = resources.files("wheelleg.training").joinpath("configs", TASKS[task].config_file).read_text()
-    else:
-        text = Path(path).read_text()
-    return yaml.safe_load(text)
+            raise ConfigError(f"unknown task {task!r}; choose one of {sorted(TASKS)}")
+        return yaml.safe_load(resources.files("wheelleg.training").joinpath("configs", TASKS[task].config_file)
+                              .read_text())
+    config = _read_yaml(Path(path), "--config")
+    if not isinstance(config, dict):
+        raise ConfigError(f"--config {path} must hold a mapping of keys to values, got {type(config).__name__}")
+    return config
 
 
 def apply_overrides(config: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
     """``key=value`` (dotted keys reach into dicts, values parsed as YAML) applied in order."""
     config = json.loads(json.dumps(config))  # deep copy of plain data
     for item in overrides:
-        if "=" not in item:
-            raise SystemExit(f"--set expects key=value, got {item!r}")
-        key, value = item.split("=", 1)
+        key, sep, value = item.partition("=")
+        if not sep or not key or "" in key.split("."):
+            raise ConfigError(f"--set expects key=value, got {item!r}")
         node = config
         *parents, leaf = key.split(".")
         for k in parents:
-            node = node.setdefault(k, {})
-        node[leaf] = yaml.safe_load(value)
+            node = node.setdefault(k, {}) if isinstance(node, dict) else None
+            if not isinstance(node, dict):
+                raise ConfigError(f"--set {item!r}: {k!r} is not a mapping")
+        try:
+            node[leaf] = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"--set {item!r}: the value is not YAML: {exc}") from None
     return config
-
-
-def _policy_kwargs(value) -> dict:
-    if not value:
-        return {}
-    if isinstance(value, dict):
-        return value
-    # RL Zoo writes "dict(net_arch=...)"; evaluate it with nothing but dict available
-    return eval(compile(ast.parse(value, mode="eval"), "<policy_kwargs>", "eval"), {"__builtins__": {}}, {"dict": dict})
 
 
 # ------------------------------------------------------------------------------ environments
@@ -99,59 +122,63 @@ def make_vec_env(env_id: str, env_kwargs: dict[str, Any], n_envs: int, seed: int
 
     fns = [make_env_fn(env_id, env_kwargs, i, seed) for i in range(n_envs)]
     if subproc and n_envs > 1:
-        return SubprocVecEnv(fns, start_method="forkserver")
+        return SubprocVecEnv([run_folder.ignoring_sigint(fn) for fn in fns], start_method="forkserver")
     return DummyVecEnv(fns)
 
 
 # ------------------------------------------------------------------------------ callbacks
-CHECKPOINT_PREFIX = "rl_model"
-"""``name_prefix`` of SB3's ``CheckpointCallback``: ``checkpoints/rl_model_<steps>_steps.zip`` etc."""
-_CHECKPOINT_ZIP = re.compile(rf"{CHECKPOINT_PREFIX}_(\d+)_steps\.zip")
+CHECKPOINT_PREFIX = run_folder.CHECKPOINT_PREFIX
+_SB3_CHECKPOINT = re.compile(rf"{CHECKPOINT_PREFIX}_(\d+)_steps\.zip")
 EVAL_SEED = 10_000
 """Episode i of every periodic evaluation uses seed EVAL_SEED + i, so that evaluations compare."""
 
 
-def checkpoint_files(model_zip: Path) -> tuple[Path, Path, Path]:
-    """(model .zip, VecNormalize .pkl, curriculum state .json) of the checkpoint ``model_zip``."""
-    steps = _CHECKPOINT_ZIP.fullmatch(model_zip.name)
+def sb3_checkpoint_files(model_zip: Path) -> tuple[Path, Path, Path]:
+    """(model .zip, VecNormalize .pkl, curriculum state .json) of a checkpoint written by SB3's
+    ``CheckpointCallback`` (wheelleg before the safe format; read only with trust_pickle)."""
+    steps = _SB3_CHECKPOINT.fullmatch(model_zip.name)
     if steps is None:
-        raise SystemExit(f"{model_zip} is not a checkpoint ({CHECKPOINT_PREFIX}_<steps>_steps.zip)")
+        raise PolicyFormatError(f"{model_zip} is not an SB3 checkpoint ({CHECKPOINT_PREFIX}_<steps>_steps.zip)")
     return tuple(model_zip.with_name(f"{CHECKPOINT_PREFIX}_{kind}{steps.group(1)}_steps.{ext}")
                  for kind, ext in (("", "zip"), ("vecnormalize_", "pkl"), ("state_", "json")))
 
 
-def newest_checkpoint(folder: Path) -> tuple[Path, Path, Path]:
-    """:func:`checkpoint_files` of the checkpoint with the most environment steps in ``folder``."""
+def newest_sb3_checkpoint(folder: Path) -> tuple[Path, Path, Path] | None:
     found = {int(m.group(1)): p for p in folder.glob(f"{CHECKPOINT_PREFIX}_*_steps.zip")
-             if (m := _CHECKPOINT_ZIP.fullmatch(p.name))}
-    if not found:
-        raise SystemExit(f"no checkpoint under {folder}")
-    return checkpoint_files(found[max(found)])
+             if (m := _SB3_CHECKPOINT.fullmatch(p.name))}
+    return sb3_checkpoint_files(found[max(found)]) if found else None
 
 
-def _callbacks(config, run_dir: Path, eval_env_fn):
-    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+def newest_checkpoint(folder: Path) -> Path:
+    """The newest complete checkpoint folder under ``folder`` (``RUN/checkpoints``)."""
+    return run_folder.newest_complete(folder)[0]
 
-    class Checkpoint(CheckpointCallback):
-        """SB3's checkpoint (model + VecNormalize) every ``freq`` environment steps, plus the
-        curriculum state that ``--resume`` restores; :meth:`save` also saves on demand (Ctrl-C)."""
+
+def _callbacks(config, run_dir: Path, model, eval_env_fn):
+    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+
+    class Checkpoint(BaseCallback):
+        """A checkpoint (:func:`wheelleg.training.run_folder.write_checkpoint`) whenever the
+        environment steps pass a multiple of ``freq``; :meth:`save` also saves on demand (Ctrl-C)."""
 
         def __init__(self, freq: int):
-            super().__init__(max(freq // config["n_envs"], 1), str(run_dir / "checkpoints"),
-                             name_prefix=CHECKPOINT_PREFIX, save_vecnormalize=True)
+            super().__init__()
+            self.freq, self._saved_at = freq, model.num_timesteps
 
         def _on_step(self) -> bool:
-            if self.n_calls % self.save_freq == 0:
-                super()._on_step()
-                Path(self._checkpoint_path("state_", "json")).write_text(json.dumps(
-                    {"num_timesteps": self.num_timesteps, "curriculum": curriculum.state()}))
+            if model.num_timesteps // self.freq > self._saved_at // self.freq:
+                self.save()
             return True
 
         def save(self) -> Path:
-            calls, self.n_calls = self.n_calls, 0  # 0 is a multiple of save_freq: save now
-            self._on_step()
-            self.n_calls = calls
-            return Path(self._checkpoint_path(extension="zip"))
+            norm = model.get_vec_normalize_env()
+            self._saved_at = model.num_timesteps
+            state = {"num_timesteps": model.num_timesteps, "n_updates": model._n_updates,
+                     "curriculum": curriculum.state()}
+            return run_folder.write_checkpoint(
+                run_dir / "checkpoints", model.num_timesteps, model.policy,
+                normalization_stats(norm) if norm is not None else None, state,
+                {k: config[k] for k in (*run_folder.IDENTITY, "wheelleg_version")})
 
     class Curriculum(BaseCallback):
         """Raise StepClimb's upper step height while the success rate of the last ``window`` episodes
@@ -248,82 +275,152 @@ def env_signature(env_id: str, env_kwargs: dict[str, Any]) -> dict[str, Any]:
     """What an evaluation must match: id, version, observation and action shapes."""
     import gymnasium as gym
 
-    env = gym.make(f"wheelleg:{env_id}", **env_kwargs)
+    try:
+        env = gym.make(f"wheelleg:{env_id}", **env_kwargs)
+    except (TypeError, ValueError) as exc:  # an unknown or out-of-range kwarg of the env
+        raise ConfigError(f"env_kwargs {json.dumps(env_kwargs)} do not fit {env_id}: {exc}") from None
     sig = {"env_id": env_id, "wheelleg_version": __import__("wheelleg").__version__,
            "observation_shape": list(env.observation_space.shape), "action_shape": list(env.action_space.shape)}
     env.close()
     return sig
 
 
-# ------------------------------------------------------------------------------ main
-def train(config: dict[str, Any], run_dir: Path, seed: int, resume: bool = False, progress_bar: bool = True) -> Path:
-    import torch
+def _write_config(run_dir: Path, config: dict[str, Any]) -> None:
+    atomic_write(run_dir / "config.yml", yaml.safe_dump(config, sort_keys=False).encode())
+
+
+# ------------------------------------------------------------------------------ resume
+def _resume_point(run_dir: Path, config: dict[str, Any], trust_pickle: bool):
+    """("safe", checkpoint folder) of the newest complete checkpoint of this run, or ("sb3", files)
+    of an SB3 checkpoint (pickle: only with ``trust_pickle``)."""
+    recorded = _read_yaml(run_dir / "config.yml", "--resume")
+    for key in (*FROZEN_ON_RESUME, "seed"):
+        if key in recorded and recorded[key] != config.get(key):
+            raise ConfigError(f"--resume {run_dir}: {key} = {config.get(key)!r}, but the run was started with "
+                              f"{key} = {recorded[key]!r}; a checkpoint continues only its own run")
+    checkpoints = run_dir / "checkpoints"
+    if run_folder.checkpoints_newest_first(checkpoints):
+        folder, marker = run_folder.newest_complete(checkpoints)
+        run_folder.check_identity(folder, marker, config)
+        return "safe", folder
+    sb3 = newest_sb3_checkpoint(checkpoints)
+    if sb3 is None:
+        raise run_folder.CheckpointError(f"--resume {run_dir}: no checkpoint under {checkpoints}")
+    if not trust_pickle:
+        raise pickle_refused(sb3[0], "a checkpoint")
+    return "sb3", sb3
+
+
+def _build_model(config, venv, seed: int, start, trust_pickle: bool):
+    """(PPO model, its VecEnv, resumed state or None): new, or loaded from ``start`` (:func:`_resume_point`)."""
     from stable_baselines3 import PPO
-    from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import VecNormalize
 
-    torch.set_num_threads(1)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    env_id, env_kwargs = config["env_id"], dict(config.get("env_kwargs") or {})
-    config = {**config, "seed": seed, **env_signature(env_id, env_kwargs)}
-    (run_dir / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
-
-    venv = make_vec_env(env_id, env_kwargs, config["n_envs"], seed)
-    # the curriculum judges SB3's ep_success_buffer, whose length is stats_window_size
-    window = (config.get("curriculum") or {}).get("window", 100)
-    state = None
-    if resume:
-        model_zip, norm_pkl, state_json = newest_checkpoint(run_dir / "checkpoints")
+    if start and start[0] == "sb3":
+        model_zip, norm_pkl, state_json = start[1]
         if norm_pkl.exists():
             venv = VecNormalize.load(str(norm_pkl), venv)
         model = PPO.load(model_zip, env=venv, device="cpu")  # keeps the saved stats_window_size
-        state = json.loads(state_json.read_text())
-        print(f"resuming from {model_zip} at {state['num_timesteps']} steps")
-    else:
-        if config.get("normalize", True):
-            venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=config["gamma"])
-        kwargs = {k: config[k] for k in PPO_KEYS if k in config}
-        kwargs["policy_kwargs"] = _policy_kwargs(kwargs.get("policy_kwargs"))
-        model = PPO(config["policy"], venv, seed=seed, device="cpu", verbose=0, stats_window_size=window, **kwargs)
-    model.set_logger(configure(str(run_dir), ["stdout", "csv", "tensorboard"]))
-    # SB3 writes progress.csv afresh; keep the earlier part of a resumed run
-    if state and (run_dir / "progress.csv").exists():
-        (run_dir / "progress.csv").rename(run_dir / f"progress_until_{state['num_timesteps']}.csv")
+        print(f"resuming from {model_zip} (SB3 pickle, trusted) at {model.num_timesteps} steps", flush=True)
+        return model, venv, json.loads(state_json.read_text()) if state_json.exists() else None
+    normalize = config.get("normalize", True)
+    if normalize and start:
+        venv = normalized(venv, load_stats(start[1] / "normalization.npz"), training=True)
+    elif normalize:
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=config["gamma"])
+    kwargs = {k: config[k] for k in PPO_KEYS if k in config}
+    kwargs["policy_kwargs"] = policy_kwargs(kwargs.get("policy_kwargs"))
+    # the curriculum judges SB3's ep_success_buffer, whose length is stats_window_size
+    window = (config.get("curriculum") or {}).get("window", 100)
+    model = PPO(config["policy"], venv, seed=seed, device="cpu", verbose=0, stats_window_size=window, **kwargs)
+    if not start:
+        return model, venv, None
+    state = run_folder.read_checkpoint(start[1], model, normalize)
+    print(f"resuming from {start[1]} at {model.num_timesteps} steps", flush=True)
+    return model, venv, state
 
-    from wheelleg.training.evaluate import eval_vec_env
+
+# ------------------------------------------------------------------------------ main
+def train(config: dict[str, Any], run_dir: str | os.PathLike, seed: int, resume: bool = False,
+          progress_bar: bool = True, overwrite: bool = False, trust_pickle: bool = False) -> Path:
+    """Train (or with ``resume`` continue) the run in ``run_dir``; see the module docstring.
+
+    ``ValueError`` (:class:`~wheelleg.training.validation.ConfigError` and the run-folder errors)
+    for a bad config or seed, a folder that holds another run, or no checkpoint to resume;
+    ``SystemExit(130)`` after saving a checkpoint on Ctrl-C.
+    """
+    import torch
+
+    seed = check_int("seed", seed, 0, SEED_MAX)
+    config = validate_config(config)
+    if config.get("seed", seed) != seed:  # e.g. --set seed=5: the seed argument would win silently
+        raise ConfigError(f"config seed = {config['seed']} differs from the seed argument {seed}; use --seed")
+    run_dir = Path(run_dir)
+    torch.set_num_threads(1)
+    env_id, env_kwargs = config["env_id"], dict(config.get("env_kwargs") or {})
+    config = {**config, "seed": seed, **env_signature(env_id, env_kwargs)}
+    # everything is checked before prepare(): --overwrite empties the folder
+    run_folder.prepare(run_dir, resume, overwrite)
+    start = _resume_point(run_dir, config, trust_pickle) if resume else None
+
+    venv = make_vec_env(env_id, env_kwargs, config["n_envs"], seed)
+    try:
+        model, venv, state = _build_model(config, venv, seed, start, trust_pickle)
+        arch = architecture(model.policy, model.get_vec_normalize_env() is not None)
+        if resume and config.get("policy_architecture", arch) != arch:
+            raise PolicyFormatError(f"--resume {run_dir}: the checkpoint's network {arch} differs from "
+                                    f"config.yml's {config['policy_architecture']}")
+        config["policy_architecture"] = arch
+        _write_config(run_dir, config)
+        return _learn(config, run_dir, seed, model, venv, state, resume, progress_bar)
+    finally:
+        run_folder.close_env(venv)
+
+
+def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, progress_bar: bool) -> Path:
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from wheelleg.training.evaluate import eval_vec_env, evaluate_dir
+
+    env_id, env_kwargs = config["env_id"], dict(config.get("env_kwargs") or {})
+    logger = configure(str(run_dir), ["stdout", "tensorboard"])
+    logger.output_formats.append(run_folder.appending_csv(run_dir / "progress.csv"))
+    model.set_logger(logger)
 
     def eval_env_fn():
         # EvalCallback copies the training statistics into a VecNormalize at the same place
         env = eval_vec_env(make_env_fn(env_id, env_kwargs, 0, seed + EVAL_SEED))
         return VecNormalize(env, training=False, norm_reward=False) if model.get_vec_normalize_env() else env
 
-    checkpoint, curriculum, evaluate = _callbacks(config, run_dir, eval_env_fn)
-    if state and state.get("curriculum", {}).get("step_height_range"):
+    checkpoint, curriculum, evaluate = _callbacks(config, run_dir, model, eval_env_fn)
+    if state and (state.get("curriculum") or {}).get("step_height_range"):
         curriculum.range = state["curriculum"]["step_height_range"]
     t0 = time.time()
     remaining = config["n_timesteps"] - model.num_timesteps
+    if remaining <= 0:
+        print(f"the checkpoint has {model.num_timesteps} steps, n_timesteps is {config['n_timesteps']}: "
+              f"nothing left to train, writing the final policy", flush=True)
     try:
         if remaining > 0:
             model.learn(remaining, callback=[checkpoint, curriculum, evaluate], progress_bar=progress_bar,
                         reset_num_timesteps=not resume, tb_log_name="tb")
     except KeyboardInterrupt:
-        path = checkpoint.save()
-        print(f"\ninterrupted: checkpoint saved to {path}; continue with --resume {run_dir}")
-        venv.close()
-        raise SystemExit(130)
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the save short
+        try:
+            path = checkpoint.save()
+            print(f"\ninterrupted: checkpoint saved to {path}; continue with --resume {run_dir}", flush=True)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        raise SystemExit(130) from None
     minutes = (time.time() - t0) / 60
-    model.save(run_dir / "model.zip")
-    if model.get_vec_normalize_env() is not None:
-        model.get_vec_normalize_env().save(str(run_dir / "vecnormalize.pkl"))
-    venv.close()
+    norm = model.get_vec_normalize_env()
+    write_policy(run_dir, model.policy, normalization_stats(norm) if norm is not None else None)
     config["training"] = {"env_steps": int(model.num_timesteps), "wall_minutes_this_session": round(minutes, 2),
                           "final_step_height_range": curriculum.range,
                           "success_window_episodes": model.ep_success_buffer.maxlen}
-    (run_dir / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
+    _write_config(run_dir, config)
     plot_learning_curve(run_dir)
-
-    from wheelleg.training.evaluate import evaluate_dir
-
     evaluate_dir(run_dir, episodes=config["eval_episodes"], seed=seed + 20_000, json_out=run_dir / "eval.json")
     return run_dir
 
@@ -331,28 +428,55 @@ def train(config: dict[str, Any], run_dir: Path, seed: int, resume: bool = False
 def make_parser() -> argparse.ArgumentParser:
     """The command line of :func:`main`; ``--task`` offers the tasks of the registry."""
     parser = argparse.ArgumentParser(description="Train PPO on a wheelleg task (CPU).")
-    parser.add_argument("--task", choices=sorted(TASKS), default="step_climb")
+    parser.add_argument("--task", choices=sorted(TASKS), help="the task (default step_climb)")
     parser.add_argument("--config", help="a YAML file instead of the task's shipped config")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="override config entries")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=seed_flag, help=f"0..{SEED_MAX} (default 0; --resume: the run's)")
     parser.add_argument("--run-dir", help="output folder (default runs/<task>_s<seed>)")
-    parser.add_argument("--resume", metavar="RUN_DIR", help="continue a run from its newest checkpoint")
+    parser.add_argument("--resume", metavar="RUN_DIR", help="continue a run from its newest complete checkpoint")
+    parser.add_argument("--overwrite", action="store_true", help="empty an existing run folder first")
+    parser.add_argument("--trust-pickle", action="store_true",
+                        help="allow --resume from SB3 .zip/.pkl checkpoints (unpickling runs code they carry)")
     parser.add_argument("--no-progress-bar", action="store_true")
     return parser
 
 
+def _resolve(parser, args) -> tuple[dict[str, Any], Path, int]:
+    """(config, run folder, seed) of the command line."""
+    if not args.resume:
+        task = args.task or "step_climb"
+        config = apply_overrides(load_config(task, args.config), args.set)
+        if args.task and args.config and config.get("env_id") != TASKS[task].env_id:
+            parser.error(f"--task {task} is {TASKS[task].env_id}, but --config {args.config} has env_id "
+                         f"{config.get('env_id')!r}")
+        seed = 0 if args.seed is None else args.seed
+        return config, Path(args.run_dir or f"runs/{task}_s{seed}"), seed
+    for flag, value in (("--task", args.task), ("--config", args.config), ("--run-dir", args.run_dir),
+                        ("--overwrite", args.overwrite)):
+        if value:
+            parser.error(f"{flag} does not go with --resume: the run folder's config.yml decides")
+    run_dir = Path(args.resume)
+    recorded = _read_yaml(run_dir / "config.yml", "--resume")
+    if not isinstance(recorded, dict):
+        raise ConfigError(f"--resume {run_dir}: config.yml is not a mapping")
+    seed = recorded.get("seed", 0)
+    if args.seed is not None and args.seed != seed:
+        parser.error(f"--seed {args.seed} does not match the run's seed {seed} (config.yml of {run_dir})")
+    return apply_overrides(recorded, args.set), run_dir, seed
+
+
 def main(argv: list[str] | None = None) -> None:
-    args = make_parser().parse_args(argv)
-    if args.resume:
-        run_dir = Path(args.resume)
-        config = yaml.safe_load((run_dir / "config.yml").read_text())
-        config = apply_overrides(config, args.set)
-        seed = config.get("seed", args.seed)
-    else:
-        config = apply_overrides(load_config(args.task, args.config), args.set)
-        seed = args.seed
-        run_dir = Path(args.run_dir or f"runs/{args.task}_s{seed}")
-    out = train(config, run_dir, seed, resume=bool(args.resume), progress_bar=not args.no_progress_bar)
+    parser = make_parser()
+    args = parser.parse_args(argv)
+    try:
+        config, run_dir, seed = _resolve(parser, args)
+        out = train(config, run_dir, seed, resume=bool(args.resume), progress_bar=not args.no_progress_bar,
+                    overwrite=args.overwrite, trust_pickle=args.trust_pickle)
+    except USER_ERRORS as exc:
+        parser.error(str(exc))
+    except KeyboardInterrupt:  # outside learn(): during set-up or the final evaluation
+        print("\ninterrupted (outside training: no checkpoint written)", file=sys.stderr, flush=True)
+        raise SystemExit(130) from None
     print(f"run folder: {out}")
 
 

@@ -44,9 +44,10 @@ def _fmt(v) -> str:
 
 
 def step_capability(policy_dir, heights, episodes: int = 100, seed: int = 5000, bar: float = 0.9,
-                    trust_pickle: bool = False):
+                    trust_pickle: bool = False, randomize: bool = False):
     """(highest height passing the bar with every lower one, per-height rows); heights in m (each in
-    (0, 1]), ``bar`` in (0, 1], ``episodes`` >= 1; ``ValueError`` otherwise."""
+    (0, 1]), ``bar`` in (0, 1], ``episodes`` >= 1; ``ValueError`` otherwise. ``randomize``: on
+    randomised robots (the env's ``randomize=True``)."""
     check_float("bar", bar, 0, 1, lo_open=True)
     check_int("episodes", episodes, 1)
     check_int("seed", seed, 0, SEED_MAX)
@@ -60,7 +61,8 @@ def step_capability(policy_dir, heights, episodes: int = 100, seed: int = 5000, 
         raise ConfigError(f"{policy_dir} is a policy for {env_id}; the step capability needs one for {ENV_ID}")
     rows, best, unbroken = [], 0.0, True
     for h in sorted(heights):
-        s = evaluate_dir(policy_dir, episodes, seed, env_kwargs={"step_height_range": [h, h]},
+        s = evaluate_dir(policy_dir, episodes, seed, env_kwargs={"step_height_range": [h, h],
+                                                                 **({"randomize": True} if randomize else {})},
                          task="step_climb" if scripted else None, trust_pickle=trust_pickle)
         rows.append({"step_height_m": h, "step_height_wheel_radii": s["step_height_wheel_radii"],
                      "success_rate": s["success_rate"], "mean_return": s["mean_return"],
@@ -85,11 +87,13 @@ def main(argv=None) -> None:
     parser.add_argument("--json", type=output_file)
     parser.add_argument("--trust-pickle", action="store_true",
                         help="allow SB3 model.zip/vecnormalize.pkl (unpickling runs code they carry)")
+    parser.add_argument("--randomize", action="store_true", help="on randomised robots (seeded per episode)")
     args = parser.parse_args(argv)
-    print(f"{args.policy_dir}: {args.episodes} episodes per height from seed {args.seed}")
+    print(f"{args.policy_dir}: {args.episodes} episodes per height from seed {args.seed}"
+          f"{' (randomised robots)' if args.randomize else ''}")
     try:
         best, rows = step_capability(args.policy_dir, args.heights, args.episodes, args.seed, args.bar,
-                                     args.trust_pickle)
+                                     args.trust_pickle, args.randomize)
     except USER_ERRORS as exc:
         parser.error(str(exc))
     from wheelleg.envs.robot.params import RobotParams
@@ -98,6 +102,7 @@ def main(argv=None) -> None:
     print(f"highest step with >= {args.bar:.0%} success: {best:.3f} m = {best / radius:.2f} wheel radii")
     if args.json:
         Path(args.json).write_text(json.dumps({"policy_dir": str(args.policy_dir), "episodes": args.episodes,
+                                               "randomize": args.randomize,
                                                "seed": args.seed, "bar": args.bar, "highest_step_m": best,
                                                "highest_step_wheel_radii": best / radius, "heights": rows},
                                               indent=2))

@@ -273,6 +273,23 @@ def evaluate_dir(policy_dir, episodes: int = 20, seed: int = 0, env_kwargs: dict
     return summary
 
 
+def policy_callable(policy: str, task: str | None = None, env_kwargs: dict[str, Any] | None = None,
+                    trust_pickle: bool = False):
+    """(``obs -> action`` for one raw observation, env id, env kwargs) of a saved or scripted policy:
+    for scripts that step an env themselves (docs/episode_figures.py); normalisation included."""
+    if str(policy).startswith(SCRIPTED):
+        model, venv, config, kwargs = load_scripted(str(policy), task, env_kwargs)
+    else:
+        model, venv, config, kwargs = load_policy(policy, env_kwargs, trust_pickle=trust_pickle)
+    normalize = getattr(venv, "normalize_obs", lambda o: o)
+    venv.close()
+
+    def act(obs):
+        return model.predict(normalize(np.asarray(obs)[None]), deterministic=True)[0][0]
+
+    return act, config["env_id"], kwargs
+
+
 def print_table(summary: dict[str, Any]) -> None:
     """The summary's headline numbers, one a line: the common ones, the task's metrics and the
     motion metrics (``n/a`` where none)."""
@@ -297,7 +314,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--stochastic", action="store_true", help="sample actions instead of the mean")
     parser.add_argument("--trust-pickle", action="store_true",
                         help="allow SB3 model.zip/vecnormalize.pkl (unpickling runs code they carry)")
+    parser.add_argument("--randomize", action="store_true",
+                        help="evaluate on randomised robots (the env's randomize=True; draws from each episode's seed)")
     args = parser.parse_args(argv)
+    if args.randomize:
+        args.env_kwargs = {**args.env_kwargs, "randomize": True}
     if args.video:
         os.environ.setdefault("MUJOCO_GL", "egl")
     try:

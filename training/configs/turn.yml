@@ -1,7 +1,7 @@
 # PPO hyperparameters for WheelLeg/Turn-v0 (RL Zoo keys). Override with --set key=value.
 env_id: WheelLeg/Turn-v0
 n_envs: 4
-n_timesteps: 2000000
+n_timesteps: 2500000
 policy: MlpPolicy
 n_steps: 512
 batch_size: 256
@@ -15,7 +15,13 @@ vf_coef: 0.5
 max_grad_norm: 0.5
 policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
 normalize: true
-env_kwargs: {}
+env_kwargs:
+  # deployable motion: smoothness, effort and impact regularisation (signed weights, per second),
+  # a 4 Hz low-pass between policy and robot, and a randomised robot and world every episode
+  reward_weights: {effort: -0.5, action_rate: -1.0, action_smoothness: -0.25, motor_power: -0.1,
+                   wheel_impact: -1.0, roll_pitch_rate: -0.05}
+  action_filter_hz: 4.0
+  randomize: true
 curriculum: null
 eval_freq: 50000
 eval_episodes: 20

@@ -130,3 +130,22 @@ def test_regularisation_terms_read_what_they_say():
     w = info["trunk_angular_velocity"]
     assert info["reward_roll_pitch_rate"] == pytest.approx(-(w[0] ** 2 + w[1] ** 2) * dt, rel=1e-9)
     assert info["reward_motor_power"] < 0
+
+
+def test_a_copied_randomised_env_continues_bit_for_bit():
+    import copy
+    import pickle
+
+    env = gym.make("WheelLeg/StepClimb-v0", randomize=True).unwrapped
+    env.reset(seed=2)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        env.step(rng.uniform(-0.3, 0.3, 10).astype(np.float32))
+    copies = [copy.deepcopy(env), pickle.loads(pickle.dumps(env))]
+    actions = [rng.uniform(-0.3, 0.3, 10).astype(np.float32) for _ in range(15)]
+    ref = [env.step(a)[0] for a in actions]
+    for c in copies:
+        assert c.commander.motors is c._randomizer.commander.motors  # draws land on the motors in use
+        np.testing.assert_array_equal([c.step(a)[0] for a in actions], ref)
+    env.reset(seed=3)  # the copies' model is their own: a new draw on the original leaves them be
+    assert not np.shares_memory(copies[0].model.body_mass, env.model.body_mass)

@@ -161,6 +161,7 @@ class MotorBank:
         self.table = motor_table(robot)
         self.state = np.zeros((len(self.table), len(STATE)))
         self._period = 0.0
+        self._bound = None
         self.reset()
 
     def reset(self, temperature=None) -> None:
@@ -183,7 +184,9 @@ class MotorBank:
         if not continue_period:
             st[:, STATE.work:] = 0.0
             self._period = 0.0
-        qvel, force, forcerange = data.qvel, data.actuator_force, m.actuator_forcerange
+        if self._bound is None or self._bound[0] is not data:  # MjData hands out a new view per access
+            self._bound = (data, data.qvel, data.actuator_force, m.actuator_forcerange)
+        _, qvel, force, forcerange = self._bound
         for k in range(n_substeps):
             substep(table, st, qvel, force, forcerange, dt, k > 0)
             mujoco.mj_step(m, data)

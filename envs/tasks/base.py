@@ -663,11 +663,17 @@ class WheelLegEnv(gym.Env):
         state["_renderer"] = None
         commander = state["commander"] = copy.copy(self.commander)
         commander._bound = None  # its cached views of MjData: it rebinds to the data it is given
+        commander.motors = copy.copy(self.commander.motors)
+        commander.motors._bound = None  # the same for the motors
+        if self._randomizer is not None:
+            state["_randomizer"] = copy.copy(self._randomizer)  # re-pointed at the copy's commander below
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         self._bind_views()
+        if self._randomizer is not None:
+            self._randomizer.robot, self._randomizer.commander = self.robot, self.commander
 
     def close(self):
         if self._renderer is not None:

@@ -33,7 +33,7 @@ STAND_HEIGHT = 1.0
 
 def yaw_of_quat(q) -> float:
     """Heading of a unit quaternion (w, x, y, z): the rotation about world z, rad in (-π, π]."""
-    w, x, y, z = (float(v) for v in q)
+    w, x, y, z = q.tolist() if isinstance(q, np.ndarray) else (float(v) for v in q)
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 

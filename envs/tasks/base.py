@@ -149,6 +149,16 @@ def _map_action(action, scale, side, clipped, alpha, beta, ctrl, diff_adr):
 
 
 @numba.njit(cache=True)
+def _touching(contact_geom, ncon, a, b):
+    """Whether any of the first ``ncon`` contacts is between geoms ``a`` and ``b``."""
+    for c in range(ncon):
+        g0, g1 = contact_geom[c, 0], contact_geom[c, 1]
+        if (g0 == a and g1 == b) or (g0 == b and g1 == a):
+            return True
+    return False
+
+
+@numba.njit(cache=True)
 def _mean_square_effort(force, effort_scale):
     """Mean squared effort over its limit: ``force`` (4, 2) (F, M), ``effort_scale`` (F_max, M_max)."""
     effort = 0.0
@@ -601,9 +611,7 @@ class WheelLegEnv(gym.Env):
             return True
         ncon = d.ncon
         if ncon:  # the trunk box touching the floor is a fall (resting on a step's edge is not)
-            g = d.contact.geom[:ncon]
-            t, f = r.trunk_geom, self._floor_geom
-            return bool(np.any(((g[:, 0] == t) & (g[:, 1] == f)) | ((g[:, 1] == t) & (g[:, 0] == f))))
+            return _touching(d.contact.geom, ncon, r.trunk_geom, self._floor_geom)
         return False
 
     def _info_base(self, report: LegReport | None, clipped: int) -> dict[str, Any]:

@@ -27,14 +27,33 @@ eval_freq: 50000
 eval_episodes: 20
 checkpoint_freq: 100000
 seed: 0
-wheelleg_version: 0.3.0
+wheelleg_version: 0.4.0
 observation_shape:
 - 61
 action_shape:
 - 10
 training:
   env_steps: 2000896
-  wall_minutes_this_session: 43.88
+  wall_minutes_this_session: 35.94
   final_step_height_range:
   - 0.05
   - 0.22
+  success_window_episodes: 100
+policy_architecture:
+  format: wheelleg-policy-1
+  policy_class: ActorCriticPolicy
+  net_arch:
+    pi:
+    - 128
+    - 128
+    vf:
+    - 128
+    - 128
+  activation_fn: Tanh
+  log_std_init: -1.0
+  share_features_extractor: true
+  observation_shape:
+  - 61
+  action_shape:
+  - 10
+  normalize: true

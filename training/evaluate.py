@@ -315,10 +315,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--trust-pickle", action="store_true",
                         help="allow SB3 model.zip/vecnormalize.pkl (unpickling runs code they carry)")
     parser.add_argument("--randomize", action="store_true",
-                        help="evaluate on randomised robots (the env's randomize=True; draws from each episode's seed)")
+                        help="evaluate on randomised robots (the env's randomize=True; draws from each episode's "
+                             "seed); without it, the nominal robot, whatever the policy was trained on")
     args = parser.parse_args(argv)
-    if args.randomize:
-        args.env_kwargs = {**args.env_kwargs, "randomize": True}
+    # a policy trained on randomised robots is evaluated on the nominal one unless asked
+    args.env_kwargs = {"randomize": bool(args.randomize), **args.env_kwargs}
     if args.video:
         os.environ.setdefault("MUJOCO_GL", "egl")
     try:

@@ -61,7 +61,8 @@ def step_capability(policy_dir, heights, episodes: int = 100, seed: int = 5000, 
         raise ConfigError(f"{policy_dir} is a policy for {env_id}; the step capability needs one for {ENV_ID}")
     rows, best, unbroken = [], 0.0, True
     for h in sorted(heights):
-        s = evaluate_dir(policy_dir, episodes, seed, env_kwargs={"step_height_range": [h, h], "randomize": bool(randomize)},
+        kwargs = {"step_height_range": [h, h], "randomize": bool(randomize)}
+        s = evaluate_dir(policy_dir, episodes, seed, env_kwargs=kwargs,
                          task="step_climb" if scripted else None, trust_pickle=trust_pickle)
         rows.append({"step_height_m": h, "step_height_wheel_radii": s["step_height_wheel_radii"],
                      "success_rate": s["success_rate"], "mean_return": s["mean_return"],

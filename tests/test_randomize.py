@@ -113,7 +113,8 @@ def test_action_filter_is_a_first_order_low_pass():
 
 
 def test_regularisation_terms_read_what_they_say():
-    weights = {"action_smoothness": -1.0, "motor_power": -1.0, "wheel_impact": -1.0, "roll_pitch_rate": -1.0}
+    weights = {"action_smoothness": -1.0, "motor_power": -1.0, "wheel_impact": -1.0, "roll_pitch_rate": -1.0,
+               "motor_saturation": -1.0}
     env = gym.make("WheelLeg/StepClimb-v0", reward_weights=weights, wheel_impact_threshold=0.2).unwrapped
     env.reset(seed=0)
     rng = np.random.default_rng(0)
@@ -130,6 +131,8 @@ def test_regularisation_terms_read_what_they_say():
     w = info["trunk_angular_velocity"]
     assert info["reward_roll_pitch_rate"] == pytest.approx(-(w[0] ** 2 + w[1] ** 2) * dt, rel=1e-9)
     assert info["reward_motor_power"] < 0
+    at_limit = np.count_nonzero(info["motor_load"][:8] >= 0.98) / 8
+    assert info["reward_motor_saturation"] == pytest.approx(-at_limit * dt, abs=1e-15)
 
 
 def test_a_copied_randomised_env_continues_bit_for_bit():

@@ -19,9 +19,10 @@ the signed weight carries the sign (penalties have negative weights). The terms 
 * ``motor_power`` (default 0): the motors' electrical power over the robot's weight (m/s), per second;
 * ``wheel_impact`` (default 0): wheel normal forces above ``wheel_impact_threshold`` robot weights,
   summed over the wheels (in weights), per second;
-* ``roll_pitch_rate`` (default 0): squared trunk roll and pitch rate (rad²/s²), per second.
+* ``roll_pitch_rate`` (default 0): squared trunk roll and pitch rate (rad²/s²), per second;
+* ``motor_saturation`` (default 0): the share of the leg motors at their envelope, per second.
 
-The four regularisation terms are off by default (so the tasks' rewards are what they were); the
+The five regularisation terms are off by default (so the tasks' rewards are what they were); the
 training configs turn them on. ``action_filter_hz`` puts a first-order low-pass filter between the
 policy and the robot, and ``randomize`` draws the robot and its world per episode
 (:mod:`wheelleg.envs.tasks.randomize`); both are off by default.
@@ -226,10 +227,11 @@ class WheelLegEnv(gym.Env):
 
     default_reward_weights: Mapping[str, float] = MappingProxyType(
         {"success": 20.0, "fall": -10.0, "effort": -0.1, "action_rate": -0.05,
-         "action_smoothness": 0.0, "motor_power": 0.0, "wheel_impact": 0.0, "roll_pitch_rate": 0.0})
+         "action_smoothness": 0.0, "motor_power": 0.0, "wheel_impact": 0.0, "roll_pitch_rate": 0.0,
+         "motor_saturation": 0.0})
     """Term name -> default weight. A task puts its own terms first: the reward is summed in this
     order. The regularisation terms (``action_smoothness``, ``motor_power``, ``wheel_impact``,
-    ``roll_pitch_rate``) are off by default; the training configs set them."""
+    ``roll_pitch_rate``, ``motor_saturation``) are off by default; the training configs set them."""
 
     reset_options: tuple[str, ...] = ()
     """The keys ``reset(options=...)`` takes; another raises ``ValueError``."""
@@ -457,6 +459,12 @@ class WheelLegEnv(gym.Env):
         """Squared trunk roll and pitch rate, rad²/s² (trunk frame)."""
         w = self.data.qvel
         return float(w[3] * w[3] + w[4] * w[4])
+
+    @per_second
+    def _reward_motor_saturation(self) -> float:
+        """Share of the eight leg motors that reached their envelope (load >= 0.98) in this step:
+        what ``effort_at_limit_frac`` counts, as a rate the policy can be charged for."""
+        return float(np.count_nonzero(self.commander.motors.load()[:8] >= 0.98)) / 8.0
 
     def _sum_rewards(self, info: dict[str, Any]) -> float:
         """Sum the weighted terms into the reward, each into ``info["reward_<name>"]``."""

@@ -275,13 +275,18 @@ def test_turn_info_and_radius():
     # the turn term pays yaw progress towards the commanded side and charges turning away
     u = env.unwrapped
     u._progress = 0.0
-    for yaw, paid in ((-0.2, -0.2), (0.5, 0.7), (4.0, np.pi - 0.5)):  # the last one past the target: capped
+    # the last one 0.858 rad past the target: overshooting undoes progress like turning back
+    for yaw, paid in ((-0.2, -0.2), (0.5, 0.7), (4.0, (np.pi - (4.0 - np.pi)) - 0.5)):
         u._yaw_unwrapped = u._start_yaw + yaw
         u._update_task_state()
         assert u._reward_turn() == pytest.approx(paid)
+    assert not u._is_success()  # past the target by more than heading_tolerance
     info = {}
     reward = u._sum_rewards(info)
-    assert info["reward_turn"] == pytest.approx(u.reward_weights["turn"] * (np.pi - 0.5))
+    assert info["reward_turn"] == pytest.approx(u.reward_weights["turn"] * ((np.pi - (4.0 - np.pi)) - 0.5))
+    u._yaw_unwrapped = u._start_yaw + np.pi + 0.05  # within the tolerance, near the start: success
+    u._update_task_state()
+    assert u._is_success() == (u._distance_m <= u.success_radius)
     assert reward == sum(info.values())
     # with the default commanded peak yaw rate, progress faster than it is not paid
     capped = gym.make("WheelLeg/Turn-v0").unwrapped
@@ -321,7 +326,7 @@ def _force_success(env):
         u.commander.reset(u.data)
     else:
         env.reset(seed=0, options={"turn_angle": 0.3})
-        yaw = u._start_yaw + 0.4  # turned past the target on the spot
+        yaw = u._start_yaw + 0.32  # turned to the target (within heading_tolerance) on the spot
         u.data.qpos[3:7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
 
 

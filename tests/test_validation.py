@@ -99,6 +99,7 @@ _TASK_KWARGS = [
     ("TurnEnv", "turn_angle_range", T, ["pi", (1,), 3.0]),
     ("TurnEnv", "success_radius", V, [0.0, -1.0, nan, inf]), ("TurnEnv", "success_radius", T, ["0.1"]),
     ("TurnEnv", "max_yaw_rate", V, [0.0, -1.5, nan, inf]), ("TurnEnv", "max_yaw_rate", T, ["1.5"]),
+    ("TurnEnv", "heading_tolerance", V, [0.0, -0.1, 4.0, nan]), ("TurnEnv", "heading_tolerance", T, ["0.1"]),
 ]
 # the randomisation's own keys and ranges (named in the message by their key)
 for cls in ENV_CLASSES:
@@ -353,7 +354,7 @@ def test_headless_render_picks_egl_or_says_what_to_set():
         assert line.startswith("ERROR") and "MUJOCO_GL" in line and "egl" in line
 
 
-INPUTS_TRIED = 408
+INPUTS_TRIED = 413
 """The number of bad inputs in :data:`ROWS` (the README cites it); test_inputs_tried keeps it true."""
 
 

@@ -2,8 +2,10 @@
 
 Each episode commands a yaw change of magnitude drawn from ``turn_angle_range`` (rad, up to a full
 turn, 2π) in a random direction (or ``reset(options={"turn_angle": a})``, signed, + = left /
-counter-clockwise). Success: the commanded yaw change reached with the trunk centre still inside a
-circle of ``success_radius`` m around its start. The robot steers by swinging its wheels (beta
+counter-clockwise). Success: the heading within ``heading_tolerance`` of the commanded yaw change
+with the trunk centre inside a circle of ``success_radius`` m around its start. (Until 0.4 any
+heading past the target counted, so driving a wide circle that overshoots every turn and comes
+back round to the start succeeded: a policy trained with the regularisation learned exactly that.) The robot steers by swinging its wheels (beta
 turns a wheel's axle) and driving the two differentials.
 
 Command (3 values appended to the base observation): the yaw change still to go (rad, signed), and
@@ -17,9 +19,10 @@ so the policy knows the way back into the circle.
 Reward terms (each weighted term in ``info`` as ``reward_<name>``; weights by name in the
 ``reward_weights`` kwarg, defaults in :attr:`TurnEnv.default_reward_weights`):
 
-* ``turn`` (default 2): this step's change of the yaw progress towards the target (rad, signed,
-  the progress capped at the target): turning the wrong way costs what turning the right way
-  pays, so the sign of the command matters from the first episodes (paying only for gains let
+* ``turn`` (default 2): this step's change of the yaw progress towards the target (rad, signed;
+  the progress is the commanded angle less the remaining error, so overshooting costs like turning
+  back, and progress faster than ``max_yaw_rate`` is not paid): turning the wrong way costs what
+  turning the right way pays, so the sign of the command matters from the first episodes (paying only for gains let
   PPO settle on turning one way whatever the command: half the turns);
 * ``drift`` (default -20): squared distance of the trunk from its start (m²), per second;
 * ``success`` (20), ``fall`` (-10), ``effort`` (-0.1), ``action_rate`` (-0.05): the terms of every
@@ -109,6 +112,8 @@ class TurnEnv(WheelLegEnv):
     Args (else ``ValueError``; a wrong type ``TypeError``):
         turn_angle_range: (low, high) magnitude of the commanded yaw change, rad; 0 < low <= high <= 2π.
         success_radius: the trunk centre must stay within this distance of its start, m; > 0.
+        heading_tolerance: how close to the commanded yaw change the heading must be for success,
+            rad. [> 0]
         max_yaw_rate: the commanded peak yaw rate, rad/s (the pace of a real wheel-legged robot:
             Ascento turns at 1.1 rad/s): the ``turn`` term pays yaw progress up to this rate and
             no faster (turning away still costs in full). None: no cap. [None or > 0]
@@ -130,11 +135,14 @@ class TurnEnv(WheelLegEnv):
         turn_angle_range: tuple[float, float] = (np.pi / 2, 2 * np.pi),
         success_radius: float = 0.15,
         max_yaw_rate: float | None = 1.5,
+        heading_tolerance: float = 0.1,
         **kwargs,
     ):
         self.turn_angle_range = check_range("turn_angle_range", turn_angle_range, 0.0, FULL_TURN, low_open=True,
                                             unit="rad (a full turn)")
         self.success_radius = check_real("success_radius", success_radius, 0.0, low_open=True, unit="m")
+        self.heading_tolerance = check_real("heading_tolerance", heading_tolerance, 0.0, math.pi, low_open=True,
+                                            unit="rad")
         self.max_yaw_rate = None if max_yaw_rate is None else check_real("max_yaw_rate", max_yaw_rate, 0.0,
                                                                          low_open=True, unit="rad/s")
         self.turn_angle = 0.0
@@ -174,13 +182,15 @@ class TurnEnv(WheelLegEnv):
             self._circle = PathCircle(self._start_xy)
         self._circle.add(self.data.qpos[:2])
         sign = -1.0 if self.turn_angle < 0 else 1.0
-        progress = min(sign * self.yaw_change, abs(self.turn_angle))
+        target = abs(self.turn_angle)
+        progress = target - abs(target - sign * self.yaw_change)  # overshooting undoes progress
         self._turned = progress - self._progress
         self._progress = progress
         self._distance_m = self._distance()
 
     def _is_success(self) -> bool:
-        return self._progress >= abs(self.turn_angle) and self._distance_m <= self.success_radius
+        return (abs(self.turn_angle) - self._progress <= self.heading_tolerance
+                and self._distance_m <= self.success_radius)
 
     def _reward_turn(self) -> float:
         if self.max_yaw_rate is None:

@@ -248,13 +248,17 @@ def run_episodes(model, venv, spec: TaskSpec, episodes: int, seed: int, determin
 
 def evaluate_dir(policy_dir, episodes: int = 20, seed: int = 0, env_kwargs: dict | None = None,
                  json_out: str | os.PathLike | None = None, video: str | None = None,
-                 deterministic: bool = True, task: str | None = None, trust_pickle: bool = False) -> dict[str, Any]:
+                 deterministic: bool = True, task: str | None = None, trust_pickle: bool = False,
+                 randomize: bool = False) -> dict[str, Any]:
     """The summary of ``episodes`` (>= 1) episodes of a saved policy, or of a scripted one on ``task``
-    (see the module docstring); also written to ``json_out``. ``trust_pickle``: see :func:`load_policy`."""
+    (see the module docstring); also written to ``json_out``. ``trust_pickle``: see :func:`load_policy`.
+    ``randomize``: on randomised robots; by default the nominal robot, whatever the policy was
+    trained on (``env_kwargs={"randomize": ...}`` says the same and wins)."""
     check_int("episodes", episodes, 1)
     check_int("seed", seed, 0, SEED_MAX)
     if env_kwargs is not None and not isinstance(env_kwargs, dict):
         raise ConfigError(f"env_kwargs must be a dict, got {env_kwargs!r}")
+    env_kwargs = {"randomize": bool(randomize), **(env_kwargs or {})}
     if str(policy_dir).startswith(SCRIPTED):
         model, venv, config, kwargs = load_scripted(str(policy_dir), task, env_kwargs, render=video is not None)
     else:
@@ -318,13 +322,12 @@ def main(argv: list[str] | None = None) -> None:
                         help="evaluate on randomised robots (the env's randomize=True; draws from each episode's "
                              "seed); without it, the nominal robot, whatever the policy was trained on")
     args = parser.parse_args(argv)
-    # a policy trained on randomised robots is evaluated on the nominal one unless asked
-    args.env_kwargs = {"randomize": bool(args.randomize), **args.env_kwargs}
     if args.video:
         os.environ.setdefault("MUJOCO_GL", "egl")
     try:
         summary = evaluate_dir(args.policy_dir, args.episodes, args.seed, args.env_kwargs, args.json, args.video,
-                               deterministic=not args.stochastic, task=args.task, trust_pickle=args.trust_pickle)
+                               deterministic=not args.stochastic, task=args.task, trust_pickle=args.trust_pickle,
+                               randomize=args.randomize)
     except run_folder.USER_ERRORS as exc:
         parser.error(str(exc))
     print_table(summary)

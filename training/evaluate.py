@@ -280,7 +280,9 @@ def evaluate_dir(policy_dir, episodes: int = 20, seed: int = 0, env_kwargs: dict
 def policy_callable(policy: str, task: str | None = None, env_kwargs: dict[str, Any] | None = None,
                     trust_pickle: bool = False):
     """(``obs -> action`` for one raw observation, env id, env kwargs) of a saved or scripted policy:
-    for scripts that step an env themselves (docs/episode_figures.py); normalisation included."""
+    for scripts that step an env themselves (docs/episode_figures.py); normalisation included; the
+    nominal robot unless ``env_kwargs`` asks for ``randomize``."""
+    env_kwargs = {"randomize": False, **(env_kwargs or {})}
     if str(policy).startswith(SCRIPTED):
         model, venv, config, kwargs = load_scripted(str(policy), task, env_kwargs)
     else:

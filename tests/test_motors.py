@@ -163,8 +163,11 @@ def test_two_environments_in_one_process_do_not_share_motor_state():
 def test_info_reports_the_motors():
     env = gym.make("WheelLeg/Turn-v0")
     env.reset(seed=0)
+    rng = np.random.default_rng(0)
     for _ in range(20):
-        _, _, _, _, info = env.step(env.action_space.sample())
+        _, _, terminated, truncated, info = env.step(rng.uniform(-0.3, 0.3, 10).astype(np.float32))
+        if terminated or truncated:
+            env.reset()
     for key in ("motor_temperature", "motor_power_mech", "motor_power_elec", "motor_load"):
         assert np.shape(info[key]) == (10,), key
     assert np.all(info["motor_power_elec"] >= 0)

@@ -20,10 +20,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-LEG_MOTORS = 8
-"""The leg motors are the first 8 of the 10 (the 4 screws, then the 4 RUPU drives)."""
-AT_LIMIT = 0.98
-"""A motor load at or above this share of the available force counts as at the limit."""
+from wheelleg.envs.robot.motors import AT_LIMIT, LEG_MOTORS
+
 SATURATED = 0.99
 """An action entry with |a| at or above this counts as saturated."""
 HF_CUTOFF_HZ = 5.0

@@ -35,10 +35,12 @@ import mujoco
 import numba
 import numpy as np
 
-MOTOR_FIELDS = ("torque_constant", "resistance", "peak_current", "rated_current", "ratio", "efficiency",
+PARAM_FIELDS = ("torque_constant", "resistance", "peak_current", "rated_current", "ratio", "efficiency",
                 "thermal_resistance", "thermal_time_constant", "max_temperature", "derate_start", "bus_voltage",
-                "ambient_temperature", "strength", "actuator", "dof0", "coef0", "dof1", "coef1")
-"""Per motor: the :class:`MotorParams` quantities, a strength factor on its force envelope (1 for
+                "ambient_temperature")
+"""The :class:`MotorParams` quantities a motor's record copies."""
+MOTOR_FIELDS = PARAM_FIELDS + ("strength", "actuator", "dof0", "coef0", "dof1", "coef1")
+"""Per motor: the :class:`MotorParams` quantities (:data:`PARAM_FIELDS`), a strength factor on its force envelope (1 for
 the nominal motor; domain randomisation draws it), its actuator id, and its joint speed as
 ``coef0 qvel[dof0] + coef1 qvel[dof1]`` (MuJoCo's actuator velocity: gear × tendon or joint)."""
 MOTOR_DTYPE = np.dtype([(name, np.float64) for name in MOTOR_FIELDS])
@@ -49,6 +51,12 @@ STATE = namedtuple("MotorStateColumn", _STATE_COLUMNS)(*range(len(_STATE_COLUMNS
 bounds of the coming substep and the joint speed they were set for; over the current control step
 the signed mechanical work (J), the electrical energy (J), the largest load (|F| over the bound in
 its direction) and the substeps counted."""
+
+
+LEG_MOTORS = 8
+"""The leg motors are the first 8 of the 10 (the 4 screws, then the 4 RUPU drives)."""
+AT_LIMIT = 0.98
+"""A motor load at or above this share of the available force counts as at the limit."""
 
 
 def motor_names(leg_names) -> tuple[str, ...]:
@@ -128,7 +136,7 @@ def motor_table(robot) -> np.ndarray:
     actuators = [*robot.act_screw, *robot.act_drive, *robot.act_diff]
     table = np.zeros(len(actuators), MOTOR_DTYPE)
     for row, params, act in zip(table, kinds, actuators):
-        for name in MOTOR_FIELDS[:12]:
+        for name in PARAM_FIELDS:
             row[name] = getattr(params, name)
         row["strength"] = 1.0
         row["actuator"] = act
@@ -160,7 +168,6 @@ class MotorBank:
         self.names = motor_names(robot.params.LEG_NAMES)
         self.table = motor_table(robot)
         self.state = np.zeros((len(self.table), len(STATE)))
-        self._period = 0.0
         self._bound = None
         self.reset()
 
@@ -183,7 +190,6 @@ class MotorBank:
         dt = m.opt.timestep
         if not continue_period:
             st[:, STATE.work:] = 0.0
-            self._period = 0.0
         if self._bound is None or self._bound[0] is not data:  # MjData hands out a new view per access
             self._bound = (data, data.qvel, data.actuator_force, m.actuator_forcerange)
         _, qvel, force, forcerange = self._bound
@@ -191,15 +197,20 @@ class MotorBank:
             substep(table, st, qvel, force, forcerange, dt, k > 0)
             mujoco.mj_step(m, data)
         substep(table, st, qvel, force, forcerange, dt, True)
-        self._period += n_substeps * dt
+
+    def _period(self) -> float:
+        """Length of the last control period, s: the substeps accounted in it."""
+        return self.state[0, STATE.substeps] * self.model.opt.timestep
 
     def power_mech(self) -> np.ndarray:
         """(10,) mean mechanical power over the last control period, W (force × speed, signed)."""
-        return self.state[:, STATE.work] / self._period if self._period else np.zeros(len(self.table))
+        period = self._period()
+        return self.state[:, STATE.work] / period if period else np.zeros(len(self.table))
 
     def power_elec(self) -> np.ndarray:
         """(10,) mean electrical power drawn from the battery over the last control period, W (>= 0)."""
-        return self.state[:, STATE.energy] / self._period if self._period else np.zeros(len(self.table))
+        period = self._period()
+        return self.state[:, STATE.energy] / period if period else np.zeros(len(self.table))
 
     def load(self) -> np.ndarray:
         """(10,) largest |force| over the available force in its direction in the last control period."""

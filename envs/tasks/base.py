@@ -92,6 +92,7 @@ from gymnasium import spaces
 
 from wheelleg.envs.control.commander import LegCommander, LegReport
 from wheelleg.envs.robot.model import RobotModel, yaw_of_quat
+from wheelleg.envs.robot.motors import AT_LIMIT, LEG_MOTORS
 from wheelleg.envs.robot.params import RobotParams, check_bool, check_choice, check_int, check_real, check_type
 from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT, TERRAIN_LOOKAHEAD_M  # noqa: F401
 from wheelleg.envs.robot import sensing
@@ -462,9 +463,10 @@ class WheelLegEnv(gym.Env):
 
     @per_second
     def _reward_motor_saturation(self) -> float:
-        """Share of the eight leg motors that reached their envelope (load >= 0.98) in this step:
+        """Share of the leg motors that reached their envelope (load >= ``AT_LIMIT``) in this step:
         what ``effort_at_limit_frac`` counts, as a rate the policy can be charged for."""
-        return float(np.count_nonzero(self.commander.motors.load()[:8] >= 0.98)) / 8.0
+        load = self.commander.motors.load()[:LEG_MOTORS]
+        return float(np.count_nonzero(load >= AT_LIMIT)) / LEG_MOTORS
 
     def _sum_rewards(self, info: dict[str, Any]) -> float:
         """Sum the weighted terms into the reward, each into ``info["reward_<name>"]``."""
@@ -522,31 +524,23 @@ class WheelLegEnv(gym.Env):
             raise ValueError(f"action must have shape (10,), got {a.shape}")
         d = self.data
         clipped_a, alpha, beta = np.empty(10), np.empty(4), np.empty(4)
-        if self._filter_gain != 1.0:
-            if not np.isfinite(a).all():
-                raise ValueError(f"action has NaN or inf entries: {a.tolist()}")
-            a = np.clip(a, -1.0, 1.0)
-            self._applied = self._applied + self._filter_gain * (a - self._applied)
-            applied = self._applied
-        else:
-            applied = a
-        held = {int(i): float(self._ctrl[i]) for i in self._diff_adr} if self._randomizer is not None else None
-        clipped = _map_action(applied, self._action_scale, self._side, clipped_a, alpha, beta, self._ctrl,
-                              self._diff_adr)
+        latency = 0 if self._randomizer is None else min(self._randomizer.draw.latency_substeps, self.frame_skip - 1)
+        # the differentials' speeds the latency holds for its first substeps (before the map writes the new ones)
+        held = {int(i): float(self._ctrl[i]) for i in self._diff_adr} if latency else None
+        clipped = _map_action(a, self._action_scale, self._side, clipped_a, alpha, beta, self._ctrl, self._diff_adr)
         if clipped < 0:
             raise ValueError(f"action has NaN or inf entries: {a.tolist()}")
-        if self._filter_gain != 1.0:
-            self._applied = clipped_a
-        else:
-            a = clipped_a
+        a = applied = clipped_a
+        if self._filter_gain != 1.0:  # the robot gets the filtered action: map that one instead
+            self._applied = applied = self._applied + self._filter_gain * (a - self._applied)
+            _map_action(applied, self._action_scale, self._side, np.empty(10), alpha, beta, self._ctrl, self._diff_adr)
         if self._randomizer is not None:
             self._randomizer.push(d, self.np_random)
         report = self.commander.command(d, alpha, beta)
         t1 = time.perf_counter()
         diverged = False
         try:
-            latency = 0 if self._randomizer is None else self._randomizer.draw.latency_substeps
-            self.commander.advance(d, self.frame_skip, latency=min(latency, self.frame_skip - 1), hold_ctrl=held)
+            self.commander.advance(d, self.frame_skip, latency=latency, hold_ctrl=held)
         except mujoco.FatalError:  # pragma: no cover - MuJoCo raises on hard failures only
             diverged = True
         t2 = time.perf_counter()
@@ -564,7 +558,7 @@ class WheelLegEnv(gym.Env):
             return self._last_obs.copy(), 0.0, True, False, info
 
         self._track_yaw()
-        obs = self._observation(clipped_a)
+        obs = self._observation(applied)
         self._fell = fell = self._fallen()
         self._update_task_state()
         self._success = success = bool(self._is_success())

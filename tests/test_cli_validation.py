@@ -81,6 +81,10 @@ CLI_ROWS = [
     ("train", [*TRAIN_STEP, "env_kwargs.step_height_range=[0.2, 0.1]"], "env_kwargs"),
     ("train", [*TRAIN_STEP, "curriculum.window=0"], "curriculum.window"),
     ("train", [*TRAIN_STEP, "curriculum.success_threshold=2"], "curriculum.success_threshold"),
+    ("train", [*TRAIN_STEP, "caps=[0.3]"], "caps"),
+    ("train", [*TRAIN_STEP, "caps.temporal=-1"], "caps.temporal"),
+    ("train", [*TRAIN_STEP, "caps.sigma=0"], "caps.sigma"),
+    ("train", [*TRAIN_STEP, "caps.lambda=1"], "caps.lambda"),
     # evaluate
     ("evaluate", ["{run}", "--episodes", "0"], "--episodes"),
     ("evaluate", ["{run}", "--episodes", "-3"], "--episodes"),

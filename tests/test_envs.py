@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import wheelleg  # noqa: F401  (registers the ids)
+from wheelleg.envs.tasks.base import ResetNeeded
 from wheelleg.envs.tasks.registry import TASKS, by_env_id
 from wheelleg.envs.tasks.rewards import REMOVED_KWARGS
 from wheelleg.envs.tasks.turn import PathCircle
@@ -240,7 +241,17 @@ def test_step_climb_success_and_fall_are_detected():
     env = gym.make("WheelLeg/StepClimb-v0")
     _force_success(env)  # on top of the step, past its edge
     _, reward, terminated, _, info = env.step(np.zeros(10, np.float32))
+    # the episode runs on after success, and the bonus is paid once
+    assert info["is_success"] and not terminated and info["reward_success"] > 0
+    _, _, terminated, _, info = env.step(np.zeros(10, np.float32))
+    assert info["is_success"] and not terminated and info["reward_success"] == 0.0
+    # with end_on_success the success ends it, as before 0.5
+    env = gym.make("WheelLeg/StepClimb-v0", end_on_success=True)
+    _force_success(env)
+    _, _, terminated, _, info = env.step(np.zeros(10, np.float32))
     assert info["is_success"] and terminated and info["reward_success"] > 0
+    with pytest.raises(ResetNeeded, match="success"):
+        env.step(np.zeros(10, np.float32))
     _force_fall(env)
     _, _, terminated, _, info = env.step(np.zeros(10, np.float32))
     assert terminated and info["fell"] and not info["is_success"] and info["reward_fall"] < 0
@@ -415,6 +426,7 @@ def test_termination_does_not_need_any_reward_term(env_id):
     _force_fall(env)
     _, reward, terminated, _, info = env.step(np.zeros(10, np.float32))
     assert terminated and info["fell"] and reward == 0.0
+    env = gym.make(env_id, reward_weights=off, end_on_success=True)
     _force_success(env)
     _, reward, terminated, _, info = env.step(np.zeros(10, np.float32))
     assert terminated and info["is_success"] and not info["fell"] and reward == 0.0

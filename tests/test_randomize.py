@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
@@ -152,3 +153,55 @@ def test_a_copied_randomised_env_continues_bit_for_bit():
         np.testing.assert_array_equal([c.step(a)[0] for a in actions], ref)
     env.reset(seed=3)  # the copies' model is their own: a new draw on the original leaves them be
     assert not np.shares_memory(copies[0].model.body_mass, env.model.body_mass)
+
+
+def test_action_bound_charges_the_raw_action_past_the_bound():
+    env = gym.make("WheelLeg/Turn-v0", reward_weights={"action_bound": -2.0}, action_bound=0.8).unwrapped
+    env.reset(seed=0)
+    raw = np.array([3.0, -1.5, 0.85, -0.8, 0.0, 0.5, -0.81, 0.79, 1.0, -2.0], np.float32)
+    _, _, _, _, info = env.step(raw)
+    excess = [2.2, 0.7, 0.05, 0.0, 0.0, 0.0, 0.01, 0.0, 0.2, 1.2]  # |raw| - 0.8 where positive, by hand
+    expected = -2.0 * np.mean(np.square(excess)) * env.dt
+    assert info["reward_action_bound"] == pytest.approx(expected, rel=1e-6)
+    assert info["action_clipped"] > 0  # the robot got the clipped action: the charge is on the raw one
+
+
+def test_yaw_rate_excess_charges_only_above_the_cap():
+    env = gym.make("WheelLeg/Turn-v0", reward_weights={"yaw_rate_excess": -1.0}, max_yaw_rate=1.5).unwrapped
+    env.reset(seed=0, options={"turn_angle": 3.0})
+    u = env
+    for spin, expected in ((1.0, 0.0), (2.5, 1.0), (-3.5, 4.0)):
+        u.data.qvel[3:6] = [0.0, 0.0, spin]  # trunk frame; the trunk starts level, so this is the yaw rate
+        u._update_task_state()
+        assert u._yaw_rate == pytest.approx(spin, rel=1e-2)
+        assert u._reward_yaw_rate_excess() == pytest.approx((max(abs(u._yaw_rate) - 1.5, 0.0)) ** 2, rel=1e-9)
+        assert u._reward_yaw_rate_excess() == pytest.approx(expected, rel=0.05, abs=1e-3)
+
+
+def test_early_end_charges_the_time_a_fall_cuts_off():
+    env = gym.make("WheelLeg/StepClimb-v0", reward_weights={"early_end": -3.0})
+    u = env.unwrapped
+    env.reset(seed=0)
+    for _ in range(20):
+        _, _, term, _, info = env.step(np.zeros(10, np.float32))
+        assert not term and info["reward_early_end"] == 0.0
+    u.robot.set_stance(u.data, u.params.stance_alpha, trunk_xyz=(0.0, 0.0, 0.02))  # trunk on the floor
+    _, _, term, _, info = env.step(np.zeros(10, np.float32))
+    limit = env.spec.max_episode_steps * u.dt  # 10 s, read from the registration
+    assert term and info["fell"]
+    assert info["reward_early_end"] == pytest.approx(-3.0 * (limit - 21 * u.dt), rel=1e-9)
+    direct = type(u)(reward_weights={"early_end": -1.0})  # no gym.make: the task registry's limit
+    assert direct._time_limit_s() == pytest.approx(limit)
+
+
+def test_climb_is_paid_at_most_at_the_climb_rate():
+    env = gym.make("WheelLeg/StepClimb-v0", max_climb_rate=0.1).unwrapped
+    env.reset(seed=0, options={"step_height": 0.1, "step_distance": 0.3})
+    env._update_task_state()
+    site = env.robot.site_p
+    lowest = min(env.data.site_xpos[s, 2] for s in site)
+    env.data.qpos[2] += 0.05  # the whole robot 5 cm up in one step: 2.5 m/s
+    mujoco.mj_kinematics(env.model, env.data)
+    env._update_task_state()
+    assert min(env.data.site_xpos[s, 2] for s in site) == pytest.approx(lowest + 0.05, abs=1e-9)
+    assert env._reward_climb() == pytest.approx(0.1 * env.dt, rel=1e-12)  # 2 mm paid, 48 mm not

@@ -69,6 +69,8 @@ _BASE_KWARGS = [
     ("visual_options", V, [{999: True}, {-1: True}]), ("visual_options", T, [{0: "yes"}, {"a": True}, "x"]),
     ("action_filter_hz", V, [0.0, -1.0, 26.0, nan, inf]), ("action_filter_hz", T, ["4"]),
     ("wheel_impact_threshold", V, [0.0, -1.0, nan]), ("wheel_impact_threshold", T, ["1"]),
+    ("action_bound", V, [0.0, -0.5, 1.5, nan]), ("action_bound", T, ["0.9"]),
+    ("end_on_success", T, ["yes", 1]),
     ("randomize", T, ["yes", 1, [("friction", (0.4, 1.0))]]),
 ]
 ENV_KWARG_ROWS = [row(cls, exc, **{key: value}) for cls in ENV_CLASSES for key, exc, values in _BASE_KWARGS
@@ -95,6 +97,7 @@ _TASK_KWARGS = [
     ("StepClimbEnv", "step_distance_range", V, [(0.01, 0.5), (0.5, 0.2), (0.1, 100.0), (0.1, nan)]),
     ("StepClimbEnv", "step_distance_range", T, ["x", 0.3]),
     ("StepClimbEnv", "max_speed", V, [0.0, -1.0, nan, inf]), ("StepClimbEnv", "max_speed", T, ["fast"]),
+    ("StepClimbEnv", "max_climb_rate", V, [0.0, -0.1, nan, inf]), ("StepClimbEnv", "max_climb_rate", T, ["0.2"]),
     ("TurnEnv", "turn_angle_range", V, [(0, 1), (1, 7), (2, 1), (nan, 1), (-1, 1)]),
     ("TurnEnv", "turn_angle_range", T, ["pi", (1,), 3.0]),
     ("TurnEnv", "success_radius", V, [0.0, -1.0, nan, inf]), ("TurnEnv", "success_radius", T, ["0.1"]),
@@ -354,7 +357,7 @@ def test_headless_render_picks_egl_or_says_what_to_set():
         assert line.startswith("ERROR") and "MUJOCO_GL" in line and "egl" in line
 
 
-INPUTS_TRIED = 413
+INPUTS_TRIED = 432
 """The number of bad inputs in :data:`ROWS` (the README cites it); test_inputs_tried keeps it true."""
 
 

@@ -311,16 +311,29 @@ def _resume_point(run_dir: Path, config: dict[str, Any], trust_pickle: bool):
     return "sb3", sb3
 
 
+def algorithm(config: dict[str, Any]):
+    """(algorithm class, its extra kwargs): SB3's PPO, or :class:`~wheelleg.training.caps.CapsPPO`
+    when the config has a ``caps`` section (``temporal``, ``spatial``, ``sigma``)."""
+    caps = config.get("caps")
+    if not caps:
+        from stable_baselines3 import PPO
+
+        return PPO, {}
+    from wheelleg.training.caps import CapsPPO
+
+    return CapsPPO, {f"caps_{k}": v for k, v in caps.items()}
+
+
 def _build_model(config, venv, seed: int, start, trust_pickle: bool):
     """(PPO model, its VecEnv, resumed state or None): new, or loaded from ``start`` (:func:`_resume_point`)."""
-    from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
+    algo, caps_kwargs = algorithm(config)
     if start and start[0] == "sb3":
         model_zip, norm_pkl, state_json = start[1]
         if norm_pkl.exists():
             venv = VecNormalize.load(str(norm_pkl), venv)
-        model = PPO.load(model_zip, env=venv, device="cpu")  # keeps the saved stats_window_size
+        model = algo.load(model_zip, env=venv, device="cpu")  # keeps the saved stats_window_size
         print(f"resuming from {model_zip} (SB3 pickle, trusted) at {model.num_timesteps} steps", flush=True)
         return model, venv, json.loads(state_json.read_text()) if state_json.exists() else None
     normalize = config.get("normalize", True)
@@ -332,7 +345,8 @@ def _build_model(config, venv, seed: int, start, trust_pickle: bool):
     kwargs["policy_kwargs"] = policy_kwargs(kwargs.get("policy_kwargs"))
     # the curriculum judges SB3's ep_success_buffer, whose length is stats_window_size
     window = (config.get("curriculum") or {}).get("window", 100)
-    model = PPO(config["policy"], venv, seed=seed, device="cpu", verbose=0, stats_window_size=window, **kwargs)
+    model = algo(config["policy"], venv, seed=seed, device="cpu", verbose=0, stats_window_size=window,
+                 **caps_kwargs, **kwargs)
     if not start:
         return model, venv, None
     state = run_folder.read_checkpoint(start[1], model, normalize)
@@ -462,7 +476,12 @@ def _resolve(parser, args) -> tuple[dict[str, Any], Path, int]:
     seed = recorded.get("seed", 0)
     if args.seed is not None and args.seed != seed:
         parser.error(f"--seed {args.seed} does not match the run's seed {seed} (config.yml of {run_dir})")
-    return apply_overrides(recorded, args.set), run_dir, seed
+    config = apply_overrides(recorded, args.set)
+    for key in FROZEN_ON_RESUME:  # before anything is built from them
+        if config.get(key) != recorded.get(key):
+            parser.error(f"--resume {run_dir}: --set {key}={config.get(key)!r}, but the run was started with "
+                         f"{key} = {recorded.get(key)!r}; a checkpoint continues only its own run")
+    return config, run_dir, seed
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -184,6 +184,16 @@ def _curriculum(name, value):
     return {**value, **_checked(value, keys, set(keys), name + ".")}
 
 
+def _caps(name, value):
+    if value is None:
+        return None
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{name} must be a mapping (temporal, spatial, sigma) or null, got {value!r}")
+    keys = {"temporal": lambda n, v: check_float(n, v, 0), "spatial": lambda n, v: check_float(n, v, 0),
+            "sigma": lambda n, v: check_float(n, v, 0, lo_open=True)}
+    return _checked(value, keys, set(), name + ".")
+
+
 def _checked(config: Mapping, checks: dict, required: set, prefix: str = "") -> dict:
     missing = sorted(required - set(config))
     if missing:
@@ -217,6 +227,7 @@ _CHECKS: dict[str, Callable[[str, Any], Any]] = {
     "normalize": _choice(True, False),
     "env_kwargs": _mapping_or_none,
     "curriculum": _curriculum,
+    "caps": _caps,
     "eval_freq": lambda n, v: check_int(n, v, 0),
     "eval_episodes": lambda n, v: check_int(n, v, 1, 100_000),
     "checkpoint_freq": lambda n, v: check_int(n, v, 1),

@@ -10,7 +10,7 @@ Reward: ``sum(weight[name] * _reward_<name>())`` over the task's terms, each wei
 the signed weight carries the sign (penalties have negative weights). The terms of every task
 (weights in :attr:`WheelLegEnv.default_reward_weights`):
 
-* ``success`` (default 20): 1 on the step the task succeeds;
+* ``success`` (default 20): 1 on the first step the task succeeds;
 * ``fall`` (default -10): 1 on the step the robot falls (and does not succeed);
 * ``effort`` (default -0.1): mean squared screw force and RUPU drive torque over their limits,
   per second;
@@ -20,15 +20,22 @@ the signed weight carries the sign (penalties have negative weights). The terms 
 * ``wheel_impact`` (default 0): wheel normal forces above ``wheel_impact_threshold`` robot weights,
   summed over the wheels (in weights), per second;
 * ``roll_pitch_rate`` (default 0): squared trunk roll and pitch rate (rad²/s²), per second;
-* ``motor_saturation`` (default 0): the share of the leg motors at their envelope, per second.
+* ``motor_saturation`` (default 0): the share of the leg motors at their envelope, per second;
+* ``action_bound`` (default 0): mean squared excess of the raw action over ``action_bound``, per second;
+* ``early_end`` (default 0): on a fall, the seconds of the episode's time limit it cuts off. With
+  charges per second in the reward, a fall that ends the episode early also ends its charges: a
+  weight at least the charges' rate keeps falling from being the cheap way out (a training
+  without it learned to fall within 8 steps).
 
-The five regularisation terms are off by default (so the tasks' rewards are what they were); the
+The six regularisation terms and ``early_end`` are off by default (so the tasks' rewards are what they were); the
 training configs turn them on. ``action_filter_hz`` puts a first-order low-pass filter between the
 policy and the robot, and ``randomize`` draws the robot and its world per episode
 (:mod:`wheelleg.envs.tasks.randomize`); both are off by default.
 
 A step first updates the task's state (:meth:`WheelLegEnv._update_task_state`), then asks whether
-the task succeeded (:meth:`WheelLegEnv._is_success`); the episode terminates on success or a fall.
+the task succeeded (:meth:`WheelLegEnv._is_success`); the episode terminates on a fall, and on
+success only with ``end_on_success`` (since 0.5 it runs to its time limit: a terminal bonus
+rewards haste).
 The reward terms only read that state, so the termination does not depend on the weights (all
 zero, the episode still ends).
 
@@ -98,6 +105,7 @@ from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT, TERRA
 from wheelleg.envs.robot import sensing
 from wheelleg.envs.robot.terrain import Terrain, apply_terrain
 from wheelleg.envs.tasks.randomize import Randomization, Randomizer
+from wheelleg.envs.tasks.registry import TASKS
 from wheelleg.envs.tasks.rewards import merge_weights, per_second, reject_removed_kwargs, term_table
 
 DEFAULT_CAMERA_CONFIG = {
@@ -209,6 +217,13 @@ class WheelLegEnv(gym.Env):
             metrics see the policy's own. [None or (0, control rate / 2]]
         wheel_impact_threshold: wheel normal force, in robot weights, above which the
             ``wheel_impact`` term charges (standing, each wheel carries a quarter). [> 0]
+        action_bound: |action| beyond which the ``action_bound`` term charges, action units (the
+            policy's raw action, before the clip to [-1, 1]). [(0, 1]]
+        end_on_success: end the episode when the task succeeds (True), or run it to its time limit
+            (False, the default since 0.5): ``info["is_success"]`` is then whether the task stands
+            achieved at that step, and the ``success`` term pays once, at the first success. A
+            terminal bonus discounted by gamma pays for arriving sooner however fast the motion;
+            the 0.4 policies won by that haste. [a bool]
         randomize: domain randomisation (:mod:`~wheelleg.envs.tasks.randomize`): True for the
             defaults, a dict of :class:`~wheelleg.envs.tasks.randomize.Randomization` fields to
             change, None/False off (the default). Every draw comes from the episode's seed.
@@ -229,10 +244,10 @@ class WheelLegEnv(gym.Env):
     default_reward_weights: Mapping[str, float] = MappingProxyType(
         {"success": 20.0, "fall": -10.0, "effort": -0.1, "action_rate": -0.05,
          "action_smoothness": 0.0, "motor_power": 0.0, "wheel_impact": 0.0, "roll_pitch_rate": 0.0,
-         "motor_saturation": 0.0})
+         "motor_saturation": 0.0, "action_bound": 0.0, "early_end": 0.0})
     """Term name -> default weight. A task puts its own terms first: the reward is summed in this
     order. The regularisation terms (``action_smoothness``, ``motor_power``, ``wheel_impact``,
-    ``roll_pitch_rate``, ``motor_saturation``) are off by default; the training configs set them."""
+    ``roll_pitch_rate``, ``motor_saturation``, ``action_bound``) are off by default; the training configs set them."""
 
     reset_options: tuple[str, ...] = ()
     """The keys ``reset(options=...)`` takes; another raises ``ValueError``."""
@@ -248,6 +263,8 @@ class WheelLegEnv(gym.Env):
         reward_weights: Mapping[str, float] | None = None,
         action_filter_hz: float | None = None,
         wheel_impact_threshold: float = 1.0,
+        action_bound: float = 0.95,
+        end_on_success: bool = False,
         randomize: bool | Mapping[str, Any] | None = None,
         default_camera_config: dict[str, Any] | None = None,
         render_mode: str | None = None,
@@ -294,6 +311,8 @@ class WheelLegEnv(gym.Env):
             1.0 - math.exp(-2.0 * math.pi * self.action_filter_hz * self.dt)
         self.wheel_impact_threshold = check_real("wheel_impact_threshold", wheel_impact_threshold, 0.0,
                                                  low_open=True, unit="robot weights")
+        self.action_bound = check_real("action_bound", action_bound, 0.0, 1.0, low_open=True, unit="action units")
+        self.end_on_success = check_bool("end_on_success", end_on_success)
         self.randomization = Randomization.from_option(randomize)
         """The domain randomisation in force (None: off)."""
         self._randomizer = None if self.randomization is None else \
@@ -327,7 +346,9 @@ class WheelLegEnv(gym.Env):
         self._prev_prev_action = self._prev_action
         self._applied = np.zeros(10)
         self._wheel_force = np.zeros(4)
-        self._success = self._fell = False
+        self._success = self._fell = self._succeeded_before = False
+        self._raw_action = np.zeros(10)
+        self._steps_taken = 0
         self._last_obs = np.zeros(n)
         self._bind_views()
         self._reset_needed = "step() before the first reset()"
@@ -426,10 +447,26 @@ class WheelLegEnv(gym.Env):
     # ------------------------------------------------------------------ shared reward terms
     # (pure reads of the step's state: self._success, self._fell, self._last_report, self._action)
     def _reward_success(self) -> float:
-        return float(self._success)
+        """1 at the first step the task succeeds (a held success is not paid again)."""
+        return float(self._success and not self._succeeded_before)
 
     def _reward_fall(self) -> float:
         return float(self._fell and not self._success)
+
+    def _reward_early_end(self) -> float:
+        """Seconds left to the time limit when a fall ends the episode, s (0 on any other step)."""
+        if not (self._fell and not self._success):
+            return 0.0
+        return max(self._time_limit_s() - self._steps_taken * self.dt, 0.0)
+
+    def _time_limit_s(self) -> float:
+        """The episode's time limit, s: the registration's ``max_episode_steps`` (``gym.make`` sets
+        ``spec``), else the task's :class:`~wheelleg.envs.tasks.registry.TaskSpec`; 0 if neither."""
+        spec = getattr(self, "spec", None)
+        if spec is not None and spec.max_episode_steps:
+            return spec.max_episode_steps * self.dt
+        entry = f"{type(self).__module__}:{type(self).__name__}"
+        return next((t.episode_seconds for t in TASKS.values() if t.entry_point == entry), 0.0)
 
     @per_second
     def _reward_effort(self) -> float:
@@ -468,6 +505,14 @@ class WheelLegEnv(gym.Env):
         load = self.commander.motors.load()[:LEG_MOTORS]
         return float(np.count_nonzero(load >= AT_LIMIT)) / LEG_MOTORS
 
+    @per_second
+    def _reward_action_bound(self) -> float:
+        """Mean over the entries of the squared excess of the policy's raw action over
+        ``action_bound``: the clip hides how far past ±1 a Gaussian policy's mean has gone, and a
+        pinned action is a pinned joint or wheel."""
+        excess = np.maximum(np.abs(self._raw_action) - self.action_bound, 0.0)
+        return float(np.mean(excess * excess))
+
     def _sum_rewards(self, info: dict[str, Any]) -> float:
         """Sum the weighted terms into the reward, each into ``info["reward_<name>"]``."""
         info.update(self._reward_zeros)
@@ -505,7 +550,9 @@ class WheelLegEnv(gym.Env):
         self._action = self._prev_prev_action = self._prev_action
         self._applied = np.zeros(10)
         self._wheel_force = np.zeros(4)
-        self._success = self._fell = False
+        self._success = self._fell = self._succeeded_before = False
+        self._raw_action = np.zeros(10)
+        self._steps_taken = 0
         self._start_xy = self.data.qpos[:2].copy()
         self._start_yaw = yaw_of_quat(self.data.qpos[3:7])
         self._yaw_unwrapped = self._start_yaw
@@ -530,6 +577,7 @@ class WheelLegEnv(gym.Env):
         clipped = _map_action(a, self._action_scale, self._side, clipped_a, alpha, beta, self._ctrl, self._diff_adr)
         if clipped < 0:
             raise ValueError(f"action has NaN or inf entries: {a.tolist()}")
+        self._raw_action = a
         a = applied = clipped_a
         if self._filter_gain != 1.0:  # the robot gets the filtered action: map that one instead
             self._applied = applied = self._applied + self._filter_gain * (a - self._applied)
@@ -557,12 +605,13 @@ class WheelLegEnv(gym.Env):
             self._account(t0, t1, t2)
             return self._last_obs.copy(), 0.0, True, False, info
 
+        self._steps_taken += 1
         self._track_yaw()
         obs = self._observation(applied)
         self._fell = fell = self._fallen()
         self._update_task_state()
         self._success = success = bool(self._is_success())
-        terminated = success or fell
+        terminated = fell or (success and self.end_on_success)
         self._action = a
         info = self._info_base(report, clipped)
         info["is_success"] = success
@@ -571,9 +620,10 @@ class WheelLegEnv(gym.Env):
         info["fell"] = fell
         self._prev_prev_action = self._prev_action
         self._prev_action = a  # after the reward: action_rate compares with the previous action
+        self._succeeded_before = self._succeeded_before or success
         self._last_obs = obs
         if terminated:
-            self._reset_needed = f"the episode ended ({'success' if success else 'fall'})"
+            self._reset_needed = f"the episode ended ({'fall' if fell else 'success'})"
         self._account(t0, t1, t2)
         if self.render_mode == "human":
             self.render()

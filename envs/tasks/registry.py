@@ -61,7 +61,8 @@ _SPECS = (
              best_success=("step_height_m", "highest_climbed_m")),
     # a full turn at the 0.5 rad/s of the capability bar takes 12.6 s
     TaskSpec("turn", "WheelLeg/Turn-v0", "wheelleg.envs.tasks.turn:TurnEnv", 15.0,
-             episode_metrics={"turn_radius_m": "last", "yaw_rate_rad_s": "mean_abs"}),
+             episode_metrics={"turn_radius_m": "last", "yaw_rate_rad_s": "mean_abs",
+                              "turning_yaw_rate_rad_s": "last", "peak_yaw_rate_rad_s": "last"}),
 )
 
 TASKS: Mapping[str, TaskSpec] = MappingProxyType({s.name: s for s in _SPECS})

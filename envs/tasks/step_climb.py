@@ -2,10 +2,12 @@
 
 A step of height drawn from ``step_height_range`` (m; the default 0.05–0.20 m is 0.5–2 wheel
 radii) stands at a distance drawn from ``step_distance_range`` ahead of the robot. Success: the
-trunk and all four wheels on top of the step, past its edge. The episode ends on success, on a
+trunk and all four wheels on top of the step, past its edge. The episode ends on a
 fall (the trunk box touching the floor, or its up axis tilting past ``fall_tilt_rad``; the trunk
 resting on the step's edge is not a fall) and on a diverging simulation; the time limit
-(``max_episode_steps`` of the registration) truncates it.
+(``max_episode_steps`` of the registration) truncates it. Since 0.5 success does not end it
+(``end_on_success`` of the base): the robot drives on along the top, and ``is_success`` says
+whether it is up there at that step.
 
 The difficulty can change between episodes: ``env.unwrapped.set_step_height_range((lo, hi))``
 (e.g. from a curriculum callback, also through ``VecEnv.env_method``) or
@@ -28,7 +30,7 @@ name in the ``reward_weights`` kwarg, defaults in :attr:`StepClimbEnv.default_re
 * ``progress`` (default 1): forward trunk speed (m/s, world x), clipped to ± ``max_speed``, per
   second;
 * ``climb`` (default 20): the rise of the lowest wheel centre above its highest value so far (m),
-  so it pays once for each height gained;
+  so it pays once for each height gained, at most ``max_climb_rate`` × dt a step;
 * ``success`` (20), ``fall`` (-10), ``effort`` (-0.1), ``action_rate`` (-0.05): the terms of every
   task, :mod:`wheelleg.envs.tasks.base`.
 """
@@ -100,7 +102,10 @@ class StepClimbEnv(WheelLegEnv):
         step_height_range: (low, high) step height, m; 0 < low <= high <= :func:`max_step_height`.
         step_distance_range: (low, high) distance of the step edge ahead of the front wheels, m;
             0.05 <= low <= high <= :func:`max_step_distance`.
-        max_speed: forward speed above which progress is not paid, m/s; > 0.
+        max_speed: forward speed above which progress is not paid, m/s; > 0 (0.8 until 0.5).
+        max_climb_rate: rise rate of the lowest wheel above which ``climb`` is not paid, m/s; > 0:
+            a height gained faster is paid at this rate, the rest of it lost, so slamming up the
+            step earns nothing over climbing it at a real robot's pace.
         **kwargs: :class:`~wheelleg.envs.tasks.base.WheelLegEnv` arguments, ``reward_weights``
             among them. ``progress_weight``, ``climb_weight``, ``success_reward``,
             ``fall_penalty``, ``effort_weight``, ``action_rate_weight``: removed in 0.3, use
@@ -117,10 +122,12 @@ class StepClimbEnv(WheelLegEnv):
         self,
         step_height_range: tuple[float, float] = (0.05, 0.20),
         step_distance_range: tuple[float, float] = (0.15, 0.5),
-        max_speed: float = 0.8,
+        max_speed: float = 0.5,
+        max_climb_rate: float = 0.25,
         **kwargs,
     ):
         self.max_speed = check_real("max_speed", max_speed, 0.0, low_open=True, unit="m/s")
+        self.max_climb_rate = check_real("max_climb_rate", max_climb_rate, 0.0, low_open=True, unit="m/s")
         super().__init__(**kwargs)  # the ranges below depend on the robot
         self.max_step_height = max_step_height(self.params)
         """Highest step height this robot takes, m (:func:`max_step_height`)."""
@@ -164,7 +171,10 @@ class StepClimbEnv(WheelLegEnv):
         self.step_edge_x = self.params.trunk.hip_x + self.wheel_radius + dist
         self._best_lowest = None
         self._on_top, self._climbed = False, 0.0
-        return Terrain.step_up(self.step_edge_x, self.step_height, friction=self.params.wheel.friction)
+        # the top runs on past where the robot can drive by the time limit: the episode goes on after success
+        top = TASKS["step_climb"].episode_seconds * self.max_speed + 1.0
+        return Terrain.step_up(self.step_edge_x, self.step_height, length=max(3.0, top),
+                               friction=self.params.wheel.friction)
 
     def _command(self) -> np.ndarray:
         xpos, (fl, fr) = self.data.site_xpos, self.robot.site_p[:2]
@@ -176,7 +186,7 @@ class StepClimbEnv(WheelLegEnv):
                                                self.step_edge_x, self.step_height, p.wheel.radius, p.trunk.length / 2)
         if self._best_lowest is None:  # the first step: nothing climbed yet
             self._best_lowest = lowest
-        self._climbed = max(0.0, lowest - self._best_lowest)
+        self._climbed = min(max(0.0, lowest - self._best_lowest), self.max_climb_rate * self.dt)
         self._best_lowest = max(self._best_lowest, lowest)
 
     def _is_success(self) -> bool:

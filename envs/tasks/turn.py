@@ -12,7 +12,13 @@ Command (3 values appended to the base observation): the yaw change still to go 
 the start point seen from the trunk: its offset in the trunk's heading frame (m; x forward, y left),
 so the policy knows the way back into the circle.
 
-``info`` adds ``yaw_change`` (rad, unwrapped), ``yaw_rate_rad_s`` (trunk yaw rate), and
+The episode runs to its time limit (``end_on_success`` of the base): the robot must turn at pace,
+then hold the heading inside the circle; ``is_success`` is whether it stands there at that step.
+
+``info`` adds ``yaw_change`` (rad, unwrapped), ``yaw_rate_rad_s`` (trunk yaw rate),
+``turning_yaw_rate_rad_s`` (the mean |yaw rate| from the reset until the heading first came within
+``heading_tolerance`` of the target: the pace of the turn), ``peak_yaw_rate_rad_s`` (the largest
+|yaw rate| so far), and
 ``turn_radius_m``: the radius of the least-squares circle through the trunk's path since the reset
 (0 until the path spans 1 mm; :class:`PathCircle`).
 
@@ -25,6 +31,8 @@ Reward terms (each weighted term in ``info`` as ``reward_<name>``; weights by na
   turning the right way pays, so the sign of the command matters from the first episodes (paying only for gains let
   PPO settle on turning one way whatever the command: half the turns);
 * ``drift`` (default -20): squared distance of the trunk from its start (m²), per second;
+* ``yaw_rate_excess`` (default 0): squared yaw rate above
+  ``max_yaw_rate`` (rad²/s²), per second;
 * ``success`` (20), ``fall`` (-10), ``effort`` (-0.1), ``action_rate`` (-0.05): the terms of every
   task, :mod:`wheelleg.envs.tasks.base`.
 """
@@ -128,7 +136,8 @@ class TurnEnv(WheelLegEnv):
 
     reset_options = ("turn_angle",)
 
-    default_reward_weights = MappingProxyType({"turn": 2.0, "drift": -20.0, **WheelLegEnv.default_reward_weights})
+    default_reward_weights = MappingProxyType({"turn": 2.0, "drift": -20.0, "yaw_rate_excess": 0.0,
+                                               **WheelLegEnv.default_reward_weights})
 
     def __init__(
         self,
@@ -164,7 +173,8 @@ class TurnEnv(WheelLegEnv):
             self.turn_angle = float(options["turn_angle"])
         else:
             self.turn_angle = float(rng.choice([-1.0, 1.0]) * rng.uniform(*self.turn_angle_range))
-        self._progress = self._turned = self._distance_m = 0.0
+        self._progress = self._turned = self._distance_m = self._yaw_rate = 0.0
+        self._turn_rate_sum, self._turn_steps, self._peak_yaw_rate, self._arrived = 0.0, 0, 0.0, False
         self._circle = None
         return Terrain.flat(self.params.wheel.friction)
 
@@ -187,6 +197,13 @@ class TurnEnv(WheelLegEnv):
         self._turned = progress - self._progress
         self._progress = progress
         self._distance_m = self._distance()
+        R, w_body = self.data.xmat[self.robot.trunk_body], self.data.qvel[3:6]  # R row-major, trunk -> world
+        self._yaw_rate = float(R[6] * w_body[0] + R[7] * w_body[1] + R[8] * w_body[2])
+        self._peak_yaw_rate = max(self._peak_yaw_rate, abs(self._yaw_rate))
+        if not self._arrived:  # the turn's pace: the steps until the heading first comes within tolerance
+            self._turn_rate_sum += abs(self._yaw_rate)
+            self._turn_steps += 1
+            self._arrived = target - progress <= self.heading_tolerance
 
     def _is_success(self) -> bool:
         return (abs(self.turn_angle) - self._progress <= self.heading_tolerance
@@ -201,8 +218,17 @@ class TurnEnv(WheelLegEnv):
     def _reward_drift(self) -> float:
         return self._distance_m * self._distance_m
 
+    @per_second
+    def _reward_yaw_rate_excess(self) -> float:
+        """Squared yaw rate above ``max_yaw_rate``, rad²/s² (0 without a cap): the ``turn`` term
+        only stops paying for haste, this charges for it."""
+        if self.max_yaw_rate is None:
+            return 0.0
+        excess = max(abs(self._yaw_rate) - self.max_yaw_rate, 0.0)
+        return excess * excess
+
     def _task_info(self) -> dict[str, Any]:
-        R, w_body = self.data.xmat[self.robot.trunk_body], self.data.qvel[3:6]  # R row-major, trunk -> world
-        return {"yaw_change": self.yaw_change, "turn_angle": self.turn_angle,
-                "yaw_rate_rad_s": float(R[6] * w_body[0] + R[7] * w_body[1] + R[8] * w_body[2]),
+        return {"yaw_change": self.yaw_change, "turn_angle": self.turn_angle, "yaw_rate_rad_s": self._yaw_rate,
+                "turning_yaw_rate_rad_s": self._turn_rate_sum / max(self._turn_steps, 1),
+                "peak_yaw_rate_rad_s": self._peak_yaw_rate,
                 "turn_radius_m": self._circle.radius(), "distance_from_start_m": self._distance_m}

@@ -16,12 +16,15 @@ max_grad_norm: 0.5
 policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
 normalize: true
 env_kwargs:
-  # deployable motion: smoothness, effort and impact regularisation (signed weights, per second),
-  # a 4 Hz low-pass between policy and robot, and a randomised robot and world every episode
-  reward_weights: {effort: -0.5, action_rate: -1.0, action_smoothness: -0.25, motor_power: -0.1,
-                   wheel_impact: -1.0, roll_pitch_rate: -0.05}
-  action_filter_hz: 4.0
+  # deployable motion: a small once-only success bonus (the episode runs on after success),
+  # effort, energy, impact, saturation and smoothness charges (signed weights, per second),
+  # and a randomised robot and world every episode; CAPS (below) smooths the policy's mean action
+  reward_weights: {success: 2.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
+                   motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.1, motor_saturation: -2.0,
+                   action_bound: -20.0, early_end: -6.0, yaw_rate_excess: -2.0}
   randomize: true
+# CAPS temporal and spatial losses on the mean action (training/caps.py); null: plain PPO
+caps: {temporal: 0.3, spatial: 0.3, sigma: 0.05}
 curriculum: null
 eval_freq: 50000
 eval_episodes: 20

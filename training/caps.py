@@ -1,0 +1,111 @@
+"""CAPS: smooth policies by regularising the policy's mean action (Mysore et al., ICRA 2021).
+
+"Regularizing Action Policies for Smooth Control with Reinforcement Learning" adds two losses to
+the policy objective, on the deterministic action μ(s) (the Gaussian's mean, before the env's clip):
+
+* temporal: ``λ_T · E ||μ(s_t) - μ(s_{t+1})||₂`` over consecutive states of one episode: the action
+  should change little from one control step to the next;
+* spatial: ``λ_S · E ||μ(s) - μ(s̃)||₂`` with ``s̃ ~ N(s, σ_S²)``: nearby states should get nearby
+  actions (here in the units the policy sees: VecNormalize's standardised observations).
+
+Unlike an ``action_rate`` reward, these act on the mean directly: a reward on the sampled action
+also charges the exploration noise (2σ² per entry whatever the mean does), which mostly teaches
+PPO to stop exploring.
+
+:class:`CapsPPO` is SB3's PPO with both losses added to every minibatch's gradient. SB3's
+``PPO.train`` has no hook for an extra loss; every minibatch ends in ``policy.optimizer.step()``,
+so :meth:`CapsPPO.train` wraps that one call for its duration: the CAPS loss of a minibatch of
+state pairs drawn from the same rollout is back-propagated into the gradients PPO just computed,
+the sum is clipped to ``max_grad_norm`` again, and the step is taken. The pairs come from the
+rollout buffer before SB3 flattens it: (t, t+1) of one env, skipping the pairs across an
+episode's end.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch as th
+from stable_baselines3 import PPO
+
+NORM_EPS = 1e-12
+"""Added under the square root of the L2 norms: ``||0||`` has no gradient."""
+
+
+def _norm(x: th.Tensor) -> th.Tensor:
+    """Per row L2 norm, (B, n) -> (B,), smooth at 0."""
+    return th.sqrt((x * x).sum(dim=-1) + NORM_EPS)
+
+
+class CapsPPO(PPO):
+    """PPO with CAPS temporal and spatial smoothness losses (see the module docstring).
+
+    Args:
+        caps_temporal: λ_T, weight of the temporal loss (mean L2 distance of consecutive mean
+            actions, action units). [>= 0]
+        caps_spatial: λ_S, weight of the spatial loss. [>= 0]
+        caps_sigma: σ_S, standard deviation of the state perturbation of the spatial loss, in the
+            policy's observation units (standardised when VecNormalize is on). [> 0]
+        *args, **kwargs: :class:`stable_baselines3.PPO`'s.
+    """
+
+    def __init__(self, *args, caps_temporal: float = 0.3, caps_spatial: float = 0.3, caps_sigma: float = 0.05,
+                 **kwargs):
+        for name, value, low_open in (("caps_temporal", caps_temporal, False), ("caps_spatial", caps_spatial, False),
+                                      ("caps_sigma", caps_sigma, True)):
+            if not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0 or (low_open and value == 0):
+                raise ValueError(f"{name} must be a finite number {'>' if low_open else '>='} 0, got {value!r}")
+        self.caps_temporal, self.caps_spatial, self.caps_sigma = float(caps_temporal), float(caps_spatial), \
+            float(caps_sigma)
+        self._caps_log: list[tuple[float, float]] = []
+        super().__init__(*args, **kwargs)
+
+    def mean_action(self, obs: th.Tensor) -> th.Tensor:
+        """μ(obs): the Gaussian's mean, differentiable, (B, obs) -> (B, actions)."""
+        return self.policy.get_distribution(obs).distribution.mean
+
+    def _pairs(self) -> tuple[th.Tensor, th.Tensor]:
+        """(s_t, s_{t+1}) of the rollout, each (P, obs): consecutive steps of one env in one episode."""
+        buf = self.rollout_buffer
+        obs, starts = buf.observations, buf.episode_starts  # (n_steps, n_envs, ...) before get() flattens them
+        same_episode = starts[1:] == 0
+        t, e = np.nonzero(same_episode)
+        return (th.as_tensor(obs[t, e], dtype=th.float32, device=self.device),
+                th.as_tensor(obs[t + 1, e], dtype=th.float32, device=self.device))
+
+    def caps_loss(self, s: th.Tensor, s_next: th.Tensor) -> tuple[th.Tensor, float, float]:
+        """(λ_T L_T + λ_S L_S, L_T, L_S) on a batch of state pairs, each (B, obs)."""
+        mu = self.mean_action(s)
+        temporal = _norm(mu - self.mean_action(s_next)).mean() if self.caps_temporal else mu.new_zeros(())
+        if self.caps_spatial:
+            spatial = _norm(mu - self.mean_action(s + self.caps_sigma * th.randn_like(s))).mean()
+        else:
+            spatial = mu.new_zeros(())
+        return self.caps_temporal * temporal + self.caps_spatial * spatial, temporal.item(), spatial.item()
+
+    def train(self) -> None:
+        if not (self.caps_temporal or self.caps_spatial) or self.rollout_buffer.generator_ready:
+            return super().train()
+        s, s_next = self._pairs()
+        optimizer = self.policy.optimizer
+        real_step = optimizer.step
+        batch = min(self.batch_size, len(s))
+        self._caps_log = []
+
+        def step(closure=None):
+            if batch:
+                pick = th.randint(len(s), (batch,), device=self.device)
+                loss, lt, ls = self.caps_loss(s[pick], s_next[pick])
+                loss.backward()  # onto the gradients of PPO's loss for this minibatch
+                th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+                self._caps_log.append((lt, ls))
+            return real_step(closure)
+
+        optimizer.step = step
+        try:
+            super().train()
+        finally:
+            del optimizer.step  # back to the class's method
+        if self._caps_log:
+            lt, ls = np.mean(self._caps_log, axis=0)
+            self.logger.record("train/caps_temporal", float(lt))
+            self.logger.record("train/caps_spatial", float(ls))

@@ -205,3 +205,23 @@ def test_climb_is_paid_at_most_at_the_climb_rate():
     env._update_task_state()
     assert min(env.data.site_xpos[s, 2] for s in site) == pytest.approx(lowest + 0.05, abs=1e-9)
     assert env._reward_climb() == pytest.approx(0.1 * env.dt, rel=1e-12)  # 2 mm paid, 48 mm not
+
+
+def test_regularisation_scale_scales_only_the_costs_of_motion():
+    weights = {"effort": -1.0, "action_rate": -1.0, "motor_power": -1.0, "action_bound": -1.0, "early_end": -1.0}
+    envs = [gym.make("WheelLeg/StepClimb-v0", reward_weights=weights).unwrapped for _ in range(2)]
+    envs[1].set_regularisation_scale(0.25)
+    rng = np.random.default_rng(0)
+    actions = [rng.uniform(-1.2, 1.2, 10).astype(np.float32) for _ in range(5)]
+    infos = []
+    for env in envs:
+        env.reset(seed=4)
+        infos.append([env.step(a)[4] for a in actions])
+    for full, scaled in zip(*infos):
+        for name in ("effort", "action_rate", "motor_power", "action_bound"):
+            assert scaled[f"reward_{name}"] == pytest.approx(0.25 * full[f"reward_{name}"], rel=1e-12, abs=1e-18)
+        for name in ("progress", "climb", "success", "fall", "early_end"):  # what the task asks: whole
+            assert scaled[f"reward_{name}"] == full[f"reward_{name}"]
+    assert infos[0][-1]["reward_effort"] < 0
+    with pytest.raises(ValueError, match="regularisation scale"):
+        envs[0].set_regularisation_scale(1.5)

@@ -55,6 +55,23 @@ def test_short_run_writes_a_complete_folder(short_run):
     assert summary["episodes"] == config["eval_episodes"] and 0.0 <= summary["success_rate"] <= 1.0
 
 
+def test_the_cost_curriculum_and_caps_are_logged_per_rollout(short_run):
+    import csv
+
+    config = yaml.safe_load((short_run / "config.yml").read_text())
+    ramp = config["regularisation_ramp"]
+    assert config["caps"] and ramp["start"] < 1.0  # the shipped config trains with both
+    rows = [r for r in csv.DictReader((short_run / "progress.csv").open()) if r.get("train/regularisation_scale")]
+    rollout = 2 * 512  # n_envs × n_steps of SHORT
+    assert len(rows) >= 2
+    for row in rows:
+        started_at = int(row["time/total_timesteps"]) - rollout  # the scale is set as the rollout starts
+        expected = ramp["start"] + (1 - ramp["start"]) * min(started_at / ramp["steps"], 1.0)
+        assert float(row["train/regularisation_scale"]) == pytest.approx(expected, rel=1e-6)
+    trained = [r for r in rows if r.get("train/caps_temporal")]  # the first row precedes the first update
+    assert trained and all(float(r["train/caps_temporal"]) > 0.0 < float(r["train/caps_spatial"]) for r in trained)
+
+
 def test_evaluate_loads_the_run_and_writes_json(short_run, tmp_path):
     out = tmp_path / "eval.json"
     evaluate.main([str(short_run), "--episodes", "2", "--seed", "5", "--json", str(out),

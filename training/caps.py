@@ -56,6 +56,8 @@ class CapsPPO(PPO):
                 raise ValueError(f"{name} must be a finite number {'>' if low_open else '>='} 0, got {value!r}")
         self.caps_temporal, self.caps_spatial, self.caps_sigma = float(caps_temporal), float(caps_spatial), \
             float(caps_sigma)
+        self.caps_scale = 1.0
+        """A factor on both weights, for a curriculum (``train``'s ``regularisation_ramp``)."""
         self._caps_log: list[tuple[float, float]] = []
         super().__init__(*args, **kwargs)
 
@@ -73,14 +75,15 @@ class CapsPPO(PPO):
                 th.as_tensor(obs[t + 1, e], dtype=th.float32, device=self.device))
 
     def caps_loss(self, s: th.Tensor, s_next: th.Tensor) -> tuple[th.Tensor, float, float]:
-        """(λ_T L_T + λ_S L_S, L_T, L_S) on a batch of state pairs, each (B, obs)."""
+        """(caps_scale (λ_T L_T + λ_S L_S), L_T, L_S) on a batch of state pairs, each (B, obs)."""
         mu = self.mean_action(s)
         temporal = _norm(mu - self.mean_action(s_next)).mean() if self.caps_temporal else mu.new_zeros(())
         if self.caps_spatial:
             spatial = _norm(mu - self.mean_action(s + self.caps_sigma * th.randn_like(s))).mean()
         else:
             spatial = mu.new_zeros(())
-        return self.caps_temporal * temporal + self.caps_spatial * spatial, temporal.item(), spatial.item()
+        loss = self.caps_scale * (self.caps_temporal * temporal + self.caps_spatial * spatial)
+        return loss, temporal.item(), spatial.item()
 
     def train(self) -> None:
         if not (self.caps_temporal or self.caps_spatial) or self.rollout_buffer.generator_ready:

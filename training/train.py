@@ -210,6 +210,32 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
             self.logger.record("curriculum/step_height_max_m", self.range[1])
             return True
 
+    class RegularisationRamp(BaseCallback):
+        """The cost curriculum: at each rollout's start, the regularisation terms of the training
+        envs (``set_regularisation_scale``) and the CAPS losses get the factor ``start`` rising
+        linearly to 1 at ``steps`` environment steps. A function of the step count alone, so a
+        resumed run picks it up where it was."""
+
+        def __init__(self, spec: dict | None):
+            super().__init__()
+            self.spec = spec
+
+        def scale(self) -> float:
+            start, steps = self.spec["start"], self.spec["steps"]
+            return start + (1.0 - start) * min(self.model.num_timesteps / steps, 1.0)
+
+        def _on_rollout_start(self) -> None:
+            if not self.spec:
+                return
+            scale = self.scale()
+            self.training_env.env_method("set_regularisation_scale", scale)
+            if hasattr(self.model, "caps_scale"):
+                self.model.caps_scale = scale
+            self.logger.record("train/regularisation_scale", scale)
+
+        def _on_step(self) -> bool:
+            return True
+
     class FixedSeedEval(EvalCallback):
         """SB3's EvalCallback (logs ``eval/mean_reward``, ``eval/success_rate``) on the same episodes each time."""
 
@@ -222,7 +248,8 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
     freq = config["eval_freq"]
     evaluate = FixedSeedEval(eval_env_fn(), n_eval_episodes=config["eval_episodes"],
                              eval_freq=max(freq // config["n_envs"], 1) if freq else 0, verbose=0)
-    return Checkpoint(config["checkpoint_freq"]), curriculum, evaluate
+    return Checkpoint(config["checkpoint_freq"]), curriculum, RegularisationRamp(config.get("regularisation_ramp")), \
+        evaluate
 
 
 # ------------------------------------------------------------------------------ outputs
@@ -407,7 +434,7 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
         env = eval_vec_env(make_env_fn(env_id, env_kwargs, 0, seed + EVAL_SEED))
         return VecNormalize(env, training=False, norm_reward=False) if model.get_vec_normalize_env() else env
 
-    checkpoint, curriculum, evaluate = _callbacks(config, run_dir, model, eval_env_fn)
+    checkpoint, curriculum, ramp, evaluate = _callbacks(config, run_dir, model, eval_env_fn)
     if state and (state.get("curriculum") or {}).get("step_height_range"):
         curriculum.range = state["curriculum"]["step_height_range"]
     t0 = time.time()
@@ -417,7 +444,7 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
               f"nothing left to train, writing the final policy", flush=True)
     try:
         if remaining > 0:
-            model.learn(remaining, callback=[checkpoint, curriculum, evaluate], progress_bar=progress_bar,
+            model.learn(remaining, callback=[checkpoint, curriculum, ramp, evaluate], progress_bar=progress_bar,
                         reset_num_timesteps=not resume, tb_log_name="tb")
     except KeyboardInterrupt:
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the save short

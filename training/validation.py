@@ -194,6 +194,15 @@ def _caps(name, value):
     return _checked(value, keys, set(), name + ".")
 
 
+def _ramp(name, value):
+    if value is None:
+        return None
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{name} must be a mapping (start, steps) or null, got {value!r}")
+    keys = {"start": lambda n, v: check_float(n, v, 0, 1), "steps": lambda n, v: check_int(n, v, 1)}
+    return _checked(value, keys, set(keys), name + ".")
+
+
 def _checked(config: Mapping, checks: dict, required: set, prefix: str = "") -> dict:
     missing = sorted(required - set(config))
     if missing:
@@ -228,6 +237,7 @@ _CHECKS: dict[str, Callable[[str, Any], Any]] = {
     "env_kwargs": _mapping_or_none,
     "curriculum": _curriculum,
     "caps": _caps,
+    "regularisation_ramp": _ramp,
     "eval_freq": lambda n, v: check_int(n, v, 0),
     "eval_episodes": lambda n, v: check_int(n, v, 1, 100_000),
     "checkpoint_freq": lambda n, v: check_int(n, v, 1),

@@ -249,6 +249,12 @@ class WheelLegEnv(gym.Env):
     order. The regularisation terms (``action_smoothness``, ``motor_power``, ``wheel_impact``,
     ``roll_pitch_rate``, ``motor_saturation``, ``action_bound``) are off by default; the training configs set them."""
 
+    regularisation_terms: frozenset[str] = frozenset(
+        {"effort", "action_rate", "action_smoothness", "motor_power", "wheel_impact", "roll_pitch_rate",
+         "motor_saturation", "action_bound"})
+    """The terms that :meth:`set_regularisation_scale` scales: the charges on how the robot moves,
+    not on what the task asks (success, fall, early_end and the task's own terms stay whole)."""
+
     reset_options: tuple[str, ...] = ()
     """The keys ``reset(options=...)`` takes; another raises ``ValueError``."""
 
@@ -278,6 +284,8 @@ class WheelLegEnv(gym.Env):
         reject_removed_kwargs(type(self).__name__, unknown)
         self.reward_weights = merge_weights(self.default_reward_weights, reward_weights)
         """Term name -> weight of this environment."""
+        self.regularisation_scale = 1.0
+        """The factor on the :attr:`regularisation_terms`' weights (:meth:`set_regularisation_scale`)."""
         self._reward_terms = term_table(type(self), self.reward_weights)
         self._reward_zeros = {f"reward_{name}": 0.0 for name in self.reward_weights}
         if render_mode is not None:
@@ -524,6 +532,17 @@ class WheelLegEnv(gym.Env):
             info[key] = value
             reward += value
         return float(reward)
+
+    def set_regularisation_scale(self, scale: float) -> None:
+        """Pay the :attr:`regularisation_terms` at ``scale`` times their weights from the next step on
+        (``info["reward_<name>"]`` is what is paid); the others stay as they are. For a curriculum
+        on the costs (Hwangbo et al. 2019, Lee et al. 2020: a policy charged in full for its motion
+        from the start learns to stand still before it learns the task), also through
+        ``VecEnv.env_method``. [0 <= scale <= 1]"""
+        self.regularisation_scale = check_real("regularisation scale", scale, 0.0, 1.0)
+        weights = {name: w * self.regularisation_scale if name in self.regularisation_terms else w
+                   for name, w in self.reward_weights.items()}
+        self._reward_terms = term_table(type(self), weights)
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):

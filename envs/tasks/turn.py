@@ -136,6 +136,8 @@ class TurnEnv(WheelLegEnv):
 
     reset_options = ("turn_angle",)
 
+    regularisation_terms = WheelLegEnv.regularisation_terms | {"yaw_rate_excess"}
+
     default_reward_weights = MappingProxyType({"turn": 2.0, "drift": -20.0, "yaw_rate_excess": 0.0,
                                                **WheelLegEnv.default_reward_weights})
 

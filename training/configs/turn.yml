@@ -19,12 +19,16 @@ env_kwargs:
   # deployable motion: a small once-only success bonus (the episode runs on after success),
   # effort, energy, impact, saturation and smoothness charges (signed weights, per second),
   # and a randomised robot and world every episode; CAPS (below) smooths the policy's mean action
-  reward_weights: {success: 2.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
+  reward_weights: {success: 5.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
                    motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.1, motor_saturation: -2.0,
                    action_bound: -20.0, early_end: -6.0, yaw_rate_excess: -2.0}
   randomize: true
 # CAPS temporal and spatial losses on the mean action (training/caps.py); null: plain PPO
-caps: {temporal: 0.3, spatial: 0.3, sigma: 0.05}
+caps: {temporal: 0.05, spatial: 0.02, sigma: 0.05}
+# the cost curriculum: the regularisation terms and CAPS at 10 % of their weights at the start,
+# rising linearly to the full weights at 1.2 M steps (charged in full from the start, the policy
+# learned to stand still: 0 successes in 450 k steps)
+regularisation_ramp: {start: 0.1, steps: 1200000}
 curriculum: null
 eval_freq: 50000
 eval_episodes: 20

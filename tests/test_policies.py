@@ -59,6 +59,8 @@ def test_summary_has_the_metrics_of_the_task(task):
         ok = [e[metric] for e in summary["per_episode"] if e["success"]]
         assert summary[name] == (max(ok) if ok else 0.0)
     assert summary["mean_return"] == pytest.approx(sum(e["return"] for e in summary["per_episode"]) / 2)
+    for key in evaluate.WORST_KEYS:  # the worst episode's value, beside the mean
+        assert summary[f"{key}_worst"] == max(e[key] for e in summary["per_episode"])
 
 
 def test_evaluate_writes_a_video(tmp_path):

@@ -59,6 +59,10 @@ REDUCE = {"last": lambda v: v[-1], "mean": np.mean, "mean_abs": lambda v: np.mea
 """The reductions of :data:`wheelleg.envs.tasks.registry.REDUCTIONS`: a list of per-step values -> one number."""
 
 
+WORST_KEYS = ("peak_wheel_force_weights", "peak_roll_pitch_rate", "max_motor_temperature_c", "effort_at_limit_frac")
+"""Motion metrics the summary also gives for the worst episode, as ``<key>_worst`` (the largest value)."""
+
+
 class PolicyMismatch(SystemExit):
     """A saved policy does not fit the environment it is asked to run in."""
 
@@ -242,6 +246,9 @@ def run_episodes(model, venv, spec: TaskSpec, episodes: int, seed: int, determin
         summary[name] = float(max((r[metric] for r in rows if r["success"]), default=0.0))
     for key in METRIC_KEYS:
         summary[key] = mean_ignoring_none(r[key] for r in rows)
+    for key in WORST_KEYS:  # a bar on the worst episode, not only the mean
+        values = [r[key] for r in rows if r[key] is not None]
+        summary[f"{key}_worst"] = float(max(values)) if values else None
     summary["per_episode"] = rows
     return summary
 
@@ -301,11 +308,11 @@ def print_table(summary: dict[str, Any]) -> None:
     motion metrics (``n/a`` where none)."""
     spec = by_env_id(summary["env_id"])
     keys = ["success_rate", "episodes", "mean_return", *spec.episode_metrics, *(spec.best_success or ())[1:],
-            *METRIC_KEYS]
+            *METRIC_KEYS, *(f"{k}_worst" for k in WORST_KEYS)]
     print(f"{summary['env_id']}  {summary['policy_dir']}  env_kwargs={json.dumps(summary['env_kwargs'])}")
     for k in keys:
         v = summary.get(k)
-        print(f"  {k:<26} {v:.4g}" if isinstance(v, float) else f"  {k:<26} {'n/a' if v is None else v}")
+        print(f"  {k:<32} {v:.4g}" if isinstance(v, float) else f"  {k:<32} {'n/a' if v is None else v}")
 
 
 def main(argv: list[str] | None = None) -> None:

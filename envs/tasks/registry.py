@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Mapping
 
-from wheelleg.envs.robot.params import SimParams
+from wheelleg.envs.robot.params import RobotParams, SimParams
 
 REDUCTIONS = ("last", "mean", "mean_abs", "max", "max_abs")
 """How an episode's per-step ``info`` values become one number (see :attr:`TaskSpec.episode_metrics`)."""
@@ -36,6 +36,13 @@ class TaskSpec:
     best_success: tuple[str, str] | None = None
     """(episode metric, summary key): the summary also gives the largest value of that metric
     among the successful episodes (e.g. the highest step climbed)."""
+    bar_env_kwargs: Mapping[str, object] = field(default_factory=dict)
+    """The env kwargs the bars are measured with (e.g. StepClimb at 0.20 m)."""
+    bars: Mapping[str, tuple[str, float]] = field(default_factory=dict)
+    """Summary key -> (``">="``, ``"<="`` or ``"<"``, limit): what a shipped policy must reach on the
+    nominal robot (``training.bars`` checks them)."""
+    randomized_bars: Mapping[str, tuple[str, float]] = field(default_factory=dict)
+    """The same with ``--randomize``."""
 
     def __post_init__(self):
         for key, how in self.episode_metrics.items():
@@ -43,6 +50,11 @@ class TaskSpec:
                 raise ValueError(f"TaskSpec {self.name!r}: episode_metrics[{key!r}] = {how!r}, "
                                  f"expected one of {REDUCTIONS}")
         object.__setattr__(self, "episode_metrics", MappingProxyType(dict(self.episode_metrics)))
+        for name in ("bar_env_kwargs", "bars", "randomized_bars"):
+            object.__setattr__(self, name, MappingProxyType(dict(getattr(self, name))))
+        for key, (op, _) in (*self.bars.items(), *self.randomized_bars.items()):
+            if op not in BAR_OPS:
+                raise ValueError(f"TaskSpec {self.name!r}: bar {key!r} has operator {op!r}, expected one of {BAR_OPS}")
 
     @property
     def config_file(self) -> str:
@@ -55,14 +67,38 @@ class TaskSpec:
         return round(self.episode_seconds / SimParams().control_period)
 
 
+BAR_OPS = (">=", "<=", "<")
+"""The comparisons a bar may use."""
+
+_ROBOT = RobotParams()
+MOTION_BARS = {
+    "effort_at_limit_frac": ("<=", 0.05),
+    "action_saturation_frac": ("<=", 0.05),
+    "action_change_mean": ("<=", 0.05),
+    "action_hf_share": ("<=", 0.05),
+    "peak_wheel_force_weights": ("<=", 2.0),
+    "peak_wheel_force_weights_worst": ("<=", 3.0),
+    # every motor's winding below its limit (the lowest of the three kinds)
+    "max_motor_temperature_c_worst": ("<", min(m.max_temperature for m in (
+        _ROBOT.actuators.screw_motor, _ROBOT.actuators.drive_motor, _ROBOT.actuators.wheel_motor))),
+}
+"""The motion a real robot could make, for every task, nominal robot (means over the episodes
+unless ``_worst``): the deployable-policy bars."""
+
 _SPECS = (
     TaskSpec("step_climb", "WheelLeg/StepClimb-v0", "wheelleg.envs.tasks.step_climb:StepClimbEnv", 10.0,
              episode_metrics={"step_height_m": "last", "step_height_wheel_radii": "last"},
-             best_success=("step_height_m", "highest_climbed_m")),
+             best_success=("step_height_m", "highest_climbed_m"),
+             bar_env_kwargs={"step_height_range": [0.20, 0.20]},  # 2 wheel radii
+             bars={"success_rate": (">=", 0.90), "peak_roll_pitch_rate": ("<=", 2.0), **MOTION_BARS},
+             randomized_bars={"success_rate": (">=", 0.80)}),
     # a full turn at the 0.5 rad/s of the capability bar takes 12.6 s
     TaskSpec("turn", "WheelLeg/Turn-v0", "wheelleg.envs.tasks.turn:TurnEnv", 15.0,
              episode_metrics={"turn_radius_m": "last", "yaw_rate_rad_s": "mean_abs",
-                              "turning_yaw_rate_rad_s": "last", "peak_yaw_rate_rad_s": "last"}),
+                              "turning_yaw_rate_rad_s": "last", "peak_yaw_rate_rad_s": "last"},
+             bars={"success_rate": (">=", 0.95), "turn_radius_m": ("<=", 0.10 * _ROBOT.trunk.length),
+                   "turning_yaw_rate_rad_s": (">=", 0.5), **MOTION_BARS},
+             randomized_bars={"success_rate": (">=", 0.85)}),
 )
 
 TASKS: Mapping[str, TaskSpec] = MappingProxyType({s.name: s for s in _SPECS})

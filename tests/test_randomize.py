@@ -225,3 +225,28 @@ def test_regularisation_scale_scales_only_the_costs_of_motion():
     assert infos[0][-1]["reward_effort"] < 0
     with pytest.raises(ValueError, match="regularisation scale"):
         envs[0].set_regularisation_scale(1.5)
+
+
+def test_latency_shifts_the_set_point_ramp_by_whole_substeps():
+    """A command with ``latency`` substeps of delay leaves the servo set-points, at the end of its
+    period, where the undelayed ramp stood ``latency`` substeps before its end: (5 - latency) / 5 of
+    the way along its linear ramp (a whole period of delay: at its start)."""
+    from wheelleg.policies.scripted import standing_robot
+
+    def end_of_period(latency, delayed):
+        robot, data, cmd = standing_robot()
+        cmd.command(data, robot.params.stance_alpha + 0.4, 0.2)
+        if delayed:
+            cmd.advance(data, 5, latency=latency, hold_ctrl={int(a): 0.0 for a in robot.act_diff})
+        else:  # the reference: the undelayed ramp, stepped by hand for 5 - latency substeps
+            cmd.start_period(data, 5)
+            cmd.motors.step(data, 5 - latency)
+        return data.act[cmd._setpoint_adr].copy()
+    ends = {n: end_of_period(n, True) for n in range(6)}
+    for n, end in ends.items():
+        np.testing.assert_allclose(end, end_of_period(n, False), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(end - ends[5], (5 - n) / 5 * (ends[0] - ends[5]), rtol=0, atol=1e-12)
+    assert np.max(np.abs(ends[0] - ends[5])) > 0.01  # the ramp does move the set-points
+    robot, data, cmd = standing_robot()
+    with pytest.raises(ValueError, match="latency"):
+        cmd.advance(data, 5, latency=6)

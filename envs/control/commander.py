@@ -176,21 +176,26 @@ class LegCommander:
     def advance(self, data: mujoco.MjData, n_substeps: int, latency: int = 0, hold_ctrl=None) -> None:
         """Advance the physics one control period in ``n_substeps`` steps, ramping the set-points.
 
-        ``latency`` (substeps, < ``n_substeps``): the new command arrives that late; until then the
-        servo set-points hold where the last period left them and the actuators in ``hold_ctrl``
-        (a dict of actuator id -> ctrl, e.g. the differentials' previous speeds) keep those values;
-        then the set-points ramp to their new values over the rest of the period."""
+        ``latency`` (substeps, 0 to ``n_substeps``): the new command arrives that late. Until then
+        the last period's command goes on: its set-point ramps run on at their rates (a ramp spans
+        one period from its command's arrival, so it ends just as the new one arrives) and the
+        actuators in ``hold_ctrl`` (a dict of actuator id -> ctrl, e.g. the differentials' previous
+        speeds) keep those values. Then the new ramps start, each again over a whole period, into
+        the next period's first ``latency`` substeps. So every command acts exactly ``latency``
+        substeps later than without latency, up to a whole period (``latency = n_substeps``)."""
         if latency:
-            act, ctrl = self._views(data)[2]
+            if latency > n_substeps:
+                raise ValueError(f"latency = {latency} substeps is more than the period's {n_substeps}")
+            ctrl = self._views(data)[2][1]
             new = {a: float(ctrl[a]) for a in (hold_ctrl or {})}
             for a, value in (hold_ctrl or {}).items():
                 ctrl[a] = value
-            ctrl[self._rate_adr] = 0.0
-            self.motors.step(data, latency)
+            self.motors.step(data, latency)  # the previous ramps' rates are still in ctrl
             for a, value in new.items():
                 ctrl[a] = value
-            self.start_period(data, n_substeps - latency)
-            self.motors.step(data, n_substeps - latency, continue_period=True)
+            self.start_period(data, n_substeps)
+            if latency < n_substeps:
+                self.motors.step(data, n_substeps - latency, continue_period=True)
             return
         self.start_period(data, n_substeps)
         self.motors.step(data, n_substeps)

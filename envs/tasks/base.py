@@ -590,7 +590,7 @@ class WheelLegEnv(gym.Env):
             raise ValueError(f"action must have shape (10,), got {a.shape}")
         d = self.data
         clipped_a, alpha, beta = np.empty(10), np.empty(4), np.empty(4)
-        latency = 0 if self._randomizer is None else min(self._randomizer.draw.latency_substeps, self.frame_skip - 1)
+        latency = 0 if self._randomizer is None else self._randomizer.draw.latency_substeps
         # the differentials' speeds the latency holds for its first substeps (before the map writes the new ones)
         held = {int(i): float(self._ctrl[i]) for i in self._diff_adr} if latency else None
         clipped = _map_action(a, self._action_scale, self._side, clipped_a, alpha, beta, self._ctrl, self._diff_adr)

@@ -10,8 +10,9 @@ tyre/ground friction       U(0.4, 1.25), the tyres and the ground alike (MuJoCo 
 trunk payload              U(-1, +3) kg, a point mass at a centre-of-mass offset of ±0.03 m per axis
 link masses                every leg body's mass and inertia × U(0.9, 1.1), per body
 motor strength             every motor's force envelope × U(0.9, 1.1), per motor
-action latency             U(0, 20) ms, at physics-substep resolution: the new set-points start
-                           that many substeps into the control period
+action latency             U(0, 20) ms, at physics-substep resolution: each command arrives that
+                           many substeps late (up to one control period), its set-point ramps
+                           and wheel speeds act that much later (the last ones run on till then)
 trunk pushes               a horizontal velocity kick of up to 0.5 m/s every U(4, 8) s
 observation noise          Gaussian, per channel (:data:`OBSERVATION_NOISE`, in the units of the
                            observation), times ``noise_scale``

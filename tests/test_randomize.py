@@ -250,3 +250,23 @@ def test_latency_shifts_the_set_point_ramp_by_whole_substeps():
     robot, data, cmd = standing_robot()
     with pytest.raises(ValueError, match="latency"):
         cmd.advance(data, 5, latency=6)
+
+
+def test_the_wheel_speed_set_point_ramps_at_the_drives_acceleration_limit():
+    env = gym.make("WheelLeg/Turn-v0").unwrapped  # flat ground: nothing to crash into
+    env.reset(seed=0)
+    a_max = env.params.actuators.wheel_accel_max  # rad/s²
+    target = env.params.actuators.wheel_speed_max
+    a = np.zeros(10, np.float32)
+    a[8:] = 1.0  # full speed ahead at once
+    set_points = []
+    for _ in range(int(target / (a_max * env.dt)) + 3):
+        env.step(a)
+        set_points.append(env.data.ctrl[env.robot.act_diff].copy())
+    set_points = np.array(set_points)
+    steps = np.arange(1, len(set_points) + 1)
+    expected = np.minimum(a_max * env.dt * steps, target)  # a linear ramp, by hand
+    np.testing.assert_allclose(set_points, np.stack([expected, expected], 1), rtol=1e-12)
+    a[8:] = -1.0  # and back down at the same rate
+    env.step(a)
+    np.testing.assert_allclose(env.data.ctrl[env.robot.act_diff], target - a_max * env.dt, rtol=1e-12)

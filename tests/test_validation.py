@@ -161,7 +161,8 @@ _PARAMS = [
     ("MotorParams", T, {"kind": [3], "ratio": ["1000"]}),
     ("ActuatorParams", V, {"screw_speed_max": [0.0, 1.0], "screw_kp": [0.0], "screw_kv": [-1.0], "drive_speed_max": [100.0],
                            "drive_kp": [-1.0], "drive_kv": [nan], "attitude_time_constant": [0.0],
-                           "wheel_speed_max": [0.0, 100.0], "wheel_kv": [0.0], "wheel_damping": [-1.0]}),
+                           "wheel_speed_max": [0.0, 100.0], "wheel_kv": [0.0], "wheel_damping": [-1.0],
+                           "wheel_accel_max": [0.0, -5.0]}),
     ("ActuatorParams", T, {"screw_motor": ["m"], "drive_motor": [None], "wheel_motor": [3], "screw_kp": ["1e5"]}),
     ("SimParams", V, {"timestep": [0.0, -0.004, nan, 0.05], "control_period": [0.0], "integrator": ["Euler", 3],
                       "iterations": [0, 2.5], "loop_solref": [(0.0, 1.0), (0.008, -1.0)],
@@ -357,7 +358,7 @@ def test_headless_render_picks_egl_or_says_what_to_set():
         assert line.startswith("ERROR") and "MUJOCO_GL" in line and "egl" in line
 
 
-INPUTS_TRIED = 432
+INPUTS_TRIED = 434
 """The number of bad inputs in :data:`ROWS` (the README cites it); test_inputs_tried keeps it true."""
 
 

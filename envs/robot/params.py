@@ -374,6 +374,12 @@ class ActuatorParams:
     """Differential carrier (mean wheel) speed limit, rad/s (2 m/s at 0.1 m radius)."""
     wheel_kv: float = 4.0
     """Wheel speed servo gain, N·m per rad/s of carrier speed error."""
+    wheel_accel_max: float = 20.0
+    """Acceleration limit of the wheel drives' speed loop, rad/s² of carrier speed (2 m/s² at the
+    0.1 m wheel, 0.2 g): the speed set-point ramps towards a new command at this rate, as a motor
+    driver's speed mode does. Without it a speed step saturates the carrier motor, and its wheel
+    force (5.4 N·m per wheel over 0.1 m, 54 N) puts more on the RUPU drive through the 0.25 m leg
+    (13.5 N·m) than that drive can hold (12.5 N·m): the legs buckled at every start."""
     wheel_damping: float = 0.02
     """Viscous friction of each wheel bearing and gear train, N·m·s/rad."""
 
@@ -381,7 +387,8 @@ class ActuatorParams:
         for name in ("screw_motor", "drive_motor", "wheel_motor"):
             check_type(f"ActuatorParams.{name}", getattr(self, name), MotorParams)
         check_fields(self, screw_kp=POSITIVE, screw_kv=NON_NEGATIVE, drive_kp=POSITIVE, drive_kv=NON_NEGATIVE,
-                     attitude_time_constant=POSITIVE, wheel_kv=POSITIVE, wheel_damping=NON_NEGATIVE)
+                     attitude_time_constant=POSITIVE, wheel_kv=POSITIVE, wheel_damping=NON_NEGATIVE,
+                     wheel_accel_max=POSITIVE)
         for speed, motor in (("screw_speed_max", self.screw_motor), ("drive_speed_max", self.drive_motor),
                              ("wheel_speed_max", self.wheel_motor)):
             check_real(f"ActuatorParams.{speed}", getattr(self, speed), 0.0, motor.no_load_speed, low_open=True,

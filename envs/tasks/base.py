@@ -49,7 +49,8 @@ index         meaning (legs in the order fl, fr, rl, rr)
 1, 3, 5, 7    swing of leg i: -1, 0, 1 map onto the ends of ``beta_limits`` and 0; + swings
               the wheel forward on every leg (beta = side * swing, side = +1 left, -1 right)
 8, 9          front and rear differential: -1..1 maps onto ± ``wheel_speed_max`` (rad/s of
-              the carrier, i.e. the mean forward wheel speed)
+              the carrier, i.e. the mean forward wheel speed); the drive's speed set-point
+              ramps there at ``wheel_accel_max`` (rad/s², of ``RobotParams.actuators``)
 ============  ==========================================================================
 
 The zero action is the standing robot with its wheels still. The leg targets go through :class:`~wheelleg.envs.control.commander.LegCommander` (feasible set ->
@@ -336,6 +337,8 @@ class WheelLegEnv(gym.Env):
         scale["wheel_speed_max"] = self.params.actuators.wheel_speed_max
         self._side = self.robot.side
         self._diff_adr = np.asarray(self.robot.act_diff, dtype=np.int64)
+        self._wheel_step = self.params.actuators.wheel_accel_max * self.dt
+        """The most a differential's speed set-point moves in one control step, rad/s."""
         self.action_space = spaces.Box(-1.0, 1.0, shape=(10,), dtype=np.float32)
         n = BASE_OBS_SIZE + self.command_size
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
@@ -591,8 +594,10 @@ class WheelLegEnv(gym.Env):
         d = self.data
         clipped_a, alpha, beta = np.empty(10), np.empty(4), np.empty(4)
         latency = 0 if self._randomizer is None else self._randomizer.draw.latency_substeps
-        # the differentials' speeds the latency holds for its first substeps (before the map writes the new ones)
-        held = {int(i): float(self._ctrl[i]) for i in self._diff_adr} if latency else None
+        # the differentials' speed set-points before this command: the latency holds them for its
+        # first substeps, and the drives' acceleration limit ramps from them
+        previous = self._ctrl[self._diff_adr]
+        held = {int(i): float(v) for i, v in zip(self._diff_adr, previous)} if latency else None
         clipped = _map_action(a, self._action_scale, self._side, clipped_a, alpha, beta, self._ctrl, self._diff_adr)
         if clipped < 0:
             raise ValueError(f"action has NaN or inf entries: {a.tolist()}")
@@ -601,6 +606,8 @@ class WheelLegEnv(gym.Env):
         if self._filter_gain != 1.0:  # the robot gets the filtered action: map that one instead
             self._applied = applied = self._applied + self._filter_gain * (a - self._applied)
             _map_action(applied, self._action_scale, self._side, np.empty(10), alpha, beta, self._ctrl, self._diff_adr)
+        self._ctrl[self._diff_adr] = np.clip(self._ctrl[self._diff_adr], previous - self._wheel_step,
+                                             previous + self._wheel_step)
         if self._randomizer is not None:
             self._randomizer.push(d, self.np_random)
         report = self.commander.command(d, alpha, beta)

@@ -19,7 +19,10 @@ env_kwargs:
   # deployable motion: a small once-only success bonus (the episode runs on after success),
   # effort, energy, impact, saturation and smoothness charges (signed weights, per second),
   # and a randomised robot and world every episode; CAPS (below) smooths the policy's mean action
-  reward_weights: {success: 5.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
+  # the episode runs its 15 s after the turn, so drift is charged for the whole of it: -20
+  # (the task's default, from the days the episode ended at success) made any attempt to turn,
+  # which wanders at first, cost more than the turn pays, and the policy learned to sit still
+  reward_weights: {turn: 4.0, drift: -5.0, success: 5.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
                    motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.1, motor_saturation: -2.0,
                    action_bound: -20.0, early_end: -6.0, yaw_rate_excess: -2.0}
   randomize: true

@@ -1,0 +1,775 @@
+"""A heightfield terrain map of mixed tiles for velocity-command locomotion (legged_gym style).
+
+The map is a grid of square tiles: tile row = difficulty level ``0 .. levels-1`` (difficulty
+``d = level / (levels - 1)``), tile column = terrain type (:attr:`TerrainMapParams.types`, by
+default all of :data:`TERRAIN_TYPES`). Every tile has a flat start platform at its centre and a
+flat border ring at the common base height 0 on its outside, so the robot can drive from one tile
+into the next. Each feature is symmetric about the tile centre (square rings, a pyramid), so a
+robot starting on the platform meets it whatever its heading: "up" means the ground rises going
+outward from the platform (the platform sits in a pit), "down" that it falls (the platform is a
+raised top). Feature sizes go linearly in d from the easiest to the hardest level (the ranges are
+the ``(level 0, top level)`` pairs of :class:`TerrainMapParams`).
+
+Coordinates. World x runs along the tile columns (types), world y along the tile rows (levels);
+the map is centred at the world origin, so it covers ``|x| <= width / 2``, ``|y| <= depth / 2``
+with ``(width, depth) = TerrainMapParams.extent``. ``TerrainMap.heights[i, j]`` (m) is the ground
+at the grid node ``x = -width/2 + j·dx``, ``y = -depth/2 + i·dy`` (dx = dy = ``cell`` up to
+rounding), rows along y and columns along x: the layout of MuJoCo's ``hfield_data`` (row ``r``,
+column ``c`` at ``data[r*ncol + c]``).
+
+The surface between the nodes is MuJoCo's triangulation of the grid: each cell is cut into two
+triangles by the diagonal from node (r, c) to node (r+1, c+1), the corner at the lowest x and y
+to the corner at the highest. Read in MuJoCo's source (google-deepmind/mujoco,
+``src/engine/engine_ray.c``, ``mj_rayHfield``: triangles {(c,r), (c+1,r), (c+1,r+1)} and
+{(c,r), (c+1,r+1), (c,r+1)}; ``src/engine/engine_collision_convex.c``, ``mjc_ConvexHField``:
+``addPrismVert`` feeds the vertices (c,r+1), (c,r), (c+1,r+1), (c+1,r), ... into a sliding window of
+three, which gives the same two triangles). :func:`surface_height` evaluates exactly that surface;
+``tests/test_terrain_map.py`` checks it against ``mujoco.mj_ray`` and a resting sphere.
+
+Feature edges sit on the grid: a feature that changes the height "at distance e" from the tile
+centre (Chebyshev distance, square rings) keeps the nodes at distance <= e on its inner side and
+puts those beyond on its outer side, so the edge is a ramp one cell wide that begins at e. The
+rotated step outline is the one feature whose edge is not on grid lines (its ramp is up to
+√2 cells wide).
+
+MuJoCo integration: :func:`add_heightfield` adds the ``hfield`` asset and a world geom to an
+``MjSpec``; :func:`apply_map` writes a map into the compiled model's ``hfield_data`` in place
+(no recompiling, so maps can be redrawn between episodes); :func:`upload_to_renderer` re-uploads
+the field to a renderer's GPU copy; :func:`render_overview` draws the map from above.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from types import MappingProxyType
+from typing import Mapping
+
+import mujoco
+import numba
+import numpy as np
+
+from wheelleg.envs.robot.params import (INF, NON_NEGATIVE, POSITIVE, check_fields, check_int, check_real,
+                                        check_type, check_vector)
+
+TERRAIN_TYPES = ("flat", "rough", "slope_up", "slope_down", "stairs_up", "stairs_down", "step_up", "step_down",
+                 "ditch", "boxes")
+"""The tile types, in the default column order of the map."""
+RANDOM_TYPES = ("rough", "boxes")
+"""The types drawn from the random generator; the others depend on the difficulty only."""
+
+SCAN_X = np.round(np.arange(15) * 0.1 - 0.4, 12)
+"""Forward offsets of the default height scan, m (trunk heading frame, x forward): -0.4 .. 1.0 by 0.1."""
+SCAN_Y = np.round(np.arange(11) * 0.1 - 0.5, 12)
+"""Sideways offsets of the default height scan, m (y left): -0.5 .. 0.5 by 0.1."""
+SCAN_SHAPE = (len(SCAN_X), len(SCAN_Y))
+"""(15, 11): the default scan as a grid, x outer (``scan.reshape(SCAN_SHAPE)[i, j]`` is at
+``(SCAN_X[i], SCAN_Y[j])``)."""
+SCAN_POINTS = np.ascontiguousarray(np.stack(np.meshgrid(SCAN_X, SCAN_Y, indexing="ij"), axis=-1).reshape(-1, 2))
+"""(165, 2) float64: the default scan points (x, y) in the trunk's heading frame, m, x-major."""
+SCAN_POINTS.flags.writeable = False
+
+BASE_DEPTH = 0.1
+"""Thickness of the solid MuJoCo puts below the heightfield's lowest level (``hfield size[3]``),
+m: it only has to be positive; nothing reaches the bottom of the field."""
+
+
+def _check_ends(name: str, value, low: float, high: float = INF, *, low_open: bool = False,
+                unit: str = "") -> tuple[float, float]:
+    """A ``(level 0, top level)`` pair of floats, each in ``low..high``; either may be the larger
+    (a stair tread shrinks with difficulty)."""
+    return tuple(check_real(f"{name}[{i}]", v, low, high, low_open=low_open, unit=unit)
+                 for i, v in enumerate(check_vector(name, value, 2)))
+
+
+def _whole(name: str, value: float, unit_name: str) -> int:
+    """``value`` as a whole number (to 1e-6), else ``ValueError`` naming ``name``."""
+    n = round(value)
+    if n < 1 or abs(value - n) > 1e-6 * max(1.0, abs(value)):
+        raise ValueError(f"{name} must be a whole number of {unit_name}, got {value:.9g} of them")
+    return n
+
+
+def _lerp(pair: tuple[float, float], d: float) -> float:
+    return pair[0] + d * (pair[1] - pair[0])
+
+
+@dataclass(frozen=True)
+class TerrainMapParams:
+    """The terrain map: its grid, its tiles and the range of every feature.
+
+    Each range is a pair ``(at level 0, at the top level)``; a tile at difficulty d gets
+    ``low + d·(high - low)`` (a tread narrows, so its pair falls). Lengths in m, angles in rad.
+    Every field is checked when the dataclass is made: a wrong type raises ``TypeError``, a value
+    out of its range ``ValueError``, each naming ``TerrainMapParams.field``. Grid constraints:
+    ``tile_size`` a whole even number of cells (so each tile centre is a grid node), ``rough_cell``
+    a whole number of cells; the platform, the features and the border must fit inside a tile
+    (``platform / 2 < step_distance``, ``ditch_distance``; the rotated step's corners, the ditch's
+    outer edge and the widest box inside ``tile_size / 2 - border``).
+    """
+
+    levels: int = 10
+    """Difficulty levels (tile rows), whole number >= 2 (level 0 is the easiest, d = 0)."""
+    tile_size: float = 4.0
+    """Side of each square tile, m, > 0: the ring features need about 1.5 m from the platform
+    edge outward; legged_gym uses 8 m tiles for robots twice as tall."""
+    cell: float = 0.02
+    """Heightfield grid spacing, m, > 0. A height change between two nodes is a ramp one cell
+    wide: at 0.02 m = a fifth of the 0.1 m wheel radius a step's face leans 7.6° from vertical at
+    0.15 m of height (a 0.15 m box step's vertical face, rounded by under a centimetre at the wheel;
+    ``tests/benchmarks/bench_hfield.py`` measures it), the narrowest ditch (0.05 m) is still 2-3
+    nodes wide, and a map of 10 × 10 tiles of 4 m is 2001 × 2001 nodes (16 MB of float32 in
+    the model). MuJoCo's heightfield collider only visits the cells under a wheel's bounding box,
+    about 11 × 4 here, so the cost per contact pair does not grow with the map."""
+    platform: float = 1.0
+    """Side of the flat start platform at each tile's centre, m, > 0 (rounded to the grid): room
+    for the robot's 0.44 m wheelbase and track with a margin for its start pose."""
+    border: float = 0.1
+    """Width of the flat ring at height 0 round each tile's edge, m, >= 0 (rounded to the grid):
+    neighbouring tiles meet on 2 × border of level ground."""
+    types: tuple[str, ...] = TERRAIN_TYPES
+    """Tile types by column, non-empty, each once, from :data:`TERRAIN_TYPES`."""
+    rough_amplitude: tuple[float, float] = (0.0, 0.04)
+    """rough: half range of the uniform height noise, m, each >= 0 (noise in ±amplitude)."""
+    rough_cell: float = 0.1
+    """rough: spacing of the coarse noise grid, m (a whole number of cells >= 1); the noise is
+    interpolated bilinearly between its nodes, as legged_gym's ``random_uniform_terrain`` does
+    (a fresh value every 0.02 m node would be a washboard finer than the tyre)."""
+    slope_angle: tuple[float, float] = (0.0, math.radians(25.0))
+    """slope_up / slope_down: the pyramid's face angle, rad, each in [0, π/2) (default 0 → 25°)."""
+    stairs_rise: tuple[float, float] = (0.04, 0.20)
+    """stairs_up / stairs_down: rise of each step, m, each > 0."""
+    stairs_tread: tuple[float, float] = (0.6, 0.3)
+    """stairs_up / stairs_down: tread, m, each >= one cell (rounded to the grid); the first edge
+    is the platform's edge and the steps go on outward until the border ring."""
+    step_height: tuple[float, float] = (0.02, 0.24)
+    """step_up / step_down: height of the single step (a curb), m, each >= 0."""
+    step_distance: float = 1.0
+    """step_up / step_down: half-side of the step's square outline, m (beyond ``platform / 2``)."""
+    step_rotation: tuple[float, float] = (0.0, math.radians(45.0))
+    """step_up / step_down: the step's square outline is turned by this angle about the tile
+    centre, rad, each in [0, π/4] (default 0 → 45°): the robot driving straight out of the
+    platform along a tile axis then meets the edge at an angle up to 45° instead of head-on, and
+    at 45° the outline is a diamond whose edge lies √2 × step_distance out along the axes."""
+    ditch_width: tuple[float, float] = (0.05, 0.30)
+    """ditch: width of the square trench, m, each > 0, rounded to whole cells (half up, at least
+    one): ``round(width / cell)`` nodes lie at the bottom, so this is the width at half depth."""
+    ditch_depth: float = 0.20
+    """ditch: depth of the trench, m, >= 0.15 (the StepClimb task's hardest step): a wheel that
+    drops in has to climb out, the trench is a gap to cross, not a dip to roll through."""
+    ditch_distance: float = 1.0
+    """ditch: distance of the trench's inner edge from the tile centre, m (beyond ``platform / 2``)."""
+    box_height: tuple[float, float] = (0.02, 0.15)
+    """boxes: largest box height, m, each >= 0; each box's height is drawn uniformly from
+    [box_height / 2, box_height] of its tile (legged_gym's discrete obstacles)."""
+    box_side: tuple[float, float] = (0.3, 0.5)
+    """boxes: range of the uniformly drawn box side, m, (low, high) with 0 < low <= high (not a
+    difficulty range; rounded to the grid)."""
+    box_count: int = 16
+    """boxes: boxes per tile, whole number >= 0 (16 cover about a fifth of a default tile's
+    feature area; overlapping boxes merge, the higher one on top)."""
+
+    def __post_init__(self):
+        check_int("TerrainMapParams.levels", self.levels, 2)
+        check_int("TerrainMapParams.box_count", self.box_count, 0)
+        check_fields(self, tile_size=POSITIVE, cell=POSITIVE, platform=POSITIVE, border=NON_NEGATIVE,
+                     rough_cell=POSITIVE, step_distance=POSITIVE, ditch_distance=POSITIVE)
+        check_real("TerrainMapParams.ditch_depth", self.ditch_depth, 0.15, unit="m")
+        _whole("TerrainMapParams.tile_size", self.tile_size / (2 * self.cell), "cell pairs (2 × cell)")
+        _whole("TerrainMapParams.rough_cell", self.rough_cell / self.cell, "cells")
+        check_type("TerrainMapParams.types", self.types, tuple)
+        if not self.types:
+            raise ValueError("TerrainMapParams.types must name at least one terrain type, got ()")
+        for i, name in enumerate(self.types):
+            if not isinstance(name, str) or name not in TERRAIN_TYPES:
+                raise ValueError(f"TerrainMapParams.types[{i}] must be one of {list(TERRAIN_TYPES)}, got {name!r}")
+        if len(set(self.types)) != len(self.types):
+            raise ValueError(f"TerrainMapParams.types must name each type once, got {self.types!r}")
+        _check_ends("TerrainMapParams.rough_amplitude", self.rough_amplitude, 0.0, unit="m")
+        _check_ends("TerrainMapParams.slope_angle", self.slope_angle, 0.0, math.nextafter(math.pi / 2, 0.0),
+                    unit="rad (below π/2)")
+        _check_ends("TerrainMapParams.stairs_rise", self.stairs_rise, 0.0, low_open=True, unit="m")
+        _check_ends("TerrainMapParams.stairs_tread", self.stairs_tread, self.cell, unit="m (from one cell)")
+        _check_ends("TerrainMapParams.step_height", self.step_height, 0.0, unit="m")
+        _check_ends("TerrainMapParams.step_rotation", self.step_rotation, 0.0, math.pi / 4, unit="rad")
+        _check_ends("TerrainMapParams.ditch_width", self.ditch_width, 0.0, low_open=True, unit="m")
+        _check_ends("TerrainMapParams.box_height", self.box_height, 0.0, unit="m")
+        lo, hi = _check_ends("TerrainMapParams.box_side", self.box_side, 0.0, low_open=True, unit="m")
+        if hi < lo:
+            raise ValueError(f"TerrainMapParams.box_side must be (low, high) with low <= high, got {self.box_side!r}")
+        # the parts of a tile must fit inside it, counted in grid nodes as the generator builds them
+        c, inner, outer = self.cell, self._inner, self._outer
+        if outer - inner < 2:
+            raise ValueError(f"TerrainMapParams.platform must leave two cells of feature ring inside the border: "
+                             f"platform / 2 + border <= tile_size / 2 - 2 cell = {self.tile_size / 2 - 2 * c:.6g} m, "
+                             f"got platform {self.platform!r} with border {self.border!r}")
+        turn = max(self.step_rotation)
+        # the turned outline reaches step_distance·(cos + sin) out along the axes; its nodes stay off the border
+        check_real("TerrainMapParams.step_distance", self.step_distance, inner * c,
+                   (outer - 1) * c / (math.cos(turn) + math.sin(turn)), low_open=True,
+                   unit="m (beyond platform / 2, the turned outline inside the border)")
+        widest = max(self._ditch_cells(w) for w in self.ditch_width)
+        check_real("TerrainMapParams.ditch_distance", self.ditch_distance, (inner + 0.5) * c,
+                   (outer - 1 - widest) * c, unit="m (beyond platform / 2, the widest trench inside the border)")
+        if round(hi / c) > outer - inner - 2:
+            raise ValueError(f"TerrainMapParams.box_side must fit between the platform and the border "
+                             f"({(outer - inner - 2) * c:.6g} m), got {self.box_side!r}")
+
+    # ------------------------------------------------------------------ grid
+    @property
+    def tile_cells(self) -> int:
+        """Cells along a tile's side (even)."""
+        return 2 * round(self.tile_size / (2 * self.cell))
+
+    @property
+    def _inner(self) -> int:
+        # platform half-side, nodes from the tile centre: nodes at Chebyshev distance <= this are the platform
+        return round(self.platform / 2 / self.cell)
+
+    @property
+    def _outer(self) -> int:
+        # nodes at Chebyshev distance >= this from the tile centre are the border ring (height 0)
+        return self.tile_cells // 2 - round(self.border / self.cell)
+
+    def _ditch_cells(self, width: float) -> int:
+        return max(1, math.floor(width / self.cell + 0.5))
+
+    @property
+    def grid_shape(self) -> tuple[int, int]:
+        """(rows along y, columns along x) of :attr:`TerrainMap.heights`: ``levels``, ``len(types)``
+        tiles of :attr:`tile_cells` cells each, plus the last node."""
+        n = self.tile_cells
+        return (self.levels * n + 1, len(self.types) * n + 1)
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        """(width along x, depth along y) of the map, m; it is centred at the world origin."""
+        return (len(self.types) * self.tile_size, self.levels * self.tile_size)
+
+    def difficulty(self, level: int) -> float:
+        """d = level / (levels - 1), in [0, 1]."""
+        level = check_int("level", level, 0, self.levels - 1)
+        return level / (self.levels - 1)
+
+    @cached_property
+    def height_bounds(self) -> tuple[float, float]:
+        """(-reach, reach): the range the heightfield spans, m, where reach is the largest height
+        above or below 0 any map of these parameters can have (over every level of every type in
+        :attr:`types`). MuJoCo stores elevations as float32 fractions of the range (resolution
+        about 2 · reach × 6e-8 m); symmetric, so that the base height 0 is stored exactly."""
+        lows, highs = [0.0], [0.0]
+        for name in self.types:
+            for level in range(self.levels):
+                f = tile_features(self, name, self.difficulty(level))
+                lows.append(f["low"])
+                highs.append(f["high"])
+        # symmetric about 0, so that the base height 0 is stored exactly (as the fraction 0.5): the
+        # tiles' borders meet at exactly 0; an all-flat map still gets the range MuJoCo needs (> 0)
+        reach = max(-min(lows), max(highs), 0.005)
+        return -reach, reach
+
+
+# ---------------------------------------------------------------------------- tile features
+def tile_features(params: TerrainMapParams, type_name: str, d: float) -> dict[str, float]:
+    """The deterministic sizes of a tile of ``type_name`` at difficulty ``d`` (m, rad, counts),
+    as the generator builds it (grid-rounded), with ``low`` and ``high``: the range its heights
+    can take, m. Keys by type: rough ``amplitude``; slope ``angle``, ``drop`` (platform to border);
+    stairs ``rise``, ``tread``, ``steps``, ``drop``; step ``height``, ``rotation``, ``distance``;
+    ditch ``width``, ``depth``, ``distance``; boxes ``height`` (the largest); flat none."""
+    check_type("type_name", type_name, str)
+    if type_name not in TERRAIN_TYPES:
+        raise ValueError(f"type_name must be one of {list(TERRAIN_TYPES)}, got {type_name!r}")
+    d = check_real("d", d, 0.0, 1.0)
+    p, c = params, params.cell
+    run = (p._outer - p._inner) * c  # platform edge to border ring
+    if type_name == "flat":
+        f, low, high = {}, 0.0, 0.0
+    elif type_name == "rough":
+        a = _lerp(p.rough_amplitude, d)
+        f, low, high = {"amplitude": a}, -a, a
+    elif type_name.startswith("slope"):
+        angle = _lerp(p.slope_angle, d)
+        drop = math.tan(angle) * run
+        f = {"angle": angle, "drop": drop}
+        low, high = (-drop, 0.0) if type_name == "slope_up" else (0.0, drop)
+    elif type_name.startswith("stairs"):
+        rise, tread_cells = _lerp(p.stairs_rise, d), max(1, round(_lerp(p.stairs_tread, d) / c))
+        steps = math.ceil((p._outer - p._inner) / tread_cells)
+        f = {"rise": rise, "tread": tread_cells * c, "steps": steps, "drop": steps * rise}
+        low, high = (-steps * rise, 0.0) if type_name == "stairs_up" else (0.0, steps * rise)
+    elif type_name.startswith("step"):
+        height = _lerp(p.step_height, d)
+        f = {"height": height, "rotation": _lerp(p.step_rotation, d), "distance": p.step_distance}
+        low, high = (-height, 0.0) if type_name == "step_up" else (0.0, height)
+    elif type_name == "ditch":
+        f = {"width": p._ditch_cells(_lerp(p.ditch_width, d)) * c, "depth": p.ditch_depth,
+             "distance": round(p.ditch_distance / c) * c}
+        low, high = -p.ditch_depth, 0.0
+    else:  # boxes
+        h = _lerp(p.box_height, d)
+        f, low, high = {"height": h}, 0.0, h
+    f["low"], f["high"] = low, high
+    return f
+
+
+def _tile_heights(params: TerrainMapParams, type_name: str, d: float, rng: np.random.Generator) -> np.ndarray:
+    """(n+1, n+1) heights of one tile, m, rows along y (n = tile_cells); see the module docstring."""
+    p, c, n = params, params.cell, params.tile_cells
+    inner, outer = p._inner, p._outer
+    f = tile_features(p, type_name, d)
+    a = np.arange(-(n // 2), n // 2 + 1)  # node offsets from the centre, cells
+    A, B = a[None, :], a[:, None]  # x along columns, y along rows
+    R = np.maximum(np.abs(A), np.abs(B))  # Chebyshev distance, cells: the square rings
+    sign = -1.0 if type_name.endswith("_up") else 1.0  # "up": the platform lies below the border
+    h = np.zeros((n + 1, n + 1))
+    if type_name == "rough":
+        amp, k = f["amplitude"], round(p.rough_cell / c)
+        m = -(-(n // 2) // k)  # coarse nodes each side of the centre, covering the tile
+        coarse = rng.uniform(-amp, amp, size=(2 * m + 1, 2 * m + 1))
+        ca = np.arange(-m, m + 1) * k
+        cr = np.maximum(np.abs(ca[None, :]), np.abs(ca[:, None]))
+        coarse[(cr <= inner) | (cr >= outer)] = 0.0  # the noise fades into platform and border
+        s = (a + m * k) / k  # fine node in coarse units
+        i0 = np.minimum(np.floor(s).astype(int), 2 * m - 1)
+        t = s - i0
+        rows = coarse[i0] * (1 - t)[:, None] + coarse[i0 + 1] * t[:, None]  # along y
+        h = rows[:, i0] * (1 - t)[None, :] + rows[:, i0 + 1] * t[None, :]  # then along x
+        h[(R <= inner) | (R >= outer)] = 0.0
+    elif type_name.startswith("slope"):
+        h = sign * math.tan(f["angle"]) * c * np.clip(outer - R, 0, outer - inner)
+    elif type_name.startswith("stairs"):
+        tread = round(f["tread"] / c)
+        for k in range(f["steps"]):
+            # edge k at inner + k·tread: the nodes inside it lie one rise further from the border level
+            h += sign * f["rise"] * (R <= inner + k * tread)
+    elif type_name.startswith("step"):
+        phi = f["rotation"]
+        u = math.cos(phi) * A + math.sin(phi) * B  # node in the outline's turned frame, cells
+        v = -math.sin(phi) * A + math.cos(phi) * B
+        inside = np.maximum(np.abs(u), np.abs(v)) <= p.step_distance / c + 1e-9
+        h = sign * f["height"] * inside
+    elif type_name == "ditch":
+        e, w = round(f["distance"] / c), round(f["width"] / c)
+        h = np.where((R > e) & (R <= e + w), -f["depth"], 0.0)
+    elif type_name == "boxes":
+        hmax, reach = f["height"], outer - 1  # box nodes stay inside the border ring
+        for _ in range(p.box_count):
+            side = max(1, round(rng.uniform(*p.box_side) / c))
+            for _attempt in range(10_000):
+                x0, y0 = rng.integers(-reach, reach - side, endpoint=True, size=2)
+                # outside the platform: the box's node square misses the platform's
+                if x0 > inner or x0 + side < -inner or y0 > inner or y0 + side < -inner:
+                    break
+            else:  # unreachable for valid parameters: the feature area is most of the tile
+                raise RuntimeError("could not place a box outside the platform")
+            top = rng.uniform(hmax / 2, hmax)
+            ix, iy = x0 + n // 2, y0 + n // 2
+            np.maximum(h[iy:iy + side + 1, ix:ix + side + 1], top, out=h[iy:iy + side + 1, ix:ix + side + 1])
+    return h
+
+
+# ---------------------------------------------------------------------------- the map
+@dataclass(frozen=True)
+class Tile:
+    """One tile of a :class:`TerrainMap`."""
+
+    level: int
+    """Difficulty level (tile row), 0 .. levels-1."""
+    type_index: int
+    """Column, index into :attr:`TerrainMapParams.types`."""
+    type_name: str
+    difficulty: float
+    """d = level / (levels - 1)."""
+    center: tuple[float, float]
+    """Tile centre, world (x, y), m: the middle of the start platform."""
+    features: Mapping[str, float] = field(compare=False)
+    """The tile's deterministic sizes (:func:`tile_features`), read-only."""
+
+
+def _normalise(params: TerrainMapParams, heights: np.ndarray) -> np.ndarray:
+    """Heights (m) as MuJoCo's float32 elevation fractions of :attr:`TerrainMapParams.height_bounds`."""
+    lo, hi = params.height_bounds
+    return np.clip((heights - lo) / (hi - lo), 0.0, 1.0).astype(np.float32)
+
+
+@dataclass(frozen=True, eq=False)
+class TerrainMap:
+    """A drawn map: the height grid, its parameters and its tiles.
+
+    ``heights`` (``params.grid_shape``, float64, m, read-only) is checked (finite, inside
+    ``params.height_bounds``) and rounded, when the map is made, to what the MuJoCo model stores
+    (float32 fractions of the height range, see :func:`apply_map`), so :meth:`height_at` is the
+    simulated surface to rounding (1e-15 m), not just to float32's 1e-7 m. ``tiles`` is
+    level-major: ``tiles[level * len(params.types) + type_index]``. A custom map can be made
+    with ``dataclasses.replace(terrain_map, heights=...)``.
+    """
+
+    params: TerrainMapParams
+    heights: np.ndarray
+    tiles: tuple[Tile, ...]
+
+    def __post_init__(self):
+        p = check_type("TerrainMap.params", self.params, TerrainMapParams)
+        h = np.asarray(self.heights, dtype=float)
+        if h.shape != p.grid_shape:
+            raise ValueError(f"TerrainMap.heights must have the grid shape {p.grid_shape}, got {h.shape}")
+        lo, hi = p.height_bounds
+        if not np.all(np.isfinite(h)) or h.min() < lo - 1e-9 or h.max() > hi + 1e-9:
+            raise ValueError(f"TerrainMap.heights must be finite and within params.height_bounds "
+                             f"[{lo:.6g}, {hi:.6g}] m, got [{np.nanmin(h):.6g}, {np.nanmax(h):.6g}]")
+        data = _normalise(p, h)
+        data.flags.writeable = False
+        stored = np.ascontiguousarray(lo + data.astype(np.float64) * (hi - lo))
+        stored.flags.writeable = False
+        object.__setattr__(self, "heights", stored)
+        object.__setattr__(self, "_data", data)
+        if len(check_type("TerrainMap.tiles", self.tiles, tuple)) != p.levels * len(p.types):
+            raise ValueError(f"TerrainMap.tiles must hold {p.levels * len(p.types)} tiles, got {len(self.tiles)}")
+
+    @property
+    def elevation(self) -> np.ndarray:
+        """(nrow, ncol) float32 in [0, 1], read-only: the values :func:`apply_map` writes into
+        ``hfield_data``; ``heights = lo + elevation · (hi - lo)`` with ``(lo, hi) = params.height_bounds``."""
+        return self._data
+
+    @property
+    def geometry(self) -> np.ndarray:
+        """(4,) float64 ``(x0, y0, dx, dy)``: world x, y of node (0, 0) and the node spacings, m,
+        computed as MuJoCo does (``2·size / (n - 1)``). The record :func:`surface_height` takes."""
+        w, dep = self.params.extent
+        nrow, ncol = self.params.grid_shape
+        return np.array([-w / 2, -dep / 2, (2 * (w / 2)) / (ncol - 1), (2 * (dep / 2)) / (nrow - 1)])
+
+    # ------------------------------------------------------------------ tiles
+    def _type_index(self, type_name: str) -> int:
+        if not isinstance(type_name, str) or type_name not in self.params.types:
+            raise ValueError(f"type_name must be one of this map's types {list(self.params.types)}, got {type_name!r}")
+        return self.params.types.index(type_name)
+
+    def tile(self, level: int, type_name: str) -> Tile:
+        """The tile of ``type_name`` at ``level``."""
+        level = check_int("level", level, 0, self.params.levels - 1)
+        return self.tiles[level * len(self.params.types) + self._type_index(type_name)]
+
+    def tile_center(self, level: int, type_name: str) -> tuple[float, float]:
+        """World (x, y) of the tile's centre (its platform), m."""
+        return self.tile(level, type_name).center
+
+    def tile_of(self, x: float, y: float) -> tuple[int, int]:
+        """(level, type_index) of the tile holding world (x, y); a point on a shared edge goes to
+        the tile with the larger index. ``ValueError`` outside the map."""
+        x, y = check_real("x", x, unit="m"), check_real("y", y, unit="m")
+        w, dep = self.params.extent
+        if abs(x) > w / 2 or abs(y) > dep / 2:
+            raise ValueError(f"(x, y) = ({x!r}, {y!r}) m is outside the map (|x| <= {w / 2:.6g}, |y| <= {dep / 2:.6g})")
+        t = self.params.tile_size
+        col = min(int(math.floor((x + w / 2) / t)), len(self.params.types) - 1)
+        row = min(int(math.floor((y + dep / 2) / t)), self.params.levels - 1)
+        return row, col
+
+    def start_height(self, level: int, type_name: str) -> float:
+        """Ground height at the tile's centre, m (where a robot starts)."""
+        return float(self.height_at(*self.tile_center(level, type_name)))
+
+    # ------------------------------------------------------------------ heights
+    def height_at(self, x, y) -> np.ndarray:
+        """Ground height at world (x, y), m: MuJoCo's triangulated surface (:func:`surface_height`).
+        Broadcast over ``x`` and ``y``; outside the map it is the height of the map's nearest edge
+        point (the base height 0: MuJoCo has no ground there). Non-finite input: ``ValueError``."""
+        x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+            raise ValueError("height_at: x and y must be finite")
+        out = np.empty(x.shape)
+        _surface_heights(self.heights, self.geometry, np.ascontiguousarray(x).reshape(-1),
+                         np.ascontiguousarray(y).reshape(-1), out.reshape(-1))
+        return out
+
+    def height_scan(self, x: float, y: float, yaw: float, points: np.ndarray = SCAN_POINTS) -> np.ndarray:
+        """Ground heights (m, absolute world z) at ``points`` given in the trunk's heading frame
+        (x forward along ``yaw``, y to the left; roll and pitch ignored), the frame's origin at
+        world (x, y): ``(n,)`` for ``points`` (n, 2) m, default :data:`SCAN_POINTS`
+        (``.reshape(SCAN_SHAPE)`` gives the grid). The same compiled call (:func:`scan_heights`)
+        an observation kernel can make."""
+        x, y, yaw = check_real("x", x, unit="m"), check_real("y", y, unit="m"), check_real("yaw", yaw, unit="rad")
+        pts = np.ascontiguousarray(points, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
+            raise ValueError(f"points must be a finite (n, 2) array of (x, y) in m, got shape {pts.shape}")
+        out = np.empty(pts.shape[0])
+        scan_heights(self.heights, self.geometry, x, y, yaw, pts, out)
+        return out
+
+
+def generate(params: TerrainMapParams, rng: np.random.Generator) -> TerrainMap:
+    """Draw a map: every tile of every level (row) and type (column), see the module docstring.
+
+    Only ``rough`` and ``boxes`` tiles draw from ``rng``, in tile order (level-major), so a
+    map is reproducible for a seed and the other tiles are the same for every seed.
+    """
+    p = check_type("params", params, TerrainMapParams)
+    check_type("rng", rng, np.random.Generator)
+    n, w, dep = p.tile_cells, *p.extent
+    heights = np.zeros(p.grid_shape)
+    tiles = []
+    for level in range(p.levels):
+        d = p.difficulty(level)
+        for j, name in enumerate(p.types):
+            # neighbouring tiles share their edge nodes, which are 0 (border ring) in both
+            heights[level * n:(level + 1) * n + 1, j * n:(j + 1) * n + 1] = _tile_heights(p, name, d, rng)
+            center = (-w / 2 + (j + 0.5) * p.tile_size, -dep / 2 + (level + 0.5) * p.tile_size)
+            tiles.append(Tile(level, j, name, d, center, MappingProxyType(tile_features(p, name, d))))
+    return TerrainMap(p, heights, tuple(tiles))
+
+
+# ---------------------------------------------------------------------------- compiled height
+@numba.njit(cache=True)
+def surface_height(heights, geometry, x, y):
+    """Height (m) of MuJoCo's triangulated heightfield surface at world (x, y).
+
+    ``heights``: (nrow, ncol) float64 node heights (:attr:`TerrainMap.heights`, rows along y);
+    ``geometry``: :attr:`TerrainMap.geometry`. Each cell's two triangles are cut by the diagonal
+    from node (r, c) to (r+1, c+1), as MuJoCo's ``mj_rayHfield`` and ``mjc_ConvexHField`` do.
+    Points outside the grid are moved onto its nearest edge (also NaN, which cannot index).
+    """
+    nrow, ncol = heights.shape
+    fx = (x - geometry[0]) / geometry[2]
+    fy = (y - geometry[1]) / geometry[3]
+    # "not >" also catches NaN
+    if not fx > 0.0:
+        fx = 0.0
+    if not fx < ncol - 1:
+        fx = ncol - 1.0
+    if not fy > 0.0:
+        fy = 0.0
+    if not fy < nrow - 1:
+        fy = nrow - 1.0
+    c = min(int(fx), ncol - 2)
+    r = min(int(fy), nrow - 2)
+    tx = fx - c
+    ty = fy - r
+    h00 = heights[r, c]
+    h11 = heights[r + 1, c + 1]
+    if tx >= ty:  # triangle (c, r), (c+1, r), (c+1, r+1)
+        h10 = heights[r, c + 1]
+        return h00 + tx * (h10 - h00) + ty * (h11 - h10)
+    h01 = heights[r + 1, c]  # triangle (c, r), (c+1, r+1), (c, r+1)
+    return h00 + ty * (h01 - h00) + tx * (h11 - h01)
+
+
+@numba.njit(cache=True)
+def _surface_heights(heights, geometry, x, y, out):
+    for i in range(x.shape[0]):
+        out[i] = surface_height(heights, geometry, x[i], y[i])
+
+
+@numba.njit(cache=True)
+def scan_heights(heights, geometry, x, y, yaw, points, out):
+    """``out[i]`` = :func:`surface_height` at ``points[i]`` (m, heading frame: x forward, y left)
+    turned by ``yaw`` (rad, about world z) and moved to world (x, y)."""
+    cy = np.cos(yaw)
+    sy = np.sin(yaw)
+    for i in range(points.shape[0]):
+        px = points[i, 0]
+        py = points[i, 1]
+        out[i] = surface_height(heights, geometry, x + cy * px - sy * py, y + sy * px + cy * py)
+
+
+# ---------------------------------------------------------------------------- MuJoCo
+def add_heightfield(spec: mujoco.MjSpec, params: TerrainMapParams, name: str = "terrain", friction: float = 1.0,
+                    rgba=(0.55, 0.5, 0.45, 1.0)) -> None:
+    """Add the ``hfield`` asset ``name`` for maps of ``params`` and a world geom ``name`` using it.
+
+    The asset has ``params.grid_shape`` nodes and ``size = (width / 2, depth / 2, hi - lo,
+    BASE_DEPTH)`` with ``(lo, hi) = params.height_bounds``; MuJoCo puts elevation fraction e of a
+    node at ``geom z + e · size[2]``, so the geom sits at z = lo (below 0 where ditches and "up"
+    tiles go below the base height) and fractions 0..1 cover lo..hi. Friction is the floor's of
+    :mod:`~wheelleg.envs.robot.terrain` (``friction``, 0.005, 0.0001).
+
+    The compiled field is flat at z = lo until :func:`apply_map` is called: the compiler rescales
+    any elevation data given here to [0, 1] by its own minimum and maximum, so a map's heights can
+    only be placed exactly after compiling.
+    """
+    check_type("spec", spec, mujoco.MjSpec)
+    check_type("params", params, TerrainMapParams)
+    check_type("name", name, str)
+    friction = check_real("friction", friction, 0.0, low_open=True)
+    nrow, ncol = params.grid_shape
+    w, dep = params.extent
+    lo, hi = params.height_bounds
+    spec.add_hfield(name=name, size=[w / 2, dep / 2, hi - lo, BASE_DEPTH], nrow=nrow, ncol=ncol,
+                    userdata=np.zeros(nrow * ncol, dtype=np.float32))
+    spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=name, pos=[0.0, 0.0, lo],
+                            friction=[friction, 0.005, 0.0001], rgba=list(rgba))
+
+
+def _hfield_geom(model: mujoco.MjModel, name: str) -> tuple[int, int]:
+    """(hfield id, geom id) of the heightfield ``name`` and the one world geom using it."""
+    check_type("name", name, str)
+    hid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, name)
+    if hid < 0:
+        raise ValueError(f"model has no hfield named {name!r} (add_heightfield adds one)")
+    geoms = np.flatnonzero((model.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD) & (model.geom_dataid == hid))
+    if len(geoms) != 1 or model.geom_bodyid[geoms[0]] != 0:
+        raise ValueError(f"hfield {name!r} must be used by exactly one world-body geom, got geoms {list(geoms)}")
+    return hid, int(geoms[0])
+
+
+def apply_map(model: mujoco.MjModel, terrain_map: TerrainMap, name: str = "terrain") -> None:
+    """Write ``terrain_map`` into the compiled model's heightfield ``name``, in place.
+
+    Writes ``model.hfield_data`` (the map's :attr:`~TerrainMap.elevation`) and nothing else: the
+    heightfield collider (``mjc_ConvexHField``) and ``mj_ray`` read ``hfield_data`` on every call,
+    and everything compiled from the field (the geom's ``geom_aabb`` and ``geom_rbound``, the world
+    body's bounding-volume tree, used by the broad and mid phase) depends on ``hfield_size`` only,
+    which maps of the same parameters share; MuJoCo keeps no heightfield normals in the model
+    (the renderer computes them when it uploads the field: see :func:`upload_to_renderer`). The
+    model must come from :func:`add_heightfield` with a :class:`TerrainMapParams` of the same grid
+    and height range (``ValueError`` otherwise). Call ``mujoco.mj_forward`` (or reset) before
+    reading contacts of the current state.
+    """
+    check_type("model", model, mujoco.MjModel)
+    check_type("terrain_map", terrain_map, TerrainMap)
+    hid, gid = _hfield_geom(model, name)
+    p = terrain_map.params
+    nrow, ncol = p.grid_shape
+    w, dep = p.extent
+    lo, hi = p.height_bounds
+    size = np.array([w / 2, dep / 2, hi - lo, BASE_DEPTH])
+    if (model.hfield_nrow[hid], model.hfield_ncol[hid]) != (nrow, ncol) or \
+            not np.allclose(model.hfield_size[hid], size, rtol=0, atol=1e-12):
+        raise ValueError(f"terrain_map does not fit hfield {name!r}: its grid is {nrow} x {ncol} with size "
+                         f"{size.tolist()}, the model's {model.hfield_nrow[hid]} x {model.hfield_ncol[hid]} with size "
+                         f"{model.hfield_size[hid].tolist()}")
+    pos, quat = model.geom_pos[gid], model.geom_quat[gid]
+    if not (np.allclose(pos, [0.0, 0.0, lo], rtol=0, atol=1e-12) and np.allclose(quat, [1, 0, 0, 0], rtol=0, atol=1e-12)):
+        raise ValueError(f"geom of hfield {name!r} must sit unrotated at (0, 0, {lo:.9g}) for this map's "
+                         f"height range, it is at {pos.tolist()} turned {quat.tolist()}")
+    adr = model.hfield_adr[hid]
+    model.hfield_data[adr:adr + nrow * ncol] = terrain_map.elevation.reshape(-1)
+
+
+def upload_to_renderer(model: mujoco.MjModel, context, name: str = "terrain") -> None:
+    """Send the heightfield ``name`` of ``model`` to a renderer's GPU copy (``mujoco.mjr_uploadHField``),
+    so it draws the map :func:`apply_map` wrote; without this a renderer keeps drawing the field
+    it uploaded when its context was made.
+
+    ``context``: a ``mujoco.MjrContext`` (its OpenGL context must be current), a
+    ``mujoco.Renderer`` (its own context is made current), or Gymnasium's ``MujocoRenderer``
+    (``env.unwrapped.mujoco_renderer``), which keeps no context itself: each of its viewer objects
+    (``_viewers[render_mode]``, made on the first ``render()``) holds one as ``viewer.con``; every
+    viewer made so far gets the upload (a later one uploads the current field when it is made),
+    and so does a single such viewer object passed directly.
+    """
+    check_type("model", model, mujoco.MjModel)
+    hid, _ = _hfield_geom(model, name)
+    if isinstance(context, mujoco.MjrContext):
+        mujoco.mjr_uploadHField(model, context, hid)
+    elif hasattr(context, "_mjr_context") and hasattr(context, "_gl_context"):  # mujoco.Renderer
+        if context._mjr_context is None:
+            raise ValueError("upload_to_renderer: the mujoco.Renderer is closed")
+        if context._gl_context is not None:
+            context._gl_context.make_current()
+        mujoco.mjr_uploadHField(model, context._mjr_context, hid)
+    elif hasattr(context, "_viewers"):  # gymnasium MujocoRenderer
+        for viewer in context._viewers.values():
+            viewer.make_context_current()
+            mujoco.mjr_uploadHField(model, viewer.con, hid)
+    elif hasattr(context, "con") and hasattr(context, "make_context_current"):  # one gymnasium viewer
+        context.make_context_current()
+        mujoco.mjr_uploadHField(model, context.con, hid)
+    else:
+        raise TypeError(f"context must be a mujoco.MjrContext, a mujoco.Renderer or a Gymnasium MujocoRenderer "
+                        f"(or one of its viewers), got {type(context).__name__}")
+
+
+# ---------------------------------------------------------------------------- overview picture
+def render_overview(terrain_map: TerrainMap, path, width: int = 1600, use_mujoco: bool = True) -> str:
+    """Write a PNG of the map seen from straight above, with tile borders and labels; returns
+    the method used, ``"mujoco"`` or ``"matplotlib"``.
+
+    ``"mujoco"``: the map in a scene of its own (:func:`add_heightfield`, :func:`apply_map`)
+    drawn by an offscreen ``mujoco.Renderer`` through an orthographic free camera, lit from a low
+    angle so that edges and slopes show as shading; needs an OpenGL backend (headless:
+    ``MUJOCO_GL=egl``, set before mujoco is imported; it works in this sandbox, software EGL). If
+    making the renderer fails, or with ``use_mujoco=False``, the fallback ``"matplotlib"`` draws
+    ``heights`` as a colour map with a hillshade instead. Either way matplotlib (its Agg canvas,
+    no pyplot state) adds the tile grid and a ``type / level`` label per tile. ``width``: image
+    width in pixels, 64 .. 8192 (the height follows the map's aspect).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    check_type("terrain_map", terrain_map, TerrainMap)
+    width = check_int("width", width, 64, 8192)
+    check_type("use_mujoco", use_mujoco, bool)
+    p = terrain_map.params
+    w, dep = p.extent
+    height = max(16, round(width * dep / w))
+    image, method = None, "matplotlib"
+    if use_mujoco:
+        try:
+            image = _render_mujoco(terrain_map, width, height)
+            method = "mujoco"
+        except Exception:  # no OpenGL backend here: draw the colour map instead
+            image = None
+    fig = Figure(figsize=(width / 100, height / 100 + 0.6), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_axes((0.0, 0.0, 1.0, height / (height + 60)))
+    ext = (-w / 2, w / 2, -dep / 2, dep / 2)
+    if image is not None:
+        ax.imshow(image, extent=ext, origin="upper", interpolation="antialiased")
+    else:
+        h = terrain_map.heights
+        gy, gx = np.gradient(h, p.cell)
+        shade = np.clip(0.5 + 0.5 * (gx - gy) / np.sqrt(1 + gx ** 2 + gy ** 2), 0.0, 1.0)
+        ax.imshow(h, extent=ext, origin="lower", cmap="terrain", interpolation="antialiased")
+        ax.imshow(shade, extent=ext, origin="lower", cmap="gray", alpha=0.35, interpolation="antialiased")
+    for k in range(len(p.types) + 1):
+        ax.axvline(-w / 2 + k * p.tile_size, color="k", lw=0.5)
+    for k in range(p.levels + 1):
+        ax.axhline(-dep / 2 + k * p.tile_size, color="k", lw=0.5)
+    size = max(4.0, min(10.0, 0.09 * width / len(p.types)))
+    for t in terrain_map.tiles:
+        ax.text(t.center[0], t.center[1] + 0.42 * p.tile_size, f"{t.type_name} L{t.level}", ha="center", va="top",
+                fontsize=size, color="k", bbox=dict(fc="w", ec="none", alpha=0.6, pad=0.5))
+    ax.set_xlim(ext[0], ext[1])
+    ax.set_ylim(ext[2], ext[3])
+    ax.set_axis_off()
+    lo, hi = p.height_bounds
+    fig.text(0.01, 1 - 0.3 / (height / 100 + 0.6), f"terrain map from above ({method}): x right, y up, "
+             f"{w:g} x {dep:g} m, cell {p.cell:g} m, heights {terrain_map.heights.min():.3g} .. "
+             f"{terrain_map.heights.max():.3g} m (range {lo:.3g} .. {hi:.3g})", fontsize=9, va="center")
+    fig.savefig(Path(path), dpi=100)
+    return method
+
+
+def _render_mujoco(terrain_map: TerrainMap, width: int, height: int) -> np.ndarray:
+    p = terrain_map.params
+    w, dep = p.extent
+    spec = mujoco.MjSpec()
+    spec.visual.global_.offwidth = max(width, 640)
+    spec.visual.global_.offheight = max(height, 480)
+    spec.visual.global_.orthographic = True  # the free camera's projection
+    spec.visual.global_.fovy = dep  # orthographic: the view's height, m
+    spec.visual.map.zfar = 200.0
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.visual.headlight.diffuse = [0.2, 0.2, 0.2]
+    add_heightfield(spec, p, name="terrain", rgba=(0.8, 0.75, 0.65, 1.0))
+    # low sun from the -x, -y side: steps and slopes facing it light up, the others darken
+    spec.worldbody.add_light(pos=[0, 0, 50], dir=[0.45, 0.6, -0.66], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+                             diffuse=[0.8, 0.8, 0.8], castshadow=False)
+    model = spec.compile()
+    apply_map(model, terrain_map)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.lookat[:] = [0.0, 0.0, 0.0]
+    cam.distance = 60.0
+    cam.azimuth = 90.0  # image right = world +x, image up = world +y
+    cam.elevation = -90.0
+    with mujoco.Renderer(model, height, width) as renderer:
+        renderer.update_scene(data, camera=cam)
+        return renderer.render().copy()

@@ -1,4 +1,8 @@
-"""The policies shipped in policies/: they load, climb a modest step, and make half turns.
+"""The policies shipped in policies/: they load, climb a step and make half turns, smoothly.
+
+The motion bars here are loose enough for a few episodes, and tight enough that the policies of
+wheelleg 0.4 fail them: those saturated 31-39 % of their action entries, changed their actions by
+0.25 a step and had a leg motor at its envelope in every step.
 
 They load through the safe loader; a folder still in SB3's pickle format (model.zip, until
 ``python -m wheelleg.training.policy_io convert policies/<task> --trust-pickle`` has been run on
@@ -33,16 +37,22 @@ def evaluate_shipped(task: str, **kwargs):
     return evaluate.evaluate_dir(path, trust_pickle=sb3, **kwargs)
 
 
-def test_step_climb_policy_climbs_a_modest_step():
-    summary = evaluate_shipped("step_climb", episodes=5, seed=777, env_kwargs={"step_height_range": [0.08, 0.08]})
+def test_step_climb_policy_climbs_smoothly():
+    summary = evaluate_shipped("step_climb", episodes=5, seed=777, env_kwargs={"step_height_range": [0.15, 0.15]})
     assert summary["success_rate"] >= 0.8, summary["per_episode"]
+    assert summary["action_saturation_frac"] <= 0.10, summary
+    assert summary["effort_at_limit_frac"] <= 0.15, summary
+    assert summary["action_change_mean"] <= 0.10, summary
 
 
 def test_turn_policy_makes_half_turns_on_a_small_radius():
     trunk_length = RobotParams().trunk.length
     summary = evaluate_shipped("turn", episodes=4, seed=777, env_kwargs={"turn_angle_range": [math.pi, math.pi]})
     assert summary["success_rate"] >= 0.75, summary["per_episode"]
-    assert summary["yaw_rate_rad_s"] >= 0.5 and summary["turn_radius_m"] <= 0.25 * trunk_length, summary
+    assert summary["turning_yaw_rate_rad_s"] >= 0.5 and summary["turn_radius_m"] <= 0.25 * trunk_length, summary
+    assert summary["peak_yaw_rate_rad_s"] <= 3.0, summary  # the 0.4 policy spun at 3.5 rad/s on average
+    assert summary["action_saturation_frac"] <= 0.10, summary
+    assert summary["action_change_mean"] <= 0.10, summary
 
 
 @pytest.mark.parametrize("task", sorted(TASKS))

@@ -766,6 +766,7 @@ def _render_mujoco(terrain_map: TerrainMap, width: int, height: int) -> np.ndarr
     mujoco.mj_forward(model, data)
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.orthographic = 1  # a free camera takes its projection from here, not from the model
     cam.lookat[:] = [0.0, 0.0, 0.0]
     cam.distance = 60.0
     cam.azimuth = 90.0  # image right = world +x, image up = world +y

@@ -133,8 +133,15 @@ def test_bad_actions():
 
 
 def test_actions_map_onto_targets_as_the_action_table_says():
-    """The compiled action map against the table of ``wheelleg_env``, written out in numpy."""
-    env = gym.make("WheelLeg/StepClimb-v0")
+    """The compiled action map against the table of ``wheelleg_env``, written out in numpy (with
+    the wheel drives' acceleration ramp out of the way: its own test is in test_randomize.py)."""
+    from dataclasses import replace
+
+    from wheelleg.envs.robot.params import RobotParams
+
+    P = RobotParams()
+    P = replace(P, actuators=replace(P.actuators, wheel_accel_max=1e9))
+    env = gym.make("WheelLeg/StepClimb-v0", robot_params=P)
     u = env.unwrapped
     env.reset(seed=0)
     seen = {}

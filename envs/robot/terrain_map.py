@@ -23,14 +23,15 @@ to the corner at the highest. Read in MuJoCo's source (google-deepmind/mujoco,
 ``src/engine/engine_ray.c``, ``mj_rayHfield``: triangles {(c,r), (c+1,r), (c+1,r+1)} and
 {(c,r), (c+1,r+1), (c,r+1)}; ``src/engine/engine_collision_convex.c``, ``mjc_ConvexHField``:
 ``addPrismVert`` feeds the vertices (c,r+1), (c,r), (c+1,r+1), (c+1,r), ... into a sliding window of
-three, which gives the same two triangles). :func:`surface_height` evaluates exactly that surface;
-``tests/test_terrain_map.py`` checks it against ``mujoco.mj_ray`` and a resting sphere.
+three, which gives the same two triangles; read at a main-branch snapshot of the source).
+:func:`surface_height` evaluates exactly that surface; ``tests/test_terrain_map.py`` checks it on
+the installed MuJoCo against ``mujoco.mj_ray`` and a sphere's contacts on a saddle-shaped cell.
 
 Feature edges sit on the grid: a feature that changes the height "at distance e" from the tile
 centre (Chebyshev distance, square rings) keeps the nodes at distance <= e on its inner side and
-puts those beyond on its outer side, so the edge is a ramp one cell wide that begins at e. The
-rotated step outline is the one feature whose edge is not on grid lines (its ramp is up to
-√2 cells wide).
+puts those beyond on its outer side, so the edge is a ramp one cell wide that begins at e (a
+sharp edge at e + cell / 2 is the closest match, within half a cell). The rotated step outline
+is the one feature whose edge is not on grid lines (its ramp is up to √2 cells wide).
 
 MuJoCo integration: :func:`add_heightfield` adds the ``hfield`` asset and a world geom to an
 ``MjSpec``; :func:`apply_map` writes a map into the compiled model's ``hfield_data`` in place
@@ -41,7 +42,6 @@ the field to a renderer's GPU copy; :func:`render_overview` draws the map from a
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -102,7 +102,7 @@ class TerrainMapParams:
     """The terrain map: its grid, its tiles and the range of every feature.
 
     Each range is a pair ``(at level 0, at the top level)``; a tile at difficulty d gets
-    ``low + d·(high - low)`` (a tread narrows, so its pair falls). Lengths in m, angles in rad.
+    ``first + d·(second - first)`` (a tread narrows, so its pair falls). Lengths in m, angles in rad.
     Every field is checked when the dataclass is made: a wrong type raises ``TypeError``, a value
     out of its range ``ValueError``, each naming ``TerrainMapParams.field``. Grid constraints:
     ``tile_size`` a whole even number of cells (so each tile centre is a grid node), ``rough_cell``
@@ -115,15 +115,18 @@ class TerrainMapParams:
     """Difficulty levels (tile rows), whole number >= 2 (level 0 is the easiest, d = 0)."""
     tile_size: float = 4.0
     """Side of each square tile, m, > 0: the ring features need about 1.5 m from the platform
-    edge outward; legged_gym uses 8 m tiles for robots twice as tall."""
+    edge outward (legged_gym's tiles are 8 m for a larger legged robot)."""
     cell: float = 0.02
     """Heightfield grid spacing, m, > 0. A height change between two nodes is a ramp one cell
-    wide: at 0.02 m = a fifth of the 0.1 m wheel radius a step's face leans 7.6° from vertical at
-    0.15 m of height (a 0.15 m box step's vertical face, rounded by under a centimetre at the wheel;
-    ``tests/benchmarks/bench_hfield.py`` measures it), the narrowest ditch (0.05 m) is still 2-3
-    nodes wide, and a map of 10 × 10 tiles of 4 m is 2001 × 2001 nodes (16 MB of float32 in
-    the model). MuJoCo's heightfield collider only visits the cells under a wheel's bounding box,
-    about 11 × 4 here, so the cost per contact pair does not grow with the map."""
+    wide, so the cell is how far the field can misplace an edge: at 0.02 m, a fifth of the 0.1 m
+    wheel radius, a 0.15 m step's face leans 7.6° from vertical and the wheel meets it 13 mm
+    (axle height) to 20 mm (top corner) beyond a box step's edge, on top exactly
+    (``tests/benchmarks/bench_hfield.py``); the height scan's 0.1 m spacing is 5 cells; the
+    narrowest ditch (0.05 m) is still 3 nodes wide; and a map of 10 × 10 tiles of 4 m is
+    2001 × 2001 nodes (16 MB of float32 in the model). MuJoCo's heightfield collider only visits
+    the cells under a wheel's bounding box (about 11 × 4 here), so the cost per wheel does not
+    grow with the map, but a four-wheel cart's step costs about 8 times as much as on a box step
+    (the same benchmark)."""
     platform: float = 1.0
     """Side of the flat start platform at each tile's centre, m, > 0 (rounded to the grid): room
     for the robot's 0.44 m wheelbase and track with a margin for its start pose."""
@@ -156,10 +159,13 @@ class TerrainMapParams:
     at 45° the outline is a diamond whose edge lies √2 × step_distance out along the axes."""
     ditch_width: tuple[float, float] = (0.05, 0.30)
     """ditch: width of the square trench, m, each > 0, rounded to whole cells (half up, at least
-    one): ``round(width / cell)`` nodes lie at the bottom, so this is the width at half depth."""
+    one): that many nodes lie at the bottom, so this is the width at half depth (0.05 m becomes
+    3 nodes, 0.06 m)."""
     ditch_depth: float = 0.20
-    """ditch: depth of the trench, m, >= 0.15 (the StepClimb task's hardest step): a wheel that
-    drops in has to climb out, the trench is a gap to cross, not a dip to roll through."""
+    """ditch: depth of the trench, m, >= 0.15: 1.5 wheel radii, more than a plain wheel rolls up
+    (about one radius), so a wheel that drops in has to be lifted out: the trench is a gap to
+    cross, not a dip to roll through (a 0.3 m trench is wider than the wheel, whose rim reaches
+    the bottom)."""
     ditch_distance: float = 1.0
     """ditch: distance of the trench's inner edge from the tile centre, m (beyond ``platform / 2``)."""
     box_height: tuple[float, float] = (0.02, 0.15)
@@ -404,7 +410,8 @@ class TerrainMap:
     (float32 fractions of the height range, see :func:`apply_map`), so :meth:`height_at` is the
     simulated surface to rounding (1e-15 m), not just to float32's 1e-7 m. ``tiles`` is
     level-major: ``tiles[level * len(params.types) + type_index]``. A custom map can be made
-    with ``dataclasses.replace(terrain_map, heights=...)``.
+    with ``dataclasses.replace(terrain_map, heights=...)`` (its tiles then still describe the
+    drawn map's features).
     """
 
     params: TerrainMapParams
@@ -426,6 +433,11 @@ class TerrainMap:
         stored.flags.writeable = False
         object.__setattr__(self, "heights", stored)
         object.__setattr__(self, "_data", data)
+        w, dep = p.extent
+        nrow, ncol = p.grid_shape
+        geometry = np.array([-w / 2, -dep / 2, (2 * (w / 2)) / (ncol - 1), (2 * (dep / 2)) / (nrow - 1)])
+        geometry.flags.writeable = False
+        object.__setattr__(self, "_geometry", geometry)
         if len(check_type("TerrainMap.tiles", self.tiles, tuple)) != p.levels * len(p.types):
             raise ValueError(f"TerrainMap.tiles must hold {p.levels * len(p.types)} tiles, got {len(self.tiles)}")
 
@@ -438,10 +450,9 @@ class TerrainMap:
     @property
     def geometry(self) -> np.ndarray:
         """(4,) float64 ``(x0, y0, dx, dy)``: world x, y of node (0, 0) and the node spacings, m,
-        computed as MuJoCo does (``2·size / (n - 1)``). The record :func:`surface_height` takes."""
-        w, dep = self.params.extent
-        nrow, ncol = self.params.grid_shape
-        return np.array([-w / 2, -dep / 2, (2 * (w / 2)) / (ncol - 1), (2 * (dep / 2)) / (nrow - 1)])
+        computed as MuJoCo does (``2·size / (n - 1)``); read-only. The record :func:`surface_height`
+        takes."""
+        return self._geometry
 
     # ------------------------------------------------------------------ tiles
     def _type_index(self, type_name: str) -> int:
@@ -595,13 +606,14 @@ def add_heightfield(spec: mujoco.MjSpec, params: TerrainMapParams, name: str = "
     check_type("params", params, TerrainMapParams)
     check_type("name", name, str)
     friction = check_real("friction", friction, 0.0, low_open=True)
+    rgba = [check_real(f"rgba[{i}]", v, 0.0, 1.0) for i, v in enumerate(check_vector("rgba", rgba, 4))]
     nrow, ncol = params.grid_shape
     w, dep = params.extent
     lo, hi = params.height_bounds
     spec.add_hfield(name=name, size=[w / 2, dep / 2, hi - lo, BASE_DEPTH], nrow=nrow, ncol=ncol,
                     userdata=np.zeros(nrow * ncol, dtype=np.float32))
     spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=name, pos=[0.0, 0.0, lo],
-                            friction=[friction, 0.005, 0.0001], rgba=list(rgba))
+                            friction=[friction, 0.005, 0.0001], rgba=rgba)
 
 
 def _hfield_geom(model: mujoco.MjModel, name: str) -> tuple[int, int]:
@@ -643,7 +655,8 @@ def apply_map(model: mujoco.MjModel, terrain_map: TerrainMap, name: str = "terra
                          f"{size.tolist()}, the model's {model.hfield_nrow[hid]} x {model.hfield_ncol[hid]} with size "
                          f"{model.hfield_size[hid].tolist()}")
     pos, quat = model.geom_pos[gid], model.geom_quat[gid]
-    if not (np.allclose(pos, [0.0, 0.0, lo], rtol=0, atol=1e-12) and np.allclose(quat, [1, 0, 0, 0], rtol=0, atol=1e-12)):
+    if not (np.allclose(pos, [0.0, 0.0, lo], rtol=0, atol=1e-12)
+            and np.allclose(quat, [1, 0, 0, 0], rtol=0, atol=1e-12)):
         raise ValueError(f"geom of hfield {name!r} must sit unrotated at (0, 0, {lo:.9g}) for this map's "
                          f"height range, it is at {pos.tolist()} turned {quat.tolist()}")
     adr = model.hfield_adr[hid]
@@ -707,13 +720,8 @@ def render_overview(terrain_map: TerrainMap, path, width: int = 1600, use_mujoco
     p = terrain_map.params
     w, dep = p.extent
     height = max(16, round(width * dep / w))
-    image, method = None, "matplotlib"
-    if use_mujoco:
-        try:
-            image = _render_mujoco(terrain_map, width, height)
-            method = "mujoco"
-        except Exception:  # no OpenGL backend here: draw the colour map instead
-            image = None
+    image = _render_mujoco(terrain_map, width, height) if use_mujoco else None
+    method = "matplotlib" if image is None else "mujoco"
     fig = Figure(figsize=(width / 100, height / 100 + 0.6), dpi=100)
     FigureCanvasAgg(fig)
     ax = fig.add_axes((0.0, 0.0, 1.0, height / (height + 60)))
@@ -745,7 +753,8 @@ def render_overview(terrain_map: TerrainMap, path, width: int = 1600, use_mujoco
     return method
 
 
-def _render_mujoco(terrain_map: TerrainMap, width: int, height: int) -> np.ndarray:
+def _render_mujoco(terrain_map: TerrainMap, width: int, height: int) -> np.ndarray | None:
+    """(height, width, 3) uint8 picture from above, or None where no offscreen renderer can be made."""
     p = terrain_map.params
     w, dep = p.extent
     spec = mujoco.MjSpec()
@@ -771,6 +780,10 @@ def _render_mujoco(terrain_map: TerrainMap, width: int, height: int) -> np.ndarr
     cam.distance = 60.0
     cam.azimuth = 90.0  # image right = world +x, image up = world +y
     cam.elevation = -90.0
-    with mujoco.Renderer(model, height, width) as renderer:
+    try:
+        renderer = mujoco.Renderer(model, height, width)
+    except Exception:  # no OpenGL backend (MUJOCO_GL unset or unusable): the caller falls back
+        return None
+    with renderer:
         renderer.update_scene(data, camera=cam)
         return renderer.render().copy()

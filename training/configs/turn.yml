@@ -21,10 +21,11 @@ env_kwargs:
   # and a randomised robot and world every episode; CAPS (below) smooths the policy's mean action
   # the episode runs its 15 s after the turn, so drift is charged for the whole of it: -20
   # (the task's default, from the days the episode ended at success) made any attempt to turn,
-  # which wanders at first, cost more than the turn pays, and the policy learned to sit still
+  # which wanders at first, cost more than the turn pays, and the policy learned to sit still;
+  # early_end -6 (StepClimb's) made every fall while learning to steer cost up to 90, and it did not
   reward_weights: {turn: 4.0, drift: -5.0, success: 5.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
                    motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.1, motor_saturation: -2.0,
-                   action_bound: -20.0, early_end: -6.0, yaw_rate_excess: -2.0}
+                   action_bound: -20.0, early_end: -1.0, yaw_rate_excess: -2.0}
   randomize: true
 # CAPS temporal and spatial losses on the mean action (training/caps.py); null: plain PPO
 caps: {temporal: 0.05, spatial: 0.02, sigma: 0.05}

@@ -1,13 +1,15 @@
 """Look at what a policy does: a filmstrip of one episode and its actions and motor efforts against the limits.
 
     python docs/episode_figures.py POLICY_DIR [--env-kwargs JSON] [--seed 7] [--frames 10]
-        [--out docs/figures] [--name step_climb] [--trust-pickle]
+        [--seconds S] [--out docs/figures] [--name step_climb] [--trust-pickle]
     python docs/episode_figures.py scripted:stance_drive --task step_climb ...
 
 Writes ``<name>_filmstrip.png`` (``--frames`` frames spread over the episode, rendered headless)
 and ``<name>_efforts.png``: the policy's ten actions, then each leg motor's force over the force
 its motor could give at that moment (1 = at the envelope), the wheel normal forces in robot
-weights, and the motor winding temperatures against their limit.
+weights, and the motor winding temperatures against their limit. ``--seconds``: only the first S
+seconds of the episode (since 0.5 an episode runs to its time limit after success, and the climb
+or the turn is its first few seconds).
 """
 
 from __future__ import annotations
@@ -23,8 +25,9 @@ import numpy as np
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
-def record(env, policy, seed: int, frames: int):
-    """Run one episode; return (frames (list of HxWx3), per-step dict of arrays)."""
+def record(env, policy, seed: int, frames: int, seconds: float | None = None):
+    """Run one episode (or its first ``seconds``); return (frames (list of HxWx3), per-step dict of
+    arrays, success at the last step recorded)."""
     obs, info = env.reset(seed=seed)
     steps: dict[str, list] = {"action": [], "motor_load": [], "wheel_normal_force": [], "motor_temperature": []}
     images = []
@@ -37,6 +40,8 @@ def record(env, policy, seed: int, frames: int):
         for key in ("motor_load", "wheel_normal_force", "motor_temperature"):
             steps[key].append(np.asarray(info[key], float))
         images.append(env.render())
+        if seconds is not None and len(images) * env.unwrapped.dt >= seconds:
+            break
     pick = np.linspace(0, len(images) - 1, min(frames, len(images))).round().astype(int)
     return [images[i] for i in pick], {k: np.array(v) for k, v in steps.items()}, bool(info.get("is_success"))
 
@@ -102,6 +107,7 @@ def main(argv=None) -> None:
     parser.add_argument("--env-kwargs", default="{}")
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--frames", type=int, default=10)
+    parser.add_argument("--seconds", type=float, help="only the episode's first seconds")
     parser.add_argument("--out", default="docs/figures")
     parser.add_argument("--name")
     parser.add_argument("--trust-pickle", action="store_true")
@@ -110,11 +116,12 @@ def main(argv=None) -> None:
     policy, env_id, kwargs = evaluate.policy_callable(args.policy, task=args.task, env_kwargs=env_kwargs,
                                                       trust_pickle=args.trust_pickle)
     env = gym.make(env_id, render_mode="rgb_array", width=480, height=360, **kwargs)
-    images, steps, success = record(env, policy, args.seed, args.frames)
+    images, steps, success = record(env, policy, args.seed, args.frames, args.seconds)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     name = args.name or Path(args.policy).name.replace(":", "_")
-    title = f"{env_id} {json.dumps(env_kwargs)} seed {args.seed}: {'success' if success else 'no success'}"
+    span = f", first {args.seconds:g} s" if args.seconds else ""
+    title = f"{env_id} {json.dumps(env_kwargs)} seed {args.seed}{span}: {'success' if success else 'no success'}"
     save_filmstrip(images, out / f"{name}_filmstrip.png", title)
     u = env.unwrapped
     save_efforts(steps, u.dt, u.robot_weight_n, u.params.actuators.screw_motor.max_temperature,

@@ -1,7 +1,7 @@
 # PPO hyperparameters for WheelLeg/Turn-v0 (RL Zoo keys). Override with --set key=value.
 env_id: WheelLeg/Turn-v0
 n_envs: 4
-n_timesteps: 2500000
+n_timesteps: 1600000
 policy: MlpPolicy
 n_steps: 512
 batch_size: 256
@@ -26,13 +26,16 @@ env_kwargs:
   reward_weights: {turn: 4.0, drift: -5.0, success: 5.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
                    motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.1, motor_saturation: -2.0,
                    action_bound: -20.0, early_end: -1.0, yaw_rate_excess: -2.0}
+  # a 4 Hz low-pass between policy and robot: it also low-passes the exploration noise, and without
+  # it PPO took 450 k steps to make 4 % of its turns (white noise at 50 Hz steers nowhere)
+  action_filter_hz: 4.0
   randomize: true
 # CAPS temporal and spatial losses on the mean action (training/caps.py); null: plain PPO
 caps: {temporal: 0.05, spatial: 0.02, sigma: 0.05}
 # the cost curriculum: the regularisation terms and CAPS at 10 % of their weights at the start,
-# rising linearly to the full weights at 1.2 M steps (charged in full from the start, the policy
+# rising linearly to the full weights at 1.0 M steps (charged in full from the start, the policy
 # learned to stand still: 0 successes in 450 k steps)
-regularisation_ramp: {start: 0.1, steps: 1200000}
+regularisation_ramp: {start: 0.1, steps: 1000000}
 curriculum: null
 eval_freq: 50000
 eval_episodes: 20

@@ -16,16 +16,18 @@ max_grad_norm: 0.5
 policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
 normalize: true
 env_kwargs:
-  # deployable motion: a small once-only success bonus (the episode runs on after success),
-  # effort, energy, impact, saturation and smoothness charges (signed weights, per second),
-  # and a randomised robot and world every episode; CAPS (below) smooths the policy's mean action
-  # the episode runs its 15 s after the turn, so drift is charged for the whole of it: -20
-  # (the task's default, from the days the episode ended at success) made any attempt to turn,
-  # which wanders at first, cost more than the turn pays, and the policy learned to sit still;
-  # early_end -6 (StepClimb's) made every fall while learning to steer cost up to 90, and it did not
-  reward_weights: {turn: 4.0, drift: -5.0, success: 5.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
+  # deployable motion: effort, energy, impact, saturation and smoothness charges (signed weights,
+  # per second), yaw rate above max_yaw_rate charged, and a randomised robot and world every episode;
+  # CAPS (below) smooths the policy's mean action.
+  # Turn ends at success (end_on_success): with the episode running its 15 s on, a policy that
+  # learns to steer wanders first, and drift charged for the rest of the episode (-600 an episode
+  # at 200 k steps) taught it nothing but to sit still (0-2 % of the turns in 450 k steps, three
+  # tries). The haste a terminal bonus pays for is held back here by the charge on yaw rate above
+  # the 1.5 rad/s pace: 2 s at 1 rad/s too fast costs 8, more than arriving 1 s sooner earns.
+  end_on_success: true
+  reward_weights: {success: 10.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
                    motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.1, motor_saturation: -2.0,
-                   action_bound: -20.0, early_end: -1.0, yaw_rate_excess: -2.0}
+                   action_bound: -20.0, early_end: -1.0, yaw_rate_excess: -4.0}
   # a 4 Hz low-pass between policy and robot: it also low-passes the exploration noise, and without
   # it PPO took 450 k steps to make 4 % of its turns (white noise at 50 Hz steers nowhere)
   action_filter_hz: 4.0

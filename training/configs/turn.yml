@@ -18,7 +18,7 @@ normalize: true
 env_kwargs:
   # deployable motion: effort, energy, impact, saturation and smoothness charges (signed weights,
   # per second), yaw rate above max_yaw_rate charged, and a randomised robot and world every episode;
-  # CAPS (below) smooths the policy's mean action.
+  # the 4 Hz filter (below) smooths what the robot gets.
   # Turn ends at success (end_on_success): with the episode running its 15 s on, a policy that
   # learns to steer wanders first, and drift charged for the rest of the episode (-600 an episode
   # at 200 k steps) taught it nothing but to sit still (0-2 % of the turns in 450 k steps, three
@@ -32,9 +32,10 @@ env_kwargs:
   # it PPO took 450 k steps to make 4 % of its turns (white noise at 50 Hz steers nowhere)
   action_filter_hz: 4.0
   randomize: true
-# CAPS temporal and spatial losses on the mean action (training/caps.py); null: plain PPO
-caps: {temporal: 0.05, spatial: 0.02, sigma: 0.05}
-# the cost curriculum: the regularisation terms and CAPS at 10 % of their weights at the start,
+# no CAPS (training/caps.py) for Turn, by measurement: with the filter and the same seed, CAPS
+# (temporal 0.05, spatial 0.02) made 9 % of the training turns at 300 k steps, plain PPO 53 %
+caps: null
+# the cost curriculum: the regularisation terms at 10 % of their weights at the start,
 # rising linearly to the full weights at 1.0 M steps (charged in full from the start, the policy
 # learned to stand still: 0 successes in 450 k steps)
 regularisation_ramp: {start: 0.1, steps: 1000000}

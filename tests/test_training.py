@@ -234,6 +234,20 @@ def test_rl_zoo_trains_the_registered_env(tmp_path):
     assert list(tmp_path.glob("ppo/WheelLeg-StepClimb-v0_*/WheelLeg-StepClimb-v0.zip"))
 
 
+def test_caps_before_its_start_is_plain_ppo_bit_for_bit(tmp_path):
+    tiny = ["n_timesteps=256", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=2", "eval_freq=0",
+            "eval_episodes=1", "checkpoint_freq=128", "regularisation_ramp=null"]
+    runs = {}
+    for name, caps in (("plain", "caps=null"), ("later", "caps={temporal: 0.5, spatial: 0.5, sigma: 0.1, after: 100000}"),
+                       ("now", "caps={temporal: 0.5, spatial: 0.5, sigma: 0.1, after: 0}")):
+        run = tmp_path / name
+        train.main(["--task", "turn", "--run-dir", str(run), "--no-progress-bar", "--set", *tiny, caps])
+        runs[name] = load_tensors(run / "policy.pt")
+    for key, value in runs["plain"].items():
+        assert (runs["later"][key] == value).all(), key  # not one draw more than PPO's
+    assert any((runs["now"][k] != v).any() for k, v in runs["plain"].items())  # and on, it changes the update
+
+
 def test_same_seed_same_run(tmp_path):
     import torch
     tiny = ["n_timesteps=256", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=2", "eval_freq=0",

@@ -57,7 +57,8 @@ class CapsPPO(PPO):
         self.caps_temporal, self.caps_spatial, self.caps_sigma = float(caps_temporal), float(caps_spatial), \
             float(caps_sigma)
         self.caps_scale = 1.0
-        """A factor on both weights, for a curriculum (``train``'s ``regularisation_ramp``)."""
+        """A factor on both weights, for a curriculum (``train``'s ``regularisation_ramp`` and
+        ``caps.after``); at 0 the update is plain PPO's."""
         self._caps_log: list[tuple[float, float]] = []
         super().__init__(*args, **kwargs)
 
@@ -86,7 +87,8 @@ class CapsPPO(PPO):
         return loss, temporal.item(), spatial.item()
 
     def train(self) -> None:
-        if not (self.caps_temporal or self.caps_spatial) or self.rollout_buffer.generator_ready:
+        # off (a zero weight or scale) is plain PPO exactly: not even the random draws of the losses
+        if not (self.caps_temporal or self.caps_spatial) or not self.caps_scale or self.rollout_buffer.generator_ready:
             return super().train()
         s, s_next = self._pairs()
         optimizer = self.policy.optimizer

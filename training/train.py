@@ -216,9 +216,9 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
         linearly to 1 at ``steps`` environment steps. A function of the step count alone, so a
         resumed run picks it up where it was."""
 
-        def __init__(self, spec: dict | None):
+        def __init__(self, spec: dict | None, caps_after: int = 0):
             super().__init__()
-            self.spec = spec
+            self.spec, self.caps_after = spec, caps_after
 
         def scale(self) -> float:
             start, steps = self.spec["start"], self.spec["steps"]
@@ -226,11 +226,13 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
 
         def _on_rollout_start(self) -> None:
             if not self.spec:
+                if hasattr(self.model, "caps_scale"):
+                    self.model.caps_scale = 1.0 if self.model.num_timesteps >= self.caps_after else 0.0
                 return
             scale = self.scale()
             self.training_env.env_method("set_regularisation_scale", scale)
             if hasattr(self.model, "caps_scale"):
-                self.model.caps_scale = scale
+                self.model.caps_scale = scale if self.model.num_timesteps >= self.caps_after else 0.0
             self.logger.record("train/regularisation_scale", scale)
 
         def _on_step(self) -> bool:
@@ -248,8 +250,8 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
     freq = config["eval_freq"]
     evaluate = FixedSeedEval(eval_env_fn(), n_eval_episodes=config["eval_episodes"],
                              eval_freq=max(freq // config["n_envs"], 1) if freq else 0, verbose=0)
-    return Checkpoint(config["checkpoint_freq"]), curriculum, RegularisationRamp(config.get("regularisation_ramp")), \
-        evaluate
+    ramp = RegularisationRamp(config.get("regularisation_ramp"), (config.get("caps") or {}).get("after", 0))
+    return Checkpoint(config["checkpoint_freq"]), curriculum, ramp, evaluate
 
 
 # ------------------------------------------------------------------------------ outputs
@@ -340,7 +342,8 @@ def _resume_point(run_dir: Path, config: dict[str, Any], trust_pickle: bool):
 
 def algorithm(config: dict[str, Any]):
     """(algorithm class, its extra kwargs): SB3's PPO, or :class:`~wheelleg.training.caps.CapsPPO`
-    when the config has a ``caps`` section (``temporal``, ``spatial``, ``sigma``)."""
+    when the config has a ``caps`` section (``temporal``, ``spatial``, ``sigma``, and ``after``: the
+    environment steps before the losses start, plain PPO until then)."""
     caps = config.get("caps")
     if not caps:
         from stable_baselines3 import PPO
@@ -348,7 +351,7 @@ def algorithm(config: dict[str, Any]):
         return PPO, {}
     from wheelleg.training.caps import CapsPPO
 
-    return CapsPPO, {f"caps_{k}": v for k, v in caps.items()}
+    return CapsPPO, {f"caps_{k}": v for k, v in caps.items() if k != "after"}
 
 
 def _build_model(config, venv, seed: int, start, trust_pickle: bool):

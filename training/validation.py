@@ -190,7 +190,7 @@ def _caps(name, value):
     if not isinstance(value, Mapping):
         raise ConfigError(f"{name} must be a mapping (temporal, spatial, sigma) or null, got {value!r}")
     keys = {"temporal": lambda n, v: check_float(n, v, 0), "spatial": lambda n, v: check_float(n, v, 0),
-            "sigma": lambda n, v: check_float(n, v, 0, lo_open=True)}
+            "sigma": lambda n, v: check_float(n, v, 0, lo_open=True), "after": lambda n, v: check_int(n, v, 0)}
     return _checked(value, keys, set(), name + ".")
 
 

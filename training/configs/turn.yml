@@ -1,7 +1,7 @@
 # PPO hyperparameters for WheelLeg/Turn-v0 (RL Zoo keys). Override with --set key=value.
 env_id: WheelLeg/Turn-v0
 n_envs: 4
-n_timesteps: 1600000
+n_timesteps: 2200000
 policy: MlpPolicy
 n_steps: 512
 batch_size: 256
@@ -32,9 +32,11 @@ env_kwargs:
   # it PPO took 450 k steps to make 4 % of its turns (white noise at 50 Hz steers nowhere)
   action_filter_hz: 4.0
   randomize: true
-# no CAPS (training/caps.py) for Turn, by measurement: with the filter and the same seed, CAPS
-# (temporal 0.05, spatial 0.02) made 9 % of the training turns at 300 k steps, plain PPO 53 %
-caps: null
+# CAPS (training/caps.py) only after 1.6 M steps, by measurement: from the start (temporal 0.05,
+# spatial 0.02, with the filter, same seed) it made 9 % of the training turns at 300 k steps and
+# plain PPO 53 %, but plain PPO's turns at 1 M steps were bang-bang; so learn the task first, then
+# polish the motion with CAPS for the last 0.6 M steps
+caps: {temporal: 0.1, spatial: 0.05, sigma: 0.05, after: 1600000}
 # the cost curriculum: the regularisation terms at 10 % of their weights at the start,
 # rising linearly to the full weights at 1.0 M steps (charged in full from the start, the policy
 # learned to stand still: 0 successes in 450 k steps)

@@ -35,8 +35,9 @@ env_kwargs:
 # CAPS (training/caps.py) only after 1.6 M steps, by measurement: from the start (temporal 0.05,
 # spatial 0.02, with the filter, same seed) it made 9 % of the training turns at 300 k steps and
 # plain PPO 53 %, but plain PPO's turns at 1 M steps were bang-bang; so learn the task first, then
-# polish the motion with CAPS for the last 0.6 M steps
-caps: {temporal: 0.1, spatial: 0.05, sigma: 0.05, after: 1600000}
+# polish the motion with CAPS for the last 0.6 M steps (at temporal 0.1, spatial 0.05 the polish
+# undid the skill: 100 % of the training turns at 1.6 M steps, 5 % at 1.9 M)
+caps: {temporal: 0.02, spatial: 0.01, sigma: 0.05, after: 1600000}
 # the cost curriculum: the regularisation terms at 10 % of their weights at the start,
 # rising linearly to the full weights at 1.0 M steps (charged in full from the start, the policy
 # learned to stand still: 0 successes in 450 k steps)

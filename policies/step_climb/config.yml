@@ -1,6 +1,6 @@
 env_id: WheelLeg/StepClimb-v0
 n_envs: 4
-n_timesteps: 2000000
+n_timesteps: 3000000
 policy: MlpPolicy
 n_steps: 512
 batch_size: 256
@@ -18,6 +18,25 @@ env_kwargs:
   step_height_range:
   - 0.05
   - 0.1
+  reward_weights:
+    success: 10.0
+    effort: -0.5
+    action_rate: -0.5
+    action_smoothness: -0.25
+    motor_power: -0.2
+    wheel_impact: -3.0
+    roll_pitch_rate: -0.1
+    motor_saturation: -2.0
+    action_bound: -20.0
+    early_end: -6.0
+  randomize: true
+caps:
+  temporal: 0.05
+  spatial: 0.02
+  sigma: 0.05
+regularisation_ramp:
+  start: 0.1
+  steps: 1200000
 curriculum:
   success_threshold: 0.7
   window: 100
@@ -27,18 +46,11 @@ eval_freq: 50000
 eval_episodes: 20
 checkpoint_freq: 100000
 seed: 0
-wheelleg_version: 0.4.0
+wheelleg_version: 0.5.0
 observation_shape:
 - 61
 action_shape:
 - 10
-training:
-  env_steps: 2000896
-  wall_minutes_this_session: 35.94
-  final_step_height_range:
-  - 0.05
-  - 0.22
-  success_window_episodes: 100
 policy_architecture:
   format: wheelleg-policy-1
   policy_class: ActorCriticPolicy
@@ -57,3 +69,10 @@ policy_architecture:
   action_shape:
   - 10
   normalize: true
+training:
+  env_steps: 3000320
+  wall_minutes_this_session: 72.8
+  final_step_height_range:
+  - 0.05
+  - 0.22
+  success_window_episodes: 100

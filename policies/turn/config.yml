@@ -1,6 +1,6 @@
 env_id: WheelLeg/Turn-v0
 n_envs: 4
-n_timesteps: 2000000
+n_timesteps: 2200000
 policy: MlpPolicy
 n_steps: 512
 batch_size: 256
@@ -14,22 +14,40 @@ vf_coef: 0.5
 max_grad_norm: 0.5
 policy_kwargs: dict(log_std_init=-1.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))
 normalize: true
-env_kwargs: {}
+env_kwargs:
+  end_on_success: true
+  reward_weights:
+    success: 10.0
+    effort: -0.5
+    action_rate: -0.5
+    action_smoothness: -0.25
+    motor_power: -0.2
+    wheel_impact: -3.0
+    roll_pitch_rate: -0.1
+    motor_saturation: -2.0
+    action_bound: -20.0
+    early_end: -1.0
+    yaw_rate_excess: -4.0
+  action_filter_hz: 4.0
+  randomize: true
+caps:
+  temporal: 0.02
+  spatial: 0.01
+  sigma: 0.05
+  after: 1600000
+regularisation_ramp:
+  start: 0.1
+  steps: 1000000
 curriculum: null
 eval_freq: 50000
 eval_episodes: 20
 checkpoint_freq: 100000
 seed: 0
-wheelleg_version: 0.4.0
+wheelleg_version: 0.5.0
 observation_shape:
 - 62
 action_shape:
 - 10
-training:
-  env_steps: 2000896
-  wall_minutes_this_session: 37.25
-  final_step_height_range: null
-  success_window_episodes: 100
 policy_architecture:
   format: wheelleg-policy-1
   policy_class: ActorCriticPolicy
@@ -48,3 +66,8 @@ policy_architecture:
   action_shape:
   - 10
   normalize: true
+training:
+  env_steps: 2200064
+  wall_minutes_this_session: 10.61
+  final_step_height_range: null
+  success_window_episodes: 100

@@ -171,10 +171,11 @@ class StepClimbEnv(WheelLegEnv):
         self.step_edge_x = self.params.trunk.hip_x + self.wheel_radius + dist
         self._best_lowest = None
         self._on_top, self._climbed = False, 0.0
-        # the top runs on, ahead and to both sides, past where the robot can drive by the time limit:
-        # the episode goes on after success (on a 4 m wide top a policy veering by 0.6 rad drove off
-        # its side 3 m on and lost the success it had)
-        reach = max(3.0, TASKS["step_climb"].episode_seconds * self.max_speed + 1.0)
+        # the top runs on, ahead and to both sides, past where the robot can drive by the time limit
+        # at its top speed (max_step_distance; max_speed only caps what progress pays): the episode
+        # goes on after success (on a 4 m wide top a policy veering by 0.6 rad drove off its side,
+        # and on a 6 m long one a policy at 0.75 m/s off its end, and lost the success they had)
+        reach = max(3.0, self.max_step_distance + 1.0)
         return Terrain.step_up(self.step_edge_x, self.step_height, length=reach, width=2 * reach,
                                friction=self.params.wheel.friction)
 

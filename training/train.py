@@ -225,15 +225,12 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
             return start + (1.0 - start) * min(self.model.num_timesteps / steps, 1.0)
 
         def _on_rollout_start(self) -> None:
-            if not self.spec:
-                if hasattr(self.model, "caps_scale"):
-                    self.model.caps_scale = 1.0 if self.model.num_timesteps >= self.caps_after else 0.0
-                return
-            scale = self.scale()
-            self.training_env.env_method("set_regularisation_scale", scale)
+            scale = self.scale() if self.spec else 1.0
+            if self.spec:
+                self.training_env.env_method("set_regularisation_scale", scale)
+                self.logger.record("train/regularisation_scale", scale)
             if hasattr(self.model, "caps_scale"):
                 self.model.caps_scale = scale if self.model.num_timesteps >= self.caps_after else 0.0
-            self.logger.record("train/regularisation_scale", scale)
 
         def _on_step(self) -> bool:
             return True

@@ -466,7 +466,7 @@ class WheelLegEnv(gym.Env):
 
     def _reward_early_end(self) -> float:
         """Seconds left to the time limit when a fall ends the episode, s (0 on any other step)."""
-        if not (self._fell and not self._success):
+        if not self._reward_fall():
             return 0.0
         return max(self._time_limit_s() - self._steps_taken * self.dt, 0.0)
 

@@ -9,7 +9,7 @@ Sub-packages, in the order of the pipeline (paper -> mechanism -> robot -> leg c
     wheelleg.policies        shipped trained policies and scripted baselines
 """
 
-__version__ = "0.5.0"
+__version__ = "0.6.0"
 """0.4: real motors (torque–speed envelope and winding temperature in every physics substep; the
 leg command plans with the same envelope), so policies saved by 0.3 are refused. 0.3: sub-package
 layout, one task registry, reward weights in one ``reward_weights`` dict (the per-term kwargs of

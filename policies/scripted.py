@@ -12,7 +12,8 @@ Run ``python -m wheelleg.policies.scripted step`` or ``... turn`` to print their
 The same two as policies of the Gymnasium environments (:data:`SCRIPTED_POLICIES`, classes with
 SB3's ``predict``, on raw observations), so that ``training.evaluate`` measures them through the
 same loop as the learned ones: ``python -m wheelleg.training.evaluate scripted:stance_drive --task
-step_climb`` and ``... scripted:four_wheel_steer --task turn``.
+step_climb`` and ``... scripted:four_wheel_steer --task turn``; ``scripted:command_drive --task
+traverse`` (:class:`CommandDrive`) follows Traverse's velocity command with the legs locked.
 """
 
 from __future__ import annotations
@@ -202,7 +203,44 @@ class FourWheelSteer(FixedActionPolicy):
         return self.action if self._left[index] else self.right
 
 
-SCRIPTED_POLICIES = {"stance_drive": StanceDrive, "four_wheel_steer": FourWheelSteer}
+class CommandDrive(FixedActionPolicy):
+    """The Traverse baseline: follow the observed velocity command with the legs locked at the stance.
+
+    Reads the command (forward speed ``v`` m/s, yaw rate ``w`` rad/s) from the observation right
+    after the base one (entries ``BASE_OBS_SIZE`` and ``BASE_OBS_SIZE + 1``) every step. Both
+    differentials (action 8, 9) run at ``v / wheel.radius / wheel_speed_max``, clipped to [-1, 1];
+    the yaw rate comes from :class:`FourWheelSteer`'s four-wheel steering: the front wheels turned
+    by ``delta`` one way and the rear ones the other make a turn of radius ``L / (2 tan delta)``
+    about a point level with the trunk centre, L the wheelbase (front-to-rear wheel centres at the
+    stance, ``2 * trunk.hip_x``), so ``delta = atan(w L / (2 max(|v|, min_speed)))``, its magnitude
+    clipped to the swing limits. With FourWheelSteer's sign convention (swings (s, -s, -s, s) on
+    entries 1, 3, 5, 7; s > 0 driving forward turns right) a left turn (w > 0) driving forward
+    takes s = -delta, and driving backward s = +delta. The zero command is the zero action.
+    """
+
+    def __init__(self, min_speed: float = 0.2, params: RobotParams | None = None):
+        super().__init__(np.zeros(10))
+        P = params or RobotParams()
+        self.min_speed = float(min_speed)
+        self.wheelbase = 2 * P.trunk.hip_x
+        self.beta_limits = P.leg.beta_limits
+        self.max_swing = min(-self.beta_limits[0], self.beta_limits[1])
+        self.speed_to_action = 1.0 / (P.wheel.radius * P.actuators.wheel_speed_max)
+
+    def action_for(self, obs: np.ndarray, index: int, start: bool) -> np.ndarray:
+        from wheelleg.envs.robot.sensing import BASE_OBS_SIZE
+
+        v, w = float(obs[BASE_OBS_SIZE]), float(obs[BASE_OBS_SIZE + 1])
+        a = np.zeros(10, dtype=np.float32)
+        a[8:] = np.clip(v * self.speed_to_action, -1.0, 1.0)
+        delta = np.arctan(w * self.wheelbase / (2 * max(abs(v), self.min_speed)))
+        s = float(np.clip(-delta if v >= 0 else delta, -self.max_swing, self.max_swing))
+        a[[1, 3, 5, 7]] = [_swing_action(x, self.beta_limits) for x in (s, -s, -s, s)]
+        return a
+
+
+SCRIPTED_POLICIES = {"stance_drive": StanceDrive, "four_wheel_steer": FourWheelSteer,
+                     "command_drive": CommandDrive}
 """Name (``training.evaluate scripted:<name>``) -> class of the scripted policies."""
 
 

@@ -337,10 +337,17 @@ def _force_fall(env):
 def _force_success(env):
     """Reset and put the robot where the next step is a success."""
     u = env.unwrapped
-    if by_env_id(env.spec.id).name == "step_climb":
+    task = by_env_id(env.spec.id).name
+    if task == "step_climb":
         env.reset(seed=0, options={"step_height": 0.05, "step_distance": 0.2})
         u.robot.set_stance(u.data, u.params.stance_alpha,
                            trunk_xyz=(u.step_edge_x + 0.6, 0.0, u.params.nominal_ride_height + 0.05 + 0.002))
+        u.commander.reset(u.data)
+    elif task == "traverse":  # on the flat tile's border ring: its features crossed
+        env.reset(seed=0, options={"terrain_type": "flat", "level": 0})
+        (cx, cy), m = u.terrain_map.tile_center(0, "flat"), u.map_params
+        u.robot.set_stance(u.data, u.params.stance_alpha, trunk_xyz=(cx + m.tile_size / 2 - m.border / 2, cy,
+                                                                     u.params.nominal_ride_height + 0.002))
         u.commander.reset(u.data)
     else:
         env.reset(seed=0, options={"turn_angle": 0.3})
@@ -375,7 +382,10 @@ def test_reward_is_the_sum_of_its_reported_terms(env_id):
     for reward, terms in zip(rewards, parts):
         assert list(terms) == [f"reward_{n}" for n in names]
         assert reward == sum(terms.values())
-    assert parts[10]["reward_fall"] < 0 and parts[25]["reward_success"] > 0
+    assert parts[10]["reward_fall"] < 0
+    # Traverse pays nothing for success (it is the evaluation's measure), so its term is 0 there
+    success = gym.make(env_id).unwrapped.reward_weights["success"]
+    assert parts[25]["reward_success"] == success if env_id.endswith("Traverse-v0") else parts[25]["reward_success"] > 0
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -422,8 +432,9 @@ def test_removed_reward_kwargs_say_what_replaces_them(old):
 def test_default_weights_are_in_the_docstrings(env_id):
     cls = type(gym.make(env_id).unwrapped)
     for name, weight in cls.default_reward_weights.items():
-        doc = sys.modules[getattr(cls, f"_reward_{name}").__module__].__doc__
-        assert f"``{name}`` (default {weight:g})" in doc, name
+        # the term's own module, or the task's where it changes a shared term's default
+        docs = (sys.modules[getattr(cls, f"_reward_{name}").__module__].__doc__, sys.modules[cls.__module__].__doc__)
+        assert any(f"``{name}`` (default {weight:g})" in doc for doc in docs), name
 
 
 @pytest.mark.parametrize("env_id", IDS)

@@ -132,7 +132,7 @@ def test_regularisation_terms_read_what_they_say():
     w = info["trunk_angular_velocity"]
     assert info["reward_roll_pitch_rate"] == pytest.approx(-(w[0] ** 2 + w[1] ** 2) * dt, rel=1e-9)
     assert info["reward_motor_power"] < 0
-    at_limit = np.count_nonzero(info["motor_load"][:8] >= 0.98) / 8
+    at_limit = float(max(info["motor_load"][:8]) >= 0.98)
     assert info["reward_motor_saturation"] == pytest.approx(-at_limit * dt, abs=1e-15)
 
 

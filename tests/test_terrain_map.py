@@ -1,10 +1,11 @@
-"""The heightfield terrain map (wheelleg.envs.robot.terrain_map).
+"""The terrain map (wheelleg.envs.robot.terrain_map): a coarse heightfield and boxes.
 
-The surface is checked against MuJoCo itself: ``mujoco.mj_ray`` cast straight down, a sphere's
-contacts on a saddle cell (which diagonal the collider uses) and a sphere dropped onto the map
-after the map was redrawn in the compiled model. The feature sizes are measured from the height
-grid and compared with the ranges the parameters document, typed here again, not read from the
-code under test.
+The ground is checked against MuJoCo itself: ``mujoco.mj_ray`` cast straight down on the robot's
+own model with the box pool placed tile by tile, a sphere's contacts on a saddle cell (which
+diagonal the collider uses), spheres dropped onto a turned box and onto the field after the map
+was redrawn in the compiled model. The feature sizes are measured from the ground along rays from
+the tile centres and compared with the ranges the parameters document, typed here again, not read
+from the code under test.
 """
 
 from __future__ import annotations
@@ -17,17 +18,21 @@ import numpy as np
 import pytest
 
 from wheelleg.envs.robot import terrain_map as tm
-from wheelleg.envs.robot.terrain_map import SCAN_POINTS, SCAN_SHAPE, TERRAIN_TYPES, TerrainMapParams
+from wheelleg.envs.robot.model import ROBOT_GEOM_GROUP, RobotModel
+from wheelleg.envs.robot.terrain import Terrain, apply_terrain
+from wheelleg.envs.robot.terrain_map import BOX, SCAN_POINTS, SCAN_SHAPE, TERRAIN_TYPES, TerrainMapParams
 
 # the documented defaults (the docstrings of TerrainMapParams), (level 0, top level)
-CELL, TILE, PLATFORM, BORDER = 0.02, 4.0, 1.0, 0.1
+CELL, TILE, PLATFORM, BORDER, APRON = 0.1, 4.0, 1.4, 0.1, 2.0
+EDGE = TILE / 2 - BORDER
 ROUGH = (0.0, 0.04)
 SLOPE_DEG = (0.0, 25.0)
 RISE, TREAD = (0.04, 0.20), (0.6, 0.3)
-STEP, STEP_TURN_DEG, STEP_DIST = (0.02, 0.24), (0.0, 45.0), 1.0
+STEP, STEP_TURN_DEG, STEP_DIST, CURB = (0.02, 0.24), (0.0, 45.0), 0.8, 0.5
 DITCH_W, DITCH_DEPTH, DITCH_DIST = (0.05, 0.30), 0.20, 1.0
-BOX_H, BOX_SIDE = (0.02, 0.15), (0.3, 0.5)
-TOL = 1e-6  # m: float32 storage of heights spanning about 2 m
+BOX_H, BOX_SIDE, BOX_COUNT = (0.02, 0.15), (0.3, 0.5), 16
+TOL = 1e-6  # m: float32 storage of field heights spanning about 2 m
+DX = 1e-3  # m: the sampling step along a ray
 
 
 def lerp(pair, d):
@@ -45,8 +50,16 @@ def tmap(params):
 
 
 @pytest.fixture(scope="module")
+def robot_scene(params, tmap):
+    """The robot's model built for the map, the map applied, its box pool, and MjData."""
+    rm = RobotModel.build(terrain=Terrain(surface=tmap), terrain_map=params)
+    data = mujoco.MjData(rm.model)
+    return rm.model, data, tm.BoxPool(rm.model, tmap)
+
+
+@pytest.fixture(scope="module")
 def scene(params):
-    """A compiled model: the map's heightfield and a small free sphere (parked off the map)."""
+    """A compiled model: the map's heightfield alone and a small free sphere (parked off the map)."""
     spec = mujoco.MjSpec()
     spec.option.timestep = 0.002
     tm.add_heightfield(spec, params)
@@ -57,88 +70,78 @@ def scene(params):
     return model, mujoco.MjData(model)
 
 
-def ray_height(model, data, x, y, top=5.0):
-    """Ground z under (x, y) from MuJoCo's ray cast straight down (the ball excluded)."""
+def ray_down(model, data, x, y, top=5.0, exclude=-1, groups=None):
+    """(ground z, geom hit) under (x, y) from MuJoCo's ray cast straight down."""
     geom = np.zeros(1, np.int32)
-    dist = mujoco.mj_ray(model, data, np.array([x, y, top]), np.array([0.0, 0.0, -1.0]), None, 1,
-                         model.body("ball").id, geom)
-    assert dist >= 0 and geom[0] == model.geom("terrain").id
-    return top - dist
+    dist = mujoco.mj_ray(model, data, np.array([x, y, top]), np.array([0.0, 0.0, -1.0]), groups, 1, exclude, geom)
+    assert dist >= 0
+    return top - dist, int(geom[0])
 
 
-def tile_grid(params, terrain_map, level, type_name):
-    """(n+1, n+1) node heights of one tile and the node offsets from its centre, m."""
-    n = round(params.tile_size / params.cell)
-    j = params.types.index(type_name)
-    h = terrain_map.heights[level * n:(level + 1) * n + 1, j * n:(j + 1) * n + 1]
-    offs = (np.arange(n + 1) - n // 2) * params.cell
-    return h, offs
+def ground_only():
+    g = np.ones(6, np.uint8)
+    g[ROBOT_GEOM_GROUP] = 0
+    return g
 
 
-def axis_profile(params, terrain_map, level, type_name):
-    """Node heights along the tile's +x axis from its centre outward, and their distances, m."""
-    h, offs = tile_grid(params, terrain_map, level, type_name)
-    mid = len(offs) // 2
-    return h[mid, mid:], offs[mid:]
+def profile(tmap, tile, psi, start=0.0, stop=TILE / 2):
+    """Ground heights along the ray from the tile centre at angle ``psi`` (rad), every DX, and the distances."""
+    t = np.arange(start, stop + DX / 2, DX)
+    return tmap.height_at(tile.center[0] + t * math.cos(psi), tile.center[1] + t * math.sin(psi)), t
 
 
-def chebyshev(offs):
-    return np.maximum(np.abs(offs)[None, :], np.abs(offs)[:, None])
+def edges(h, t, min_jump=1e-3):
+    """(distances, signed jumps) where the profile jumps by more than ``min_jump`` between samples."""
+    j = np.flatnonzero(np.abs(np.diff(h)) > min_jump)
+    return t[j] + DX / 2, np.diff(h)[j]
 
 
-# ------------------------------------------------------------------------------ the surface
-
-def _feature_points(tile, rng, k):
-    """Points near the tile's edges: step outlines, the trench, stair edges (world x, y)."""
+def _edge_points(tile, rng, k):
+    """Points within 3 cm of the tile's ring edges (Chebyshev distances where the features change)."""
     cx, cy = tile.center
     f, name = tile.features, tile.type_name
-    pts = []
-    if name.startswith("step"):
-        phi = math.radians(lerp(STEP_TURN_DEG, tile.difficulty))
-        s = rng.uniform(-STEP_DIST, STEP_DIST, k)
-        side = rng.integers(0, 4, k)
-        u = np.where(side < 2, np.where(side == 0, STEP_DIST, -STEP_DIST), s)
-        v = np.where(side < 2, s, np.where(side == 2, STEP_DIST, -STEP_DIST))
-        u, v = u + rng.uniform(-0.03, 0.03, k), v + rng.uniform(-0.03, 0.03, k)
-        pts = np.stack([cx + math.cos(phi) * u - math.sin(phi) * v, cy + math.sin(phi) * u + math.cos(phi) * v], 1)
+    if name.startswith("stairs"):
+        rings = [PLATFORM / 2 + i * f["tread"] for i in range(f["steps"])]
+    elif name == "ditch":
+        rings = [f["distance"], f["distance"] + f["width"]]
     else:
-        if name == "ditch":
-            r = rng.uniform(DITCH_DIST - 0.03, DITCH_DIST + lerp(DITCH_W, tile.difficulty) + 0.05, k)
-        elif name.startswith("stairs"):
-            r = PLATFORM / 2 + rng.integers(0, 4, k) * lerp(TREAD, tile.difficulty) + rng.uniform(-0.03, 0.03, k)
-        else:
-            r = rng.uniform(PLATFORM / 2 - 0.03, TILE / 2, k)
-        r = np.minimum(r, TILE / 2)
-        # a point at Chebyshev distance r: on one of the four sides of the square ring
-        s = rng.uniform(-1, 1, k) * r
-        side = rng.integers(0, 4, k)
-        u = np.where(side < 2, np.where(side == 0, r, -r), s)
-        v = np.where(side < 2, s, np.where(side == 2, r, -r))
-        pts = np.stack([cx + u, cy + v], 1)
-    return pts
+        rings = [PLATFORM / 2, EDGE]
+    r = np.array(rings)[rng.integers(0, len(rings), k)] + rng.uniform(-0.03, 0.03, k)
+    s = rng.uniform(-1, 1, k) * r
+    side = rng.integers(0, 4, k)
+    u = np.where(side < 2, np.where(side == 0, r, -r), s)
+    v = np.where(side < 2, s, np.where(side == 2, r, -r))
+    phi = f.get("rotation", 0.0)
+    if name.startswith("step"):  # the turned outline's sides
+        u = u / np.maximum(np.abs(u), np.abs(v)) * STEP_DIST + rng.uniform(-0.03, 0.03, k)
+    return np.stack([cx + math.cos(phi) * u - math.sin(phi) * v, cy + math.sin(phi) * u + math.cos(phi) * v], 1)
 
 
-def test_height_at_is_the_surface_mj_ray_hits(params, tmap, scene):
-    model, data = scene
-    tm.apply_map(model, tmap)
-    mujoco.mj_forward(model, data)
+# ------------------------------------------------------------------------------ the ground
+
+def test_height_at_is_the_ground_mj_ray_hits_on_the_robots_model(params, tmap, robot_scene):
+    """Tile by tile, the pool placed for that tile: height_at (field and all boxes) is what a ray
+    straight down hits in the robot's model (its own geoms excluded), field and boxes alike."""
+    model, data, pool = robot_scene
     rng = np.random.default_rng(7)
-    pts = []
+    hits = {"field": 0, "box": 0}
+    floor = model.geom("floor").id
     for tile in tmap.tiles:
         cx, cy = tile.center
-        pts.append(np.column_stack([cx + rng.uniform(-TILE / 2, TILE / 2, 12),
-                                    cy + rng.uniform(-TILE / 2, TILE / 2, 12)]))
-        pts.append(_feature_points(tile, rng, 12))
-    pts = np.concatenate(pts)
-    # points on grid lines, nodes and cell diagonals, where a wrong triangulation or offset shows first
-    node = rng.integers(0, params.grid_shape[1] - 1, (300, 2)) * CELL - 20.0
-    pts = np.concatenate([pts, node, node + [CELL / 2, 0], node + [0, CELL / 3], node + CELL * 0.5])
-    expected = np.array([ray_height(model, data, x, y) for x, y in pts])
-    got = tmap.height_at(pts[:, 0], pts[:, 1])
-    assert got.shape == (len(pts),)
-    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-6)
-    # the sample does reach the features: deep trench bottoms and high stair tops among them
-    assert expected.min() < -0.9 and expected.max() > 0.9 and np.any(np.isclose(expected, -DITCH_DEPTH, atol=1e-6))
+        pool.update(cx, cy)
+        mujoco.mj_forward(model, data)
+        pts = np.concatenate([np.column_stack([cx + rng.uniform(-TILE / 2, TILE / 2, 12),
+                                               cy + rng.uniform(-TILE / 2, TILE / 2, 12)]),
+                              _edge_points(tile, rng, 12)])
+        # and points next to grid lines and nodes, where a wrong field offset shows first (1 µm off:
+        # a ray exactly through a node misses both of its triangles in mj_rayHfield)
+        node = np.round((pts[:6] - [cx, cy]) / CELL) * CELL + [cx, cy] + 1e-6
+        pts = np.concatenate([pts, node, node + [CELL / 2, 0], node + [0, CELL / 3]])
+        for x, y in pts:
+            z, geom = ray_down(model, data, x, y, groups=ground_only())
+            assert float(tmap.height_at(x, y)) == pytest.approx(z, abs=TOL), (tile.type_name, tile.level, x, y)
+            hits["field" if geom == floor else "box"] += 1
+    assert hits["box"] > 500 and hits["field"] > 500  # both kinds of ground were sampled
 
 
 def test_collider_cuts_each_cell_along_the_same_diagonal(params, tmap, scene):
@@ -146,7 +149,7 @@ def test_collider_cuts_each_cell_along_the_same_diagonal(params, tmap, scene):
     the raised corners are off the diagonal and 1 cm if on it; a sphere hovering in between
     touches only in the second case, and height_at must say the same."""
     model, data = scene
-    i, j = 1000, 1000  # any cell: the saddle is the only relief of these maps
+    i, j = 150, 170  # any cell: the saddle is the only relief of these maps
     x0, y0 = -params.extent[0] / 2, -params.extent[1] / 2
     xc, yc = x0 + (j + 0.5) * CELL, y0 + (i + 0.5) * CELL
     radius, lift = 0.003, 0.004  # sphere bottom 4 mm above 0, below the 10 mm corners
@@ -159,7 +162,7 @@ def test_collider_cuts_each_cell_along_the_same_diagonal(params, tmap, scene):
             h = np.zeros(params.grid_shape)
             for r, c in corners:
                 h[r, c] = 0.01
-            saddle = dataclasses.replace(tmap, heights=h)
+            saddle = dataclasses.replace(tmap, heights=h, boxes=np.zeros((0, 8)), box_offsets=None)
             tm.apply_map(model, saddle)
             mujoco.mj_resetData(model, data)
             data.qpos[qadr:qadr + 3] = [xc, yc, lift + radius]
@@ -203,7 +206,8 @@ def test_height_scan_is_height_at_in_the_heading_frame(tmap):
 
 def test_tiles_are_where_the_grid_says(params, tmap):
     w, dep = len(TERRAIN_TYPES) * TILE, 10 * TILE
-    assert params.extent == (w, dep) and params.grid_shape == (round(dep / CELL) + 1, round(w / CELL) + 1)
+    assert params.tiles_extent == (w, dep) and params.extent == (w + 2 * APRON, dep + 2 * APRON)
+    assert params.grid_shape == (round((dep + 2 * APRON) / CELL) + 1, round((w + 2 * APRON) / CELL) + 1)
     for level in range(10):
         for j, name in enumerate(TERRAIN_TYPES):
             x, y = tmap.tile_center(level, name)
@@ -212,136 +216,151 @@ def test_tiles_are_where_the_grid_says(params, tmap):
             assert tmap.tile_of(x - 0.49 * TILE, y + 0.49 * TILE) == (level, j)
             tile = tmap.tile(level, name)
             assert (tile.level, tile.type_name, tile.difficulty) == (level, name, pytest.approx(level / 9))
-    with pytest.raises(ValueError, match="outside the map"):
+            boxes = tmap.tile_boxes(level, name)  # every box centred in its own tile
+            assert np.all(np.abs(boxes[:, BOX.cx] - x) < TILE / 2) and np.all(np.abs(boxes[:, BOX.cy] - y) < TILE / 2)
+    with pytest.raises(ValueError, match="outside the tiles"):
         tmap.tile_of(w / 2 + 0.1, 0.0)
     with pytest.raises(ValueError, match="type_name"):
         tmap.tile_center(0, "lava")
+    # the apron: flat ground at 0 all round, so an edge tile can be left outward
+    xs = np.linspace(-w / 2 - APRON, w / 2 + APRON, 200)
+    for y in (-dep / 2 - APRON + 0.01, -dep / 2 - APRON / 2, dep / 2 + APRON / 2):
+        assert np.all(tmap.height_at(xs, y) == 0.0)
 
 
 # ------------------------------------------------------------------------------ the features
 
 def test_platforms_are_flat_and_borders_at_the_base_height(params, tmap):
-    n = round(TILE / CELL)
-    h = tmap.heights
-    # every tile edge line of the grid is at 0: tiles meet at the common base height
-    np.testing.assert_array_equal(h[::n, :], 0.0)
-    np.testing.assert_array_equal(h[:, ::n], 0.0)
+    rng = np.random.default_rng(3)
     for tile in tmap.tiles:
-        g, offs = tile_grid(params, tmap, tile.level, tile.type_name)
-        r = chebyshev(offs)
-        assert np.all(g[r >= TILE / 2 - BORDER - 1e-9] == 0.0), tile
-        plat = g[r <= PLATFORM / 2 + 1e-9]
+        cx, cy = tile.center
+        u = rng.uniform(-1, 1, (400, 2))
+        if tile.type_name.startswith("step"):  # the turned outline leaves the disc of the platform's half-side
+            u *= (np.hypot(u[:, 0], u[:, 1]) <= 1.0)[:, None]
+        plat = tmap.height_at(cx + u[:, 0] * PLATFORM / 2, cy + u[:, 1] * PLATFORM / 2)
         assert np.ptp(plat) == 0.0, tile
-        assert tmap.start_height(tile.level, tile.type_name) == pytest.approx(plat[0], abs=1e-12)
+        assert tmap.start_height(tile.level, tile.type_name) == plat[0]
+        # the border ring, sampled on all four sides
+        r = rng.uniform(EDGE + 1e-6, TILE / 2, 400)
+        s = rng.uniform(-1, 1, 400) * r
+        side = rng.integers(0, 4, 400)
+        bx = np.where(side < 2, np.where(side == 0, r, -r), s)
+        by = np.where(side < 2, s, np.where(side == 2, r, -r))
+        assert np.all(tmap.height_at(cx + bx, cy + by) == 0.0), tile
 
 
 @pytest.mark.parametrize("level", [0, 4, 9])
 def test_slopes(params, tmap, level):
     d = level / 9
     for name, sign in (("slope_up", 1), ("slope_down", -1)):
-        prof, r = axis_profile(params, tmap, level, name)
-        face = (r >= PLATFORM / 2 - 1e-9) & (r <= TILE / 2 - BORDER + 1e-9)
-        grad = np.diff(prof[face]) / CELL
-        angle = np.degrees(np.arctan(sign * grad))  # "up": rising outward
-        np.testing.assert_allclose(angle, lerp(SLOPE_DEG, d), atol=1e-3)
-        # no steeper face anywhere in the tile (along x or y)
-        g, _ = tile_grid(params, tmap, level, name)
-        steepest = max(np.abs(np.diff(g, axis=0)).max(), np.abs(np.diff(g, axis=1)).max()) / CELL
-        assert math.degrees(math.atan(steepest)) <= lerp(SLOPE_DEG, d) + 1e-3
+        tile = tmap.tile(level, name)
+        for psi in (0.0, math.pi / 2, 1.1 * math.pi):  # along the axes and off them
+            h, t = profile(tmap, tile, psi, PLATFORM / 2 / max(abs(math.cos(psi)), abs(math.sin(psi))) + 0.01,
+                           EDGE - 0.01)
+            # along an axis the face rises (up) outward at the slope angle
+            if psi in (0.0, math.pi / 2):
+                angle = np.degrees(np.arctan(sign * np.diff(h) / DX))
+                np.testing.assert_allclose(angle, lerp(SLOPE_DEG, d), atol=1e-3)
+        # the drop from the platform to the border
+        f = tile.features
+        assert tmap.start_height(level, name) == pytest.approx(-sign * math.tan(math.radians(lerp(SLOPE_DEG, d)))
+                                                               * (EDGE - PLATFORM / 2), abs=TOL)
+        assert f["angle"] == pytest.approx(math.radians(lerp(SLOPE_DEG, d)))
 
 
 @pytest.mark.parametrize("level", [0, 4, 9])
 def test_stairs(params, tmap, level):
     d = level / 9
+    rise, tread = lerp(RISE, d), lerp(TREAD, d)
     for name, sign in (("stairs_up", 1), ("stairs_down", -1)):
-        prof, r = axis_profile(params, tmap, level, name)
-        jumps = np.flatnonzero(np.abs(np.diff(prof)) > 1e-4)
-        rises = sign * np.diff(prof)[jumps]
-        np.testing.assert_allclose(rises, lerp(RISE, d), atol=TOL)  # every step rises outward by the rise
-        assert r[jumps[0]] == pytest.approx(PLATFORM / 2)  # the first edge is the platform's edge
-        treads = np.diff(r[jumps])
-        assert np.all(np.abs(treads - lerp(TREAD, d)) <= CELL / 2 + 1e-9)
-        # the steps go on outward until the border: the last tread is no longer than a tread
-        assert TILE / 2 - BORDER - r[jumps[-1]] <= lerp(TREAD, d) + CELL / 2
-        assert prof[0] == pytest.approx(-sign * len(jumps) * lerp(RISE, d), abs=TOL)
+        tile = tmap.tile(level, name)
+        for psi in (0.0, math.pi / 2, math.pi, 1.5 * math.pi):
+            h, t = profile(tmap, tile, psi)
+            at, jumps = edges(h, t)
+            np.testing.assert_allclose(sign * jumps, rise, atol=TOL)  # every step rises outward by the rise
+            assert at[0] == pytest.approx(PLATFORM / 2, abs=DX)  # the first edge is the platform's edge
+            np.testing.assert_allclose(np.diff(at), tread, atol=DX)  # sharp box edges: exact treads
+            # the steps go on outward until the border: the last tread is no longer than a tread
+            assert at[-1] <= EDGE + DX and EDGE - at[-1] <= tread + DX
+            assert h[0] == pytest.approx(-sign * len(jumps) * rise, abs=TOL)
 
 
 @pytest.mark.parametrize("level", [0, 4, 9])
-def test_steps_height_and_turn(params, tmap, level):
+def test_steps_and_curbs_height_and_turn(params, tmap, level):
+    """step_down: a raised square of half-side STEP_DIST turned by phi; step_up: a curb band from
+    STEP_DIST to STEP_DIST + CURB, turned the same. Along a ray at angle psi from the tile's x axis
+    a turned square's edge lies at half-side / max(|cos(psi - phi)|, |sin(psi - phi)|)."""
     d = level / 9
-    phi = math.radians(lerp(STEP_TURN_DEG, d))
-    for name, sign in (("step_up", 1), ("step_down", -1)):
-        prof, r = axis_profile(params, tmap, level, name)
-        jumps = np.flatnonzero(np.abs(np.diff(prof)) > 1e-4)
-        assert len(jumps) == 1
-        assert sign * np.diff(prof)[jumps[0]] == pytest.approx(lerp(STEP, d), abs=TOL)
-        # the outline: a square of half-side STEP_DIST turned by phi; along a ray at angle psi from
-        # the tile's x axis its edge lies STEP_DIST / max(|cos(psi - phi)|, |sin(psi - phi)|) out
-        tile = tmap.tile(level, name)
-        t = np.arange(0.6, 1.9, 0.001)
-        mid = prof[0] + sign * lerp(STEP, d) / 2
-        for psi in np.radians([0.0, 20.0, 45.0, 80.0, 150.0, 260.0]):
-            h = tmap.height_at(tile.center[0] + t * math.cos(psi), tile.center[1] + t * math.sin(psi))
-            crossing = t[np.flatnonzero(sign * (h - mid) > 0)[0]]
-            edge = STEP_DIST / max(abs(math.cos(psi - phi)), abs(math.sin(psi - phi)))
-            assert abs(crossing - edge) <= 1.5 * CELL, (name, level, math.degrees(psi))
+    phi, height = math.radians(lerp(STEP_TURN_DEG, d)), lerp(STEP, d)
+    for psi in np.radians([0.0, 20.0, 45.0, 80.0, 150.0, 260.0]):
+        scale = 1.0 / max(abs(math.cos(psi - phi)), abs(math.sin(psi - phi)))
+        h, t = profile(tmap, tmap.tile(level, "step_down"), psi)
+        at, jumps = edges(h, t)
+        assert len(at) == 1 and jumps[0] == pytest.approx(-height, abs=TOL)
+        assert at[0] == pytest.approx(STEP_DIST * scale, abs=2 * DX)
+        h, t = profile(tmap, tmap.tile(level, "step_up"), psi)
+        at, jumps = edges(h, t)
+        np.testing.assert_allclose(jumps, [height, -height], atol=TOL)  # up onto the curb, then down
+        np.testing.assert_allclose(at, [STEP_DIST * scale, (STEP_DIST + CURB) * scale], atol=2 * DX)
 
 
 @pytest.mark.parametrize("level", [0, 4, 9])
 def test_ditch(params, tmap, level):
     d = level / 9
-    g, offs = tile_grid(params, tmap, level, "ditch")
-    assert -g.min() == pytest.approx(DITCH_DEPTH, abs=TOL) and DITCH_DEPTH >= 0.15
-    prof, r = axis_profile(params, tmap, level, "ditch")
-    bottom = np.flatnonzero(np.abs(prof + DITCH_DEPTH) < TOL)
-    assert np.all(prof[np.abs(prof + DITCH_DEPTH) >= TOL] == 0.0)  # one trench, level ground either side
-    assert np.all(np.diff(bottom) == 1)
-    # width at half depth: the nodes at the bottom times the spacing
-    assert abs(len(bottom) * CELL - lerp(DITCH_W, d)) <= CELL / 2 + 1e-9
-    assert r[bottom[0] - 1] == pytest.approx(DITCH_DIST)  # the inner edge
-    # a square ring: the same trench on every side
-    rr = chebyshev(offs)
-    ring = g[(rr > DITCH_DIST + 1e-9) & (rr < DITCH_DIST + len(bottom) * CELL + 1e-9)]
-    np.testing.assert_allclose(ring, -DITCH_DEPTH, atol=TOL)
+    width = lerp(DITCH_W, d)
+    assert DITCH_DEPTH >= 0.15
+    tile = tmap.tile(level, "ditch")
+    for psi in (0.0, math.pi / 2, math.pi, 1.5 * math.pi, 0.3):
+        h, t = profile(tmap, tile, psi)
+        scale = 1.0 / max(abs(math.cos(psi)), abs(math.sin(psi)))
+        at, jumps = edges(h, t)
+        np.testing.assert_allclose(jumps, [-DITCH_DEPTH, DITCH_DEPTH], atol=TOL)  # one trench, level either side
+        np.testing.assert_allclose(at, [DITCH_DIST * scale, (DITCH_DIST + width) * scale], atol=2 * DX)
+        # level ground either side (to float rounding where the outer rim ends on the field's last ramp node)
+        assert np.all(np.abs(h[t < DITCH_DIST * scale - DX]) <= TOL)
+        assert np.all(np.abs(h[t > (DITCH_DIST + width) * scale + DX]) <= TOL)
 
 
 @pytest.mark.parametrize("level", [0, 9])
 def test_boxes(params, tmap, level):
     d = level / 9
     top = lerp(BOX_H, d)
-    g, offs = tile_grid(params, tmap, level, "boxes")
+    tile = tmap.tile(level, "boxes")
+    boxes = tmap.tile_boxes(level, "boxes")
+    assert len(boxes) == BOX_COUNT
+    sides = 2 * boxes[:, [BOX.half_x, BOX.half_y]]
+    assert np.all(sides >= BOX_SIDE[0] - 1e-12) and np.all(sides <= BOX_SIDE[1] + 1e-12)
+    # on a fine grid over the tile: heights from the drawn range, none on the platform or the border
+    a = np.arange(-TILE / 2, TILE / 2 + 1e-9, 0.01)
+    X, Y = np.meshgrid(tile.center[0] + a, tile.center[1] + a)
+    g = tmap.height_at(X, Y)
     raised = g[g != 0.0]
     assert raised.size > 0.05 * g.size  # boxes cover a good part of the tile
     assert raised.min() >= top / 2 - TOL and raised.max() <= top + TOL
     assert raised.max() >= 0.9 * top  # the drawn heights reach the top of their range
-    rr = chebyshev(offs)
-    assert np.all(g[rr <= PLATFORM / 2 + 1e-9] == 0.0) and np.all(g[rr >= TILE / 2 - BORDER - 1e-9] == 0.0)
-    # each box is at least the smallest side across: so is every raised run along a row or a column
-    for arr in (g, g.T):
-        for row in arr:
-            on = np.concatenate([[0], (row != 0).astype(int), [0]])
-            starts, ends = np.flatnonzero(np.diff(on) == 1), np.flatnonzero(np.diff(on) == -1)
-            assert np.all((ends - starts - 1) * CELL >= BOX_SIDE[0] - CELL / 2 - 1e-9)
+    R = np.maximum(np.abs(X - tile.center[0]), np.abs(Y - tile.center[1]))
+    assert np.all(g[R < PLATFORM / 2] == 0.0) and np.all(g[R > EDGE] == 0.0)
 
 
 def test_rough(params, tmap):
-    g0, _ = tile_grid(params, tmap, 0, "rough")
-    assert np.all(g0 == 0.0)  # ±0 at level 0
-    g, offs = tile_grid(params, tmap, 9, "rough")
+    tile0 = tmap.tile(0, "rough")
+    a = np.arange(-TILE / 2, TILE / 2 + 1e-9, 0.05)
+    X, Y = np.meshgrid(a, a)
+    assert np.all(tmap.height_at(tile0.center[0] + X, tile0.center[1] + Y) == 0.0)  # ±0 at level 0
+    tile = tmap.tile(9, "rough")
+    g = tmap.height_at(tile.center[0] + X, tile.center[1] + Y)
     amp = ROUGH[1]
     assert np.abs(g).max() <= amp + TOL and np.abs(g).max() >= 0.8 * amp
     assert abs(g.mean()) < 0.1 * amp
-    # noise on a 0.1 m grid, interpolated: along a row the profile bends only at every fifth node
-    k = round(0.1 / CELL)
-    bend = np.abs(np.diff(g, 2, axis=1))  # bend[:, i] is at node i + 1
-    at_coarse = ((np.arange(bend.shape[1]) + 1 - len(offs) // 2) % k) == 0
-    assert bend[:, ~at_coarse].max() < 1e-6 and bend[:, at_coarse].max() > 0.01 * amp
+    assert len(tmap.tile_boxes(9, "rough")) == 0
 
 
 def test_flat(params, tmap):
     for level in (0, 9):
-        g, _ = tile_grid(params, tmap, level, "flat")
-        assert np.all(g == 0.0)
+        tile = tmap.tile(level, "flat")
+        a = np.linspace(-TILE / 2, TILE / 2, 81)
+        assert np.all(tmap.height_at(tile.center[0] + a[:, None], tile.center[1] + a[None, :]) == 0.0)
+        assert len(tmap.tile_boxes(level, "flat")) == 0
 
 
 # ------------------------------------------------------------------------------ seeds
@@ -350,13 +369,16 @@ def test_same_seed_same_map_other_seed_other_random_tiles():
     p = TerrainMapParams(levels=3)
     a, b, c = (tm.generate(p, np.random.default_rng(s)) for s in (3, 3, 4))
     np.testing.assert_array_equal(a.heights, b.heights)
+    np.testing.assert_array_equal(a.boxes, b.boxes)
+    pts = np.random.default_rng(0).uniform(-TILE / 2, TILE / 2, (2000, 2))
     for level in range(3):
         for name in TERRAIN_TYPES:
-            ga, gc = tile_grid(p, a, level, name)[0], tile_grid(p, c, level, name)[0]
+            cx, cy = a.tile_center(level, name)
+            ha, hc = a.height_at(cx + pts[:, 0], cy + pts[:, 1]), c.height_at(cx + pts[:, 0], cy + pts[:, 1])
             if name == "boxes" or (name == "rough" and level > 0):
-                assert not np.array_equal(ga, gc), (level, name)
+                assert not np.array_equal(ha, hc), (level, name)
             else:
-                np.testing.assert_array_equal(ga, gc)
+                np.testing.assert_array_equal(ha, hc)
 
 
 # ------------------------------------------------------------------------------ MuJoCo
@@ -372,27 +394,61 @@ def _drop(model, data, x, y, z0, seconds=0.4):
 
 def test_apply_map_redraws_the_collision_surface(params, tmap, scene):
     model, data = scene
-    other = tm.generate(dataclasses.replace(params, types=tuple(reversed(TERRAIN_TYPES))), np.random.default_rng(1))
-    x, y = tmap.tile_center(9, "slope_up")
-    assert other.tile_of(x, y) == (9, TERRAIN_TYPES[::-1].index("step_down"))
-    radius = model.geom_size[model.geom("ball").id, 0]
-    for terrain_map, ground in ((tmap, -math.tan(math.radians(25)) * 1.4), (other, 0.24), (tmap, None)):
-        tm.apply_map(model, terrain_map)
-        g = ray_height(model, data, x, y)
-        if ground is not None:
-            assert g == pytest.approx(ground, abs=1e-3)
-        z, speed = _drop(model, data, x, y, g + radius + 0.05)
-        assert abs(z - (g + radius)) < 2e-3 and speed < 0.05  # at rest on the new surface
-    # a map of another grid does not fit this model
-    small = tm.generate(TerrainMapParams(levels=2), np.random.default_rng(0))
+    p2 = TerrainMapParams(levels=2, types=("slope_up", "slope_down"))
+    # a map of other parameters with the same grid and range would fit; this one does not
+    small = tm.generate(p2, np.random.default_rng(0))
     with pytest.raises(ValueError, match="does not fit"):
         tm.apply_map(model, small)
     with pytest.raises(ValueError, match="no hfield"):
         tm.apply_map(model, tmap, name="ground")
+    other = dataclasses.replace(tmap, heights=-tmap.heights)  # every pit a hill and every hill a pit
+    x, y = tmap.tile_center(9, "slope_up")
+    radius = model.geom_size[model.geom("ball").id, 0]
+    drop = math.tan(math.radians(25)) * (EDGE - PLATFORM / 2)
+    for terrain_map, ground in ((tmap, -drop), (other, drop), (tmap, -drop)):
+        tm.apply_map(model, terrain_map)
+        g, _ = ray_down(model, data, x, y, exclude=model.body("ball").id)
+        assert g == pytest.approx(ground, abs=1e-5)
+        z, speed = _drop(model, data, x, y, g + radius + 0.05)
+        assert abs(z - (g + radius)) < 2e-3 and speed < 0.05  # at rest on the new surface
+
+
+def test_box_pool_holds_the_near_tiles_boxes_and_collides_turned(params, tmap, robot_scene):
+    model, data, pool = robot_scene
+    t, r = TILE, params.pool_radius
+    w, dep = params.tiles_extent
+    rng = np.random.default_rng(11)
+    for x, y in rng.uniform([-w / 2 - 1, -dep / 2 - 1], [w / 2 + 1, dep / 2 + 1], (300, 2)):
+        pool.update(x, y)
+        want = []
+        for k, tile in enumerate(tmap.tiles):  # tiles whose square comes within r along x and y
+            cx, cy = tile.center
+            if abs(x - cx) < t / 2 + r and abs(y - cy) < t / 2 + r:
+                want.append(tmap.boxes[tmap.box_offsets[k]:tmap.box_offsets[k + 1]])
+        want = np.concatenate(want) if want else np.zeros((0, 8))
+        assert sorted(map(tuple, pool.active)) == sorted(map(tuple, want))
+        placed = pool.geoms[:len(pool.active)]
+        assert np.all(model.geom_contype[placed] == 1) and np.all(model.geom_contype[pool.geoms[len(placed):]] == 0)
+    # the capacity bound: no 2 x 2 block of tiles holds more boxes than the pool
+    counts = np.diff(tmap.box_offsets).reshape(params.levels, len(TERRAIN_TYPES))
+    two = counts[:-1, :-1] + counts[1:, :-1] + counts[:-1, 1:] + counts[1:, 1:]
+    assert two.max() <= len(pool.geoms) == params.pool_capacity
+    # the turned box (step_down at 45°, a diamond) is turned in the physics too: a ray hits it on
+    # the tile's x axis beyond the half-side, where an unturned square would not reach, and misses
+    # it at (0.95, 0.95) half-sides, inside an unturned square's corner
+    tile = tmap.tile(9, "step_down")
+    pool.update(*tile.center)
+    mujoco.mj_forward(model, data)
+    for (u, v), on_box in (((0.95 * STEP_DIST * math.sqrt(2), 0.0), True), ((0.95 * STEP_DIST, 0.95 * STEP_DIST), False)):
+        x, y = tile.center[0] + u, tile.center[1] + v
+        z, geom = ray_down(model, data, x, y, groups=ground_only())
+        expected = lerp(STEP, 1.0) if on_box else 0.0
+        assert z == pytest.approx(expected, abs=TOL) and float(tmap.height_at(x, y)) == pytest.approx(expected)
+        assert (geom in pool.geoms) == on_box
 
 
 def test_renderer_shows_the_map_after_upload(tmp_path):
-    p = TerrainMapParams(levels=2, types=("stairs_up", "step_down"))
+    p = TerrainMapParams(levels=2, types=("slope_up", "step_down"))
     a = tm.generate(p, np.random.default_rng(0))
     b = dataclasses.replace(a, heights=np.zeros(p.grid_shape))
     spec = mujoco.MjSpec()
@@ -403,7 +459,7 @@ def test_renderer_shows_the_map_after_upload(tmp_path):
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     cam = mujoco.MjvCamera()
-    cam.lookat[:] = a.tile_center(1, "stairs_up") + (0.0,)
+    cam.lookat[:] = a.tile_center(1, "slope_up") + (0.0,)
     cam.distance, cam.azimuth, cam.elevation = 5.0, 60.0, -35.0
     try:
         renderer = mujoco.Renderer(model, 96, 128)
@@ -418,10 +474,28 @@ def test_renderer_shows_the_map_after_upload(tmp_path):
         assert np.array_equal(shot(), first)  # the GPU copy is stale until uploaded
         tm.upload_to_renderer(model, renderer)
         changed = np.any(shot() != first, axis=-1).mean()
-        assert changed > 0.05, changed  # the stairs are gone from the picture
+        assert changed > 0.05, changed  # the slope is gone from the picture
     method = tm.render_overview(a, tmp_path / "map.png", width=300)
     assert method in ("mujoco", "matplotlib") and (tmp_path / "map.png").stat().st_size > 1000
     assert tm.render_overview(a, tmp_path / "map2.png", width=300, use_mujoco=False) == "matplotlib"
+
+
+def test_terrain_blocks_and_surface_make_one_ground(params, tmap):
+    """Terrain.height_at over StepClimb's blocks alone, and over a map with its boxes."""
+    steps = Terrain.step_up(distance=0.5, height=0.12, length=1.0, width=2.0)
+    np.testing.assert_array_equal(steps.height_at([0.49, 0.51, 1.49, 1.51], [0.0, 0.99, -0.99, 0.0]),
+                                  [0.0, 0.12, 0.12, 0.0])
+    assert float(steps.height_at(1.0, 1.01)) == 0.0  # beside the block
+    with_map = Terrain(surface=tmap)
+    pts = np.random.default_rng(5).uniform(-20, 20, (3000, 2))
+    np.testing.assert_array_equal(with_map.height_at(pts[:, 0], pts[:, 1]), tmap.height_at(pts[:, 0], pts[:, 1]))
+    # a model with a plane floor cannot take a surface, nor a heightfield model a terrain without one
+    flat = RobotModel.build()
+    with pytest.raises(ValueError, match="plane"):
+        apply_terrain(flat.model, with_map)
+    on_map = RobotModel.build(terrain=with_map, terrain_map=params)
+    with pytest.raises(ValueError, match="heightfield"):
+        apply_terrain(on_map.model, Terrain.flat())
 
 
 # ------------------------------------------------------------------------------ validation
@@ -432,7 +506,11 @@ def test_renderer_shows_the_map_after_upload(tmp_path):
     (dict(cell=-0.02), "cell"),
     (dict(tile_size=4.01), "tile_size"),
     (dict(platform=3.9), "platform"),
+    (dict(platform=1.45), "platform"),
     (dict(border=-0.1), "border"),
+    (dict(border=0.15), "border"),
+    (dict(apron=-1.0), "apron"),
+    (dict(apron=0.25), "apron"),
     (dict(types=()), "types"),
     (dict(types=("flat", "stairs")), "types"),
     (dict(types=("flat", "flat")), "types"),
@@ -440,19 +518,23 @@ def test_renderer_shows_the_map_after_upload(tmp_path):
     (dict(rough_cell=0.03), "rough_cell"),
     (dict(slope_angle=(0.0, 1.6)), "slope_angle"),
     (dict(stairs_rise=(0.0, 0.2)), "stairs_rise"),
-    (dict(stairs_tread=(0.6, 0.01)), "stairs_tread"),
+    (dict(stairs_tread=(0.6, 0.0)), "stairs_tread"),
     (dict(step_height=(-0.02, 0.24)), "step_height"),
-    (dict(step_distance=0.4), "step_distance"),
-    (dict(step_distance=1.5), "step_distance"),  # the turned outline's corners reach the border
+    (dict(step_distance=0.6), "step_distance"),  # inside the platform
+    (dict(step_distance=1.0), "step_distance"),  # the turned curb's corners reach the border
+    (dict(curb_width=0.0), "curb_width"),
     (dict(step_rotation=(0.0, 1.0)), "step_rotation"),
     (dict(ditch_width=(0.0, 0.3)), "ditch_width"),
     (dict(ditch_depth=0.1), "ditch_depth"),
     (dict(ditch_distance=1.8), "ditch_distance"),
+    (dict(ditch_distance=0.6), "ditch_distance"),
     (dict(box_height=(0.02, -0.15)), "box_height"),
     (dict(box_side=(0.5, 0.3)), "box_side"),
     (dict(box_side=(0.3, 1.6)), "box_side"),
     (dict(box_count=-1), "box_count"),
     (dict(levels=2.5), "levels"),
+    (dict(pool_radius=2.0), "pool_radius"),
+    (dict(pool_radius=0.5), "pool_radius"),
 ])
 def test_bad_parameters_name_the_field(changes, field):
     with pytest.raises(ValueError, match=rf"TerrainMapParams\.{field}\b"):
@@ -468,6 +550,12 @@ def test_bad_arguments(tmap):
         dataclasses.replace(tmap, heights=np.zeros((3, 3)))
     with pytest.raises(ValueError, match="TerrainMap.heights"):
         dataclasses.replace(tmap, heights=np.full(tmap.heights.shape, 5.0))
+    with pytest.raises(ValueError, match="box_offsets"):
+        dataclasses.replace(tmap, box_offsets=None)
+    bad = tmap.boxes.copy()
+    bad[0, BOX.top] = bad[0, BOX.bottom] - 1.0
+    with pytest.raises(ValueError, match="top above bottom"):
+        dataclasses.replace(tmap, boxes=bad)
     with pytest.raises(ValueError, match="finite"):
         tmap.height_at(np.nan, 0.0)
-    assert not tmap.heights.flags.writeable
+    assert not tmap.heights.flags.writeable and not tmap.boxes.flags.writeable

@@ -278,6 +278,46 @@ def test_capability_table(short_run, tmp_path):
     assert result["highest_step_m"] == expected
 
 
+def _progress_column(run: Path, key: str) -> list[tuple[int, float]]:
+    import csv
+
+    return [(int(r["time/total_timesteps"]), float(r[key])) for r in csv.DictReader((run / "progress.csv").open())
+            if r.get(key) not in (None, "")]
+
+
+def test_traverse_logs_saves_and_restores_the_terrain_level(tmp_path, capsys):
+    # two envs (worker processes), each at level 2 and kept there: the curriculum's rule moves nothing
+    run = tmp_path / "traverse"
+    tiny = ["n_timesteps=256", "n_envs=2", "n_steps=64", "batch_size=64", "n_epochs=1", "eval_freq=0",
+            "eval_episodes=1", "checkpoint_freq=128", "env_kwargs.start_level=2", "env_kwargs.curriculum=false",
+            "env_kwargs.randomize=false"]
+    train.main(["--task", "traverse", "--seed", "1", "--run-dir", str(run), "--no-progress-bar", "--set", *tiny])
+    logged = _progress_column(run, "curriculum/terrain_level_mean")
+    assert [steps for steps, _ in logged] == [128, 256] and all(level == 2.0 for _, level in logged)
+    checkpoints = run_folder.checkpoints_newest_first(run / "checkpoints")
+    assert [c.name for c in checkpoints] == ["rl_model_256_steps", "rl_model_128_steps"]
+    for c in checkpoints:
+        assert json.loads((c / "state.json").read_text())["curriculum_state"] == {"terrain_level": [2, 2]}
+    # levels the run never had, one per env: the resumed run must put each worker at its own
+    state_json = checkpoints[0] / "state.json"
+    state = json.loads(state_json.read_text())
+    state["curriculum_state"]["terrain_level"] = [3, 7]
+    state_json.write_text(json.dumps(state))
+    marker = json.loads((checkpoints[0] / "complete.json").read_text())
+    marker["files"]["state.json"] = __import__("hashlib").sha256(state_json.read_bytes()).hexdigest()
+    (checkpoints[0] / "complete.json").write_text(json.dumps(marker))
+    capsys.readouterr()
+    train.main(["--resume", str(run), "--no-progress-bar", "--set", "n_timesteps=384"])
+    assert "resuming from" in capsys.readouterr().out
+    logged = _progress_column(run, "curriculum/terrain_level_mean")
+    assert logged[-1] == (384, 5.0), logged  # the mean of 3 and 7
+    newest = run_folder.checkpoints_newest_first(run / "checkpoints")[0]
+    assert newest.name == "rl_model_384_steps"
+    assert json.loads((newest / "state.json").read_text())["curriculum_state"] == {"terrain_level": [3, 7]}
+    config = yaml.safe_load((run / "config.yml").read_text())
+    assert config["training"]["final_curriculum_state"] == {"terrain_level": [3, 7]}
+
+
 # ------------------------------------------------------------------------------ kill -9 and Ctrl-C
 RUNAWAY = ["n_timesteps=1000000", "n_steps=64", "batch_size=64", "n_epochs=1", "eval_freq=0", "eval_episodes=1"]
 """A run that would go on for long: the tests stop it."""

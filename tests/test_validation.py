@@ -24,12 +24,13 @@ from wheelleg.envs.robot.params import (ActuatorParams, LegGeometry, LegMasses, 
                                         WheelParams)
 from wheelleg.envs.robot.terrain import Block, Terrain
 from wheelleg.envs.tasks.step_climb import StepClimbEnv, max_step_height
+from wheelleg.envs.tasks.traverse import TraverseEnv
 from wheelleg.envs.tasks.turn import TurnEnv
 
 nan, inf = math.nan, math.inf
 V, T = ValueError, TypeError
 
-ENV_CLASSES = {"StepClimbEnv": StepClimbEnv, "TurnEnv": TurnEnv}
+ENV_CLASSES = {"StepClimbEnv": StepClimbEnv, "TurnEnv": TurnEnv, "TraverseEnv": TraverseEnv}
 PARAM_DEFAULTS = {
     "TrunkParams": TrunkParams(), "WheelParams": WheelParams(), "LegGeometry": LegGeometry(), "LegMasses": LegMasses(),
     "MotorParams": ActuatorParams().screw_motor, "ActuatorParams": ActuatorParams(), "SimParams": SimParams(),
@@ -103,6 +104,19 @@ _TASK_KWARGS = [
     ("TurnEnv", "success_radius", V, [0.0, -1.0, nan, inf]), ("TurnEnv", "success_radius", T, ["0.1"]),
     ("TurnEnv", "max_yaw_rate", V, [0.0, -1.5, nan, inf]), ("TurnEnv", "max_yaw_rate", T, ["1.5"]),
     ("TurnEnv", "heading_tolerance", V, [0.0, -0.1, 4.0, nan]), ("TurnEnv", "heading_tolerance", T, ["0.1"]),
+    ("TraverseEnv", "terrain_map", T, [{"levels": 3}, "default", 10]),
+    ("TraverseEnv", "map_seed", V, [-1, 1.5]), ("TraverseEnv", "map_seed", T, ["0"]),
+    ("TraverseEnv", "terrain_types", V, [(), ("lava",), ("flat", 3)]), ("TraverseEnv", "terrain_types", T, ["flat", 3]),
+    ("TraverseEnv", "start_level", V, [-1, 10, 2.5]), ("TraverseEnv", "start_level", T, ["0"]),
+    ("TraverseEnv", "curriculum", T, [1, "yes"]),
+    ("TraverseEnv", "speed_range", V, [(1.0, -1.0), (nan, 1.0), (0.0, inf)]), ("TraverseEnv", "speed_range", T, [1.0, "x"]),
+    ("TraverseEnv", "yaw_rate_range", V, [(1.0, -1.0), (nan, 0.0)]), ("TraverseEnv", "yaw_rate_range", T, [(1.0,)]),
+    ("TraverseEnv", "command_interval_s", V, [(0.0, 4.0), (8.0, 4.0), (-1.0, 4.0)]),
+    ("TraverseEnv", "command_interval_s", T, [4.0]),
+    ("TraverseEnv", "zero_command_prob", V, [-0.1, 1.5, nan]), ("TraverseEnv", "zero_command_prob", T, ["0.1"]),
+    ("TraverseEnv", "tracking_sigma", V, [(0.0, 0.25), (0.25, -1.0), (nan, 0.25)]),
+    ("TraverseEnv", "tracking_sigma", T, [0.25, (0.25,)]),
+    ("TraverseEnv", "crossing_time_s", V, [0.0, -1.0, nan]), ("TraverseEnv", "crossing_time_s", T, ["10"]),
 ]
 # the randomisation's own keys and ranges (named in the message by their key)
 for cls in ENV_CLASSES:
@@ -133,6 +147,13 @@ RESET_ROWS = [
     *(option("StepClimbEnv", T, step_height_range=v) for v in ("0.1", 0.1)),
     *(option("TurnEnv", V, turn_angle=v) for v in (nan, inf, 0.0, 7.0, -7.0)),
     *(option("TurnEnv", T, turn_angle=v) for v in ("1", None)),
+    option("TraverseEnv", V, "'turn_angle'", turn_angle=1.0),
+    *(option("TraverseEnv", V, command=v) for v in ((nan, 0.0), (0.0, inf))),
+    *(option("TraverseEnv", T, command=v) for v in (1.0, (1.0,), "fast")),
+    *(option("TraverseEnv", V, level=v) for v in (-1, 10, 2.5)), option("TraverseEnv", T, level="3"),
+    *(option("TraverseEnv", V, terrain_type=v) for v in ("lava", 3)),
+    *(option("TraverseEnv", V, heading=v) for v in (nan, inf)), option("TraverseEnv", T, heading="north"),
+    *(option("TraverseEnv", V, map_seed=v) for v in (-1, 0.5)), option("TraverseEnv", T, map_seed="1"),
     *((f"{cls}.reset", {"options": v}, T, "options") for cls in ENV_CLASSES for v in ([("step_height", 0.1)], "x")),
     *((f"{cls}.reset", {"seed": v}, V, "seed") for cls in ENV_CLASSES for v in (-1, 1.5)),
     *((f"{cls}.reset", {"seed": "0"}, T, "seed") for cls in ENV_CLASSES),
@@ -173,6 +194,7 @@ _PARAMS = [
                         "actuators": [SimParams()], "sim": [ActuatorParams()]}),
     ("Block", V, {"x_end": [0.0, inf], "height": [0.0, nan], "width": [-1.0], "x_start": [nan]}),
     ("Terrain", V, {"friction": [-1.0, 0.0, nan]}),
+    ("Terrain", T, {"surface": ["map", 3, np.zeros((3, 3))]}),
     ("Terrain", T, {"blocks": [(1,), [Block(0.0, 1.0, 0.1)]], "friction": ["1"]}),
 ]
 PARAM_ROWS = [row(cls, exc, **{key: value}) for cls, exc, fields in _PARAMS for key, values in fields.items()
@@ -358,7 +380,7 @@ def test_headless_render_picks_egl_or_says_what_to_set():
         assert line.startswith("ERROR") and "MUJOCO_GL" in line and "egl" in line
 
 
-INPUTS_TRIED = 434
+INPUTS_TRIED = 607
 """The number of bad inputs in :data:`ROWS` (the README cites it); test_inputs_tried keeps it true."""
 
 

@@ -18,14 +18,16 @@ saying which. Bad flags (``--episodes 0``, ``--seed -1``, ``--env-kwargs '[1]'``
 seed ``seed + i``. The summary has ``success_rate``, ``episodes``, ``seed``, ``mean_return``,
 ``per_episode``, the mean over the episodes of each ``episode_metrics`` entry of the task's
 :class:`~wheelleg.envs.tasks.registry.TaskSpec` (StepClimb: ``step_height_m``,
-``step_height_wheel_radii``; Turn: ``turn_radius_m``, ``yaw_rate_rad_s``) and its ``best_success``
-key if it has one (StepClimb: ``highest_climbed_m``), and the motion-quality metrics of
+``step_height_wheel_radii``; Turn: ``turn_radius_m``, ``yaw_rate_rad_s``; Traverse:
+``terrain_level_mean``, ``speed_tracking_rms``, ``yaw_rate_tracking_rms``), its ``best_success``
+key if it has one (StepClimb: ``highest_climbed_m``), its ``success_by`` tables (Traverse:
+``success_by_type``, the success rate per terrain type and level), and the motion-quality metrics of
 :mod:`wheelleg.training.metrics` (``METRIC_KEYS``: per episode, and their mean over the episodes
 that have a value; ``None`` where no episode has one).
 
 A scripted baseline of :mod:`wheelleg.policies.scripted` runs through the same loop, without
 normalisation: ``POLICY_DIR`` = ``scripted:<name>`` (``scripted:stance_drive``,
-``scripted:four_wheel_steer``) with ``--task``, e.g. ``python -m wheelleg.training.evaluate
+``scripted:four_wheel_steer``, ``scripted:command_drive``) with ``--task``, e.g. ``python -m wheelleg.training.evaluate
 scripted:stance_drive --task step_climb --episodes 20 --seed 1000``.
 """
 
@@ -55,7 +57,7 @@ SCRIPTED = "scripted:"
 """Prefix of a scripted baseline's name in place of a policy folder."""
 
 REDUCE = {"last": lambda v: v[-1], "mean": np.mean, "mean_abs": lambda v: np.mean(np.abs(v)),
-          "max": np.max, "max_abs": lambda v: np.max(np.abs(v))}
+          "max": np.max, "max_abs": lambda v: np.max(np.abs(v)), "rms": lambda v: np.sqrt(np.mean(np.square(v)))}
 """The reductions of :data:`wheelleg.envs.tasks.registry.REDUCTIONS`: a list of per-step values -> one number."""
 
 
@@ -201,7 +203,7 @@ class _Episodes:
 
     def __call__(self, locals_: dict[str, Any], globals_: dict[str, Any]) -> None:
         info, done = locals_["info"], locals_["done"]
-        self._steps.append([info[k] for k in self.spec.episode_metrics])
+        self._steps.append([info[k] for _, k, _ in self.spec.metric_sources()])
         # the info of an episode's last step is still that episode's (the auto-reset comes after)
         self._motion.add(np.asarray(locals_["actions"])[locals_["i"]], info)
         # on the last step the VecEnv has already reset the env: that frame is the next episode's
@@ -212,8 +214,10 @@ class _Episodes:
         values = np.array(self._steps, dtype=float).T
         row = {"return": info["episode_return"], "success": bool(info.get("is_success", False)),
                "steps": len(self._steps)}
-        for (key, how), v in zip(self.spec.episode_metrics.items(), values):
+        for (key, _, how), v in zip(self.spec.metric_sources(), values):
             row[key] = float(REDUCE[how](v))
+        for group, index in self.spec.success_by.values():
+            row[group], row[index] = info[group], int(info[index])
         row.update(self._motion.result())
         self.rows.append(row)
         self._steps, self._motion = [], self._new_motion()
@@ -241,6 +245,8 @@ def run_episodes(model, venv, spec: TaskSpec, episodes: int, seed: int, determin
                                "mean_return": float(np.mean([r["return"] for r in rows]))}
     for key in spec.episode_metrics:
         summary[key] = float(np.mean([r[key] for r in rows]))
+    for key, (group, index) in spec.success_by.items():
+        summary[key] = success_table(rows, group, index)
     if spec.best_success:
         metric, name = spec.best_success
         summary[name] = float(max((r[metric] for r in rows if r["success"]), default=0.0))
@@ -251,6 +257,17 @@ def run_episodes(model, venv, spec: TaskSpec, episodes: int, seed: int, determin
         summary[f"{key}_worst"] = float(max(values)) if values else None
     summary["per_episode"] = rows
     return summary
+
+
+def success_table(rows: list[dict[str, Any]], group: str, index: int | str) -> dict[str, list[float | None]]:
+    """``{group value: [success rate at index 0, 1, ..., the largest index seen]}`` over episode
+    rows (None where no episode of that group had that index)."""
+    top = max((r[index] for r in rows), default=-1)
+    table: dict[str, list[float | None]] = {}
+    for name in dict.fromkeys(r[group] for r in rows):
+        cells = [[r["success"] for r in rows if r[group] == name and r[index] == i] for i in range(top + 1)]
+        table[name] = [float(np.mean(c)) if c else None for c in cells]
+    return table
 
 
 def evaluate_dir(policy_dir, episodes: int = 20, seed: int = 0, env_kwargs: dict | None = None,
@@ -305,7 +322,9 @@ def policy_callable(policy: str, task: str | None = None, env_kwargs: dict[str, 
 
 def print_table(summary: dict[str, Any]) -> None:
     """The summary's headline numbers, one a line: the common ones, the task's metrics and the
-    motion metrics (``n/a`` where none)."""
+    motion metrics (``n/a`` where none); then the task's :attr:`~TaskSpec.success_by` tables, one
+    line per group with its success rate at index 0, 1, ... (``success_by_type[stairs_up]  1.00
+    0.80 n/a``: per terrain level, ``n/a`` where no episode ran)."""
     spec = by_env_id(summary["env_id"])
     keys = ["success_rate", "episodes", "mean_return", *spec.episode_metrics, *(spec.best_success or ())[1:],
             *METRIC_KEYS, *(f"{k}_worst" for k in WORST_KEYS)]
@@ -313,6 +332,10 @@ def print_table(summary: dict[str, Any]) -> None:
     for k in keys:
         v = summary.get(k)
         print(f"  {k:<32} {v:.4g}" if isinstance(v, float) else f"  {k:<32} {'n/a' if v is None else v}")
+    for key in spec.success_by:
+        for group, rates in (summary.get(key) or {}).items():
+            cells = " ".join("n/a " if r is None else f"{r:.2f}" for r in rates)
+            print(f"  {f'{key}[{group}]':<32} {cells}".rstrip())
 
 
 def main(argv: list[str] | None = None) -> None:

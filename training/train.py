@@ -15,7 +15,10 @@ policy).
 
 A folder that already holds a run is refused unless ``--resume`` (continue it from its newest
 complete checkpoint; one written by another env id or seed is refused) or ``--overwrite`` (empty it
-first). Ctrl-C saves a checkpoint and exits with status 130. A run folder written by SB3's own
+first). A task's env-side curriculum (:attr:`~wheelleg.envs.tasks.registry.TaskSpec.curriculum_state`:
+Traverse's per-env ``terrain_level``) is logged at each rollout's end as ``curriculum/<name>_mean``,
+saved per env in each checkpoint's ``state.json`` (``curriculum_state``) and set back on
+``--resume``. Ctrl-C saves a checkpoint and exits with status 130. A run folder written by SB3's own
 checkpoints (``rl_model_<steps>_steps.zip``) resumes only with ``--trust-pickle``. Every config key
 and flag is checked first (:mod:`wheelleg.training.validation`). The tasks and their config files
 come from :data:`wheelleg.envs.tasks.registry.TASKS`.
@@ -37,7 +40,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from wheelleg.envs.tasks.registry import TASKS
+from wheelleg.envs.tasks.registry import TASKS, by_env_id
 from wheelleg.training import run_folder
 from wheelleg.training.policy_io import (PolicyFormatError, architecture, atomic_write,
                                          load_stats, normalization_stats, normalized, pickle_refused, write_policy)
@@ -174,7 +177,7 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
             norm = model.get_vec_normalize_env()
             self._saved_at = model.num_timesteps
             state = {"num_timesteps": model.num_timesteps, "n_updates": model._n_updates,
-                     "curriculum": curriculum.state()}
+                     "curriculum": curriculum.state(), "curriculum_state": env_state.state()}
             return run_folder.write_checkpoint(
                 run_dir / "checkpoints", model.num_timesteps, model.policy,
                 normalization_stats(norm) if norm is not None else None, state,
@@ -208,6 +211,55 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
                 self.training_env.env_method("set_step_height_range", tuple(self.range))
                 outcomes.clear()  # the next promotion is judged at the new height only
             self.logger.record("curriculum/step_height_max_m", self.range[1])
+            return True
+
+    class CurriculumState(BaseCallback):
+        """The env-side curriculum of the task (:attr:`TaskSpec.curriculum_state`, e.g. Traverse's
+        ``terrain_level``): at each rollout's end, the mean over the training envs of each attribute
+        as ``curriculum/<name>_mean`` (envs whose value is still None left out); :meth:`state` gives
+        the per-env values for the checkpoints, :meth:`restore` sets them back (``set_<name>``)."""
+
+        def __init__(self, names: tuple[str, ...]):
+            super().__init__()
+            self.names = tuple(names)
+            self._last: dict[str, list] = {}
+
+        def _read(self) -> dict[str, list]:
+            venv = model.get_env()
+            return {name: [v.item() if hasattr(v, "item") else v for v in venv.get_attr(name)]
+                    for name in self.names}
+
+        def state(self) -> dict[str, list]:
+            """``{name: [value of env 0, 1, ...]}`` now (the last rollout's if the envs cannot answer)."""
+            if not self.names:
+                return {}
+            try:
+                self._last = self._read()
+            except (EOFError, BrokenPipeError, ConnectionError):  # workers gone (a kill): the last values read
+                pass
+            return dict(self._last)
+
+        def restore(self, saved: dict[str, list] | None) -> None:
+            """Set each env's attributes to ``saved`` (from :meth:`state`; env i takes entry i, modulo
+            its length when the resumed run has more envs); names this task does not have are ignored."""
+            venv = model.get_env()
+            for name in self.names:
+                values = list((saved or {}).get(name) or [])
+                if not values:
+                    continue
+                for i in range(venv.num_envs):
+                    value = values[i % len(values)]
+                    if value is not None:
+                        venv.env_method(f"set_{name}", value, indices=[i])
+                print(f"curriculum: {name} restored to {values}", flush=True)
+
+        def _on_rollout_end(self) -> None:
+            for name, values in self.state().items():
+                known = [v for v in values if v is not None]
+                if known:
+                    self.logger.record(f"curriculum/{name}_mean", float(np.mean(known)))
+
+        def _on_step(self) -> bool:
             return True
 
     class RegularisationRamp(BaseCallback):
@@ -244,11 +296,12 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
 
     start_range = (config.get("env_kwargs") or {}).get("step_height_range")
     curriculum = Curriculum(config.get("curriculum"), start_range)
+    env_state = CurriculumState(by_env_id(config["env_id"]).curriculum_state)
     freq = config["eval_freq"]
     evaluate = FixedSeedEval(eval_env_fn(), n_eval_episodes=config["eval_episodes"],
                              eval_freq=max(freq // config["n_envs"], 1) if freq else 0, verbose=0)
     ramp = RegularisationRamp(config.get("regularisation_ramp"), (config.get("caps") or {}).get("after", 0))
-    return Checkpoint(config["checkpoint_freq"]), curriculum, ramp, evaluate
+    return Checkpoint(config["checkpoint_freq"]), curriculum, env_state, ramp, evaluate
 
 
 # ------------------------------------------------------------------------------ outputs
@@ -289,6 +342,14 @@ def plot_learning_curve(run_dir: Path) -> Path | None:
         twin = axes[1].twinx()
         twin.plot(s[0], s[1], color="grey", ls="--")
         twin.set_ylabel("curriculum max step height (m)")
+    env_curricula = [k for k in rows[0] if k.startswith("curriculum/") and k.endswith("_mean")]
+    if env_curricula and s is None:  # the env-side curriculum (e.g. Traverse's terrain level)
+        twin = axes[1].twinx()
+        for key in env_curricula:
+            c = series(key)
+            if c is not None:
+                twin.plot(c[0], c[1], ls="--", label=key)
+        twin.set_ylabel("curriculum (mean over the envs)")
     fig.suptitle(run_dir.name)
     fig.tight_layout()
     out = run_dir / "learning_curve.png"
@@ -434,9 +495,12 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
         env = eval_vec_env(make_env_fn(env_id, env_kwargs, 0, seed + EVAL_SEED))
         return VecNormalize(env, training=False, norm_reward=False) if model.get_vec_normalize_env() else env
 
-    checkpoint, curriculum, ramp, evaluate = _callbacks(config, run_dir, model, eval_env_fn)
+    checkpoint, curriculum, env_state, ramp, evaluate = _callbacks(config, run_dir, model, eval_env_fn)
     if state and (state.get("curriculum") or {}).get("step_height_range"):
         curriculum.range = state["curriculum"]["step_height_range"]
+    if state and state.get("curriculum_state"):
+        # before learn(): its first reset of the envs already starts from the restored state
+        env_state.restore(state["curriculum_state"])
     t0 = time.time()
     remaining = config["n_timesteps"] - model.num_timesteps
     if remaining <= 0:
@@ -444,8 +508,8 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
               f"nothing left to train, writing the final policy", flush=True)
     try:
         if remaining > 0:
-            model.learn(remaining, callback=[checkpoint, curriculum, ramp, evaluate], progress_bar=progress_bar,
-                        reset_num_timesteps=not resume, tb_log_name="tb")
+            model.learn(remaining, callback=[checkpoint, curriculum, env_state, ramp, evaluate],
+                        progress_bar=progress_bar, reset_num_timesteps=not resume, tb_log_name="tb")
     except KeyboardInterrupt:
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the save short
         try:
@@ -459,6 +523,7 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
     write_policy(run_dir, model.policy, normalization_stats(norm) if norm is not None else None)
     config["training"] = {"env_steps": int(model.num_timesteps), "wall_minutes_this_session": round(minutes, 2),
                           "final_step_height_range": curriculum.range,
+                          "final_curriculum_state": env_state.state(),
                           "success_window_episodes": model.ep_success_buffer.maxlen}
     _write_config(run_dir, config)
     plot_learning_curve(run_dir)

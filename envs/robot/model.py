@@ -21,6 +21,7 @@ import numpy as np
 from wheelleg.envs.robot.leg_model import LegNames, WheelSpec, add_leg
 from wheelleg.envs.robot.params import RobotParams
 from wheelleg.envs.robot.terrain import Terrain, add_terrain_geoms, apply_terrain
+from wheelleg.envs.robot.terrain_map import TerrainMapParams, generate
 
 
 ROBOT_GEOM_GROUP = 1
@@ -44,13 +45,15 @@ def _quat_from_matrix(R: np.ndarray) -> list[float]:
 
 
 def build_robot_spec(params: RobotParams | None = None, *, fixed_trunk: bool = False,
-                     visual: bool = True) -> mujoco.MjSpec:
+                     visual: bool = True, terrain_map: TerrainMapParams | None = None) -> mujoco.MjSpec:
     """The robot on a floor with parked terrain blocks.
 
     Args:
         params: the robot; default ``RobotParams()``.
         fixed_trunk: weld the trunk to the world ("on a stand") instead of a free joint.
         visual: add the legs' visual geoms (no effect on the dynamics).
+        terrain_map: a heightfield floor for maps of these parameters instead of the plane
+            (:func:`~wheelleg.envs.robot.terrain.add_terrain_geoms`).
     """
     P = params or RobotParams()
     spec = mujoco.MjSpec()
@@ -70,7 +73,7 @@ def build_robot_spec(params: RobotParams | None = None, *, fixed_trunk: bool = F
     spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
                      rgb1=[0.4, 0.6, 0.8], rgb2=[0, 0, 0], width=256, height=256)
     spec.worldbody.add_light(pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, diffuse=[0.7, 0.7, 0.7])
-    add_terrain_geoms(spec)
+    add_terrain_geoms(spec, terrain_map=terrain_map)
 
     t = P.trunk
     # on the stand the trunk is held high enough that no wheel reaches the floor
@@ -156,10 +159,16 @@ class RobotModel:
 
     @classmethod
     def build(cls, params: RobotParams | None = None, terrain: Terrain | None = None, *,
-              fixed_trunk: bool = False, visual: bool = True) -> "RobotModel":
+              fixed_trunk: bool = False, visual: bool = True,
+              terrain_map: TerrainMapParams | None = None) -> "RobotModel":
+        """Compile the robot (:func:`build_robot_spec`) and apply ``terrain``; by default the flat
+        floor, or with ``terrain_map`` the map of those parameters drawn with seed 0."""
         params = params or RobotParams()
-        model = build_robot_spec(params, fixed_trunk=fixed_trunk, visual=visual).compile()
-        apply_terrain(model, terrain or Terrain.flat(params.wheel.friction))
+        model = build_robot_spec(params, fixed_trunk=fixed_trunk, visual=visual, terrain_map=terrain_map).compile()
+        if terrain is None:
+            surface = None if terrain_map is None else generate(terrain_map, np.random.default_rng(0))
+            terrain = Terrain(friction=params.wheel.friction, surface=surface)
+        apply_terrain(model, terrain)
         return cls(params, model, fixed_trunk)
 
     def __post_init__(self):

@@ -344,9 +344,13 @@ class ActuatorParams:
 
     screw_motor: MotorParams = field(default_factory=lambda: _leg_motor(2 * math.pi / 0.006, 0.9))
     """RUPR ball screw: the leg motor on a 6 mm-lead ball screw, η = 0.9 (peak 603 N)."""
-    drive_motor: MotorParams = field(default_factory=lambda: _leg_motor(30.0, 0.65))
-    """RUPU drive: the leg motor on a 30:1 strain-wave gear, η = 0.65 (strain-wave gears: 60-80 %,
-    the low end at low speed; peak 12.5 N·m)."""
+    drive_motor: MotorParams = field(default_factory=lambda: _leg_motor(50.0, 0.65))
+    """RUPU drive: the leg motor on a 50:1 strain-wave gear (a size-17 cup type: 34 N·m repeated
+    peak), η = 0.65 (strain-wave gears: 60-80 %, the low end at low speed; peak 20.8 N·m, no-load
+    10.5 rad/s). The 30:1 gear of 0.5 (12.5 N·m) was too weak for the 0.25 m leg: a wheel's
+    longitudinal force of 50 N saturated it, and legs held at the stance driving into a 0.20 m step
+    had a drive at its envelope in 57 % of the steps (0.7 % on 50:1), the shipped StepClimb policy in
+    20 % (``python docs/drive_sizing.py``)."""
     wheel_motor: MotorParams = field(default_factory=lambda: MotorParams(
         kind="60 mm 200 W 48 V flat outrunner BLDC", torque_constant=0.08, resistance=0.8, peak_current=10.0,
         rated_current=6.25, ratio=15.0, efficiency=0.9, rotor_inertia=1.2e-4, thermal_time_constant=90.0))
@@ -378,8 +382,8 @@ class ActuatorParams:
     """Acceleration limit of the wheel drives' speed loop, rad/s² of carrier speed (2 m/s² at the
     0.1 m wheel, 0.2 g): the speed set-point ramps towards a new command at this rate, as a motor
     driver's speed mode does. Without it a speed step saturates the carrier motor, and its wheel
-    force (5.4 N·m per wheel over 0.1 m, 54 N) puts more on the RUPU drive through the 0.25 m leg
-    (13.5 N·m) than that drive can hold (12.5 N·m): the legs buckled at every start."""
+    force (5.4 N·m per wheel over 0.1 m, 54 N) puts 13.5 N·m on the RUPU drive through the 0.25 m
+    leg, more than the 30:1 drive of 0.5 could hold (12.5 N·m): the legs buckled at every start."""
     wheel_damping: float = 0.02
     """Viscous friction of each wheel bearing and gear train, N·m·s/rad."""
 

@@ -14,7 +14,8 @@ wheel_speed            4        forward wheel spin per leg, rad/s
 effort                 8        (F / F_max, M / M_max) per leg, simulated
 previous_action        10       the last action after clipping
 terrain                4 x 3    ground height minus the wheel-centre height at 0.1, 0.2, 0.3 m
-                                ahead of each wheel (world x), m
+                                ahead of each wheel, m ("ahead": world x, the step's normal,
+                                or the trunk's heading where a task asks, as Traverse does)
 =====================  =======  ===========================================================
 
 The tasks append their command. ``tests/test_envs.py`` checks every slice against MjData
@@ -23,16 +24,17 @@ read the plain numpy way, and the terrain against MuJoCo ray casts.
 
 from __future__ import annotations
 
+import math
 from collections import namedtuple
 
 import numba
 import numpy as np
 
 from wheelleg.envs import compiled
-from wheelleg.envs.robot import terrain as _terrain
-from wheelleg.envs.robot.terrain import ground_height
+from wheelleg.envs.robot import terrain_map as _terrain_map
+from wheelleg.envs.robot.terrain_map import ground_height
 
-compiled.drop_stale_cache(__file__, _terrain.__file__)
+compiled.drop_stale_cache(__file__, _terrain_map.__file__)
 
 TERRAIN_LOOKAHEAD_M = (0.1, 0.2, 0.3)
 """Where the terrain is sampled ahead of each wheel, m."""
@@ -55,10 +57,12 @@ _AT = namedtuple("ObservationStart", list(OBSERVATION_LAYOUT))(*(sl.start for sl
 
 @numba.njit(cache=True)
 def _base_observation(out, trunk_xmat, qpos, qvel, actuator_force, site_xpos, ix, side, effort_scale,
-                      previous_action, blocks, lookahead):
+                      previous_action, blocks, heights, geometry, lookahead, ahead_x, ahead_y):
     """Fill ``out[:BASE_OBS_SIZE]`` (see the module docstring). ``trunk_xmat``: (9,) row-major
     trunk -> world; ``ix``: ``RobotModel.leg_indices``; ``side``: (4,) +1 left, -1 right; ``effort_scale``:
-    (F_max, M_max); ``blocks``: ``Terrain.block_array``; ``lookahead``: m ahead of each wheel."""
+    (F_max, M_max); ``blocks``, ``heights``, ``geometry``: the ground (boxes, heightfield, see
+    :func:`~wheelleg.envs.robot.terrain_map.ground_height`); ``lookahead``: m ahead of each wheel along the unit vector
+    (``ahead_x``, ``ahead_y``)."""
     R = trunk_xmat
     for i in range(3):  # gravity (0, 0, -1) and the trunk velocity, in the trunk frame
         out[_AT.gravity + i] = -R[6 + i]
@@ -77,16 +81,22 @@ def _base_observation(out, trunk_xmat, qpos, qvel, actuator_force, site_xpos, ix
         out[_AT.effort + 1 + 2 * leg] = actuator_force[x.act_drive] / effort_scale[1]
         p = site_xpos[x.site_p]
         for j in range(nl):
-            out[_AT.terrain + nl * leg + j] = ground_height(blocks, p[0] + lookahead[j], p[1]) - p[2]
+            out[_AT.terrain + nl * leg + j] = ground_height(blocks, heights, geometry, p[0] + lookahead[j] * ahead_x,
+                                                            p[1] + lookahead[j] * ahead_y) - p[2]
     for k in range(previous_action.shape[0]):
         out[_AT.previous_action + k] = previous_action[k]
 
 
-def base_observation(out, data, trunk_body, ix, side, effort_scale, previous_action, terrain) -> None:
-    """Fill ``out[:BASE_OBS_SIZE]`` from MjData (see the module docstring); ``terrain`` is the
-    episode's :class:`~wheelleg.envs.robot.terrain.Terrain`."""
+def base_observation(out, data, trunk_body, ix, side, effort_scale, previous_action, ground,
+                     ahead_yaw: float | None = None) -> None:
+    """Fill ``out[:BASE_OBS_SIZE]`` from MjData (see the module docstring); ``ground``: (boxes,
+    heights, geometry) of :func:`~wheelleg.envs.robot.terrain_map.ground_height` (a
+    :class:`~wheelleg.envs.robot.terrain.Terrain`'s ``(box_array, *surface_arrays)``);
+    ``ahead_yaw``: the direction the terrain is sampled ahead of the wheels, rad about world z
+    (None: world x)."""
+    ax, ay = (1.0, 0.0) if ahead_yaw is None else (math.cos(ahead_yaw), math.sin(ahead_yaw))
     _base_observation(out, data.xmat[trunk_body], data.qpos, data.qvel, data.actuator_force, data.site_xpos, ix,
-                      side, effort_scale, previous_action, terrain.block_array, _LOOKAHEAD)
+                      side, effort_scale, previous_action, *ground, _LOOKAHEAD, ax, ay)
 
 
 @numba.njit(cache=True)

@@ -1,4 +1,5 @@
-"""A heightfield terrain map of mixed tiles for velocity-command locomotion (legged_gym style).
+"""A terrain map of mixed tiles for velocity-command locomotion (legged_gym style): a coarse
+heightfield for the smooth ground and boxes for every sharp edge.
 
 The map is a grid of square tiles: tile row = difficulty level ``0 .. levels-1`` (difficulty
 ``d = level / (levels - 1)``), tile column = terrain type (:attr:`TerrainMapParams.types`, by
@@ -7,17 +8,34 @@ flat border ring at the common base height 0 on its outside, so the robot can dr
 into the next. Each feature is symmetric about the tile centre (square rings, a pyramid), so a
 robot starting on the platform meets it whatever its heading: "up" means the ground rises going
 outward from the platform (the platform sits in a pit), "down" that it falls (the platform is a
-raised top). Feature sizes go linearly in d from the easiest to the hardest level (the ranges are
-the ``(level 0, top level)`` pairs of :class:`TerrainMapParams`).
+raised top); a ``step_up`` tile is a raised curb band round the platform (up onto it, then down),
+a ``step_down`` tile a raised platform. Feature sizes go linearly in d from the easiest to the
+hardest level (the ranges are the ``(level 0, top level)`` pairs of :class:`TerrainMapParams`).
+
+Why two kinds of geometry (``tests/benchmarks/bench_hfield.py``, and the Traverse env's
+``mj_step`` timers in the README): MuJoCo's heightfield collider tests every cell under a wheel,
+so a 0.02 m field, fine enough for a step edge within a fifth of the wheel radius, cost 5.3 times
+the physics of a flat floor (229 vs 43 µs per ``mj_step`` with the robot standing); a 0.1 m field
+costs what the plane does (42 µs) but rounds an edge into a 0.1 m ramp. So the heightfield is
+coarse (``cell`` 0.1 m) and carries what is smooth or has no edge: flat ground, rough ground,
+slopes (their faces are planes, which the triangulated field represents exactly), the floor of pits
+and ditches; every sharp edge (stairs, steps and curbs, ditch rims, scattered boxes) is a box with
+its exact size, as the StepClimb steps are. The boxes of the whole map are a list
+(:attr:`TerrainMap.boxes`); the physics holds only those of the tiles near the robot, in a pool of
+box geoms (:class:`BoxPool`), because MuJoCo updates every geom's pose every substep (600 static
+boxes cost 12-26 µs per ``mj_step``). The heightfield under a box is at or below its top, so the
+ground is the higher of the two everywhere (:func:`ground_height`).
 
 Coordinates. World x runs along the tile columns (types), world y along the tile rows (levels);
-the map is centred at the world origin, so it covers ``|x| <= width / 2``, ``|y| <= depth / 2``
-with ``(width, depth) = TerrainMapParams.extent``. ``TerrainMap.heights[i, j]`` (m) is the ground
+the tiles are centred at the world origin, so they cover ``|x| <= width / 2``, ``|y| <= depth / 2``
+with ``(width, depth) = TerrainMapParams.tiles_extent``, and a flat apron at 0 of ``apron`` m
+surrounds them (the field covers :attr:`TerrainMapParams.extent`): a robot on a tile at the map's
+edge drives off its tile onto level ground, not off the world. ``TerrainMap.heights[i, j]`` (m) is the field
 at the grid node ``x = -width/2 + j·dx``, ``y = -depth/2 + i·dy`` (dx = dy = ``cell`` up to
 rounding), rows along y and columns along x: the layout of MuJoCo's ``hfield_data`` (row ``r``,
 column ``c`` at ``data[r*ncol + c]``).
 
-The surface between the nodes is MuJoCo's triangulation of the grid: each cell is cut into two
+The field between the nodes is MuJoCo's triangulation of the grid: each cell is cut into two
 triangles by the diagonal from node (r, c) to node (r+1, c+1), the corner at the lowest x and y
 to the corner at the highest. Read in MuJoCo's source (google-deepmind/mujoco,
 ``src/engine/engine_ray.c``, ``mj_rayHfield``: triangles {(c,r), (c+1,r), (c+1,r+1)} and
@@ -25,23 +43,23 @@ to the corner at the highest. Read in MuJoCo's source (google-deepmind/mujoco,
 ``addPrismVert`` feeds the vertices (c,r+1), (c,r), (c+1,r+1), (c+1,r), ... into a sliding window of
 three, which gives the same two triangles; read at a main-branch snapshot of the source).
 :func:`surface_height` evaluates exactly that surface; ``tests/test_terrain_map.py`` checks it on
-the installed MuJoCo against ``mujoco.mj_ray`` and a sphere's contacts on a saddle-shaped cell.
+the installed MuJoCo against ``mujoco.mj_ray`` and a sphere's contacts on a saddle-shaped cell,
+and the whole ground (field and boxes) against ``mj_ray`` on the robot's model.
 
-Feature edges sit on the grid: a feature that changes the height "at distance e" from the tile
-centre (Chebyshev distance, square rings) keeps the nodes at distance <= e on its inner side and
-puts those beyond on its outer side, so the edge is a ramp one cell wide that begins at e (a
-sharp edge at e + cell / 2 is the closest match, within half a cell). The rotated step outline
-is the one feature whose edge is not on grid lines (its ramp is up to √2 cells wide).
+A box is a row of :data:`BOX_COLUMNS` (named by :data:`BOX`): centre x, y, half extents along
+its own axes, the cosine and sine of its turn about z, and its top and bottom z, m.
 
 MuJoCo integration: :func:`add_heightfield` adds the ``hfield`` asset and a world geom to an
-``MjSpec``; :func:`apply_map` writes a map into the compiled model's ``hfield_data`` in place
-(no recompiling, so maps can be redrawn between episodes); :func:`upload_to_renderer` re-uploads
-the field to a renderer's GPU copy; :func:`render_overview` draws the map from above.
+``MjSpec`` and :func:`add_box_pool` the pool body; :func:`apply_map` writes a map into the
+compiled model's ``hfield_data`` in place and :class:`BoxPool` moves the pool's boxes (no
+recompiling, so maps can be redrawn between episodes); :func:`upload_to_renderer` re-uploads the
+field to a renderer's GPU copy; :func:`render_overview` draws the whole map from above.
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -60,6 +78,14 @@ TERRAIN_TYPES = ("flat", "rough", "slope_up", "slope_down", "stairs_up", "stairs
 """The tile types, in the default column order of the map."""
 RANDOM_TYPES = ("rough", "boxes")
 """The types drawn from the random generator; the others depend on the difficulty only."""
+BOX_TYPES = ("stairs_up", "stairs_down", "step_up", "step_down", "ditch", "boxes")
+"""The types whose edges are boxes."""
+
+BOX_COLUMNS = ("cx", "cy", "half_x", "half_y", "cos", "sin", "top", "bottom")
+BOX = namedtuple("BoxColumn", BOX_COLUMNS)(*range(len(BOX_COLUMNS)))
+"""Column of each box quantity in a (n, 8) box array, by name (compile-time constants of the kernels)."""
+BOX_DEPTH = 0.05
+"""How far a box reaches below the ground it stands on, m (no gap under its sides)."""
 
 SCAN_X = np.round(np.arange(15) * 0.1 - 0.4, 12)
 """Forward offsets of the default height scan, m (trunk heading frame, x forward): -0.4 .. 1.0 by 0.1."""
@@ -71,6 +97,8 @@ SCAN_SHAPE = (len(SCAN_X), len(SCAN_Y))
 SCAN_POINTS = np.ascontiguousarray(np.stack(np.meshgrid(SCAN_X, SCAN_Y, indexing="ij"), axis=-1).reshape(-1, 2))
 """(165, 2) float64: the default scan points (x, y) in the trunk's heading frame, m, x-major."""
 SCAN_POINTS.flags.writeable = False
+SCAN_REACH = float(np.max(np.abs(SCAN_POINTS)))
+"""The farthest a default scan point lies from the trunk along either axis, m (1.0)."""
 
 BASE_DEPTH = 0.1
 """Thickness of the solid MuJoCo puts below the heightfield's lowest level (``hfield size[3]``),
@@ -105,86 +133,95 @@ class TerrainMapParams:
     ``first + d·(second - first)`` (a tread narrows, so its pair falls). Lengths in m, angles in rad.
     Every field is checked when the dataclass is made: a wrong type raises ``TypeError``, a value
     out of its range ``ValueError``, each naming ``TerrainMapParams.field``. Grid constraints:
-    ``tile_size`` a whole even number of cells (so each tile centre is a grid node), ``rough_cell``
-    a whole number of cells; the platform, the features and the border must fit inside a tile
-    (``platform / 2 < step_distance``, ``ditch_distance``; the rotated step's corners, the ditch's
-    outer edge and the widest box inside ``tile_size / 2 - border``).
+    ``tile_size``, ``platform`` and ``border`` whole numbers of ``cell`` (so the platform's and the
+    border's edges are grid lines), ``rough_cell`` a whole number of cells; the features must fit
+    between the platform and the border (the turned curb's corners, the ditch's outer rim and the
+    widest box inside ``tile_size / 2 - border``).
     """
 
     levels: int = 10
     """Difficulty levels (tile rows), whole number >= 2 (level 0 is the easiest, d = 0)."""
     tile_size: float = 4.0
-    """Side of each square tile, m, > 0: the ring features need about 1.5 m from the platform
+    """Side of each square tile, m, > 0: the ring features need about 1.2 m from the platform
     edge outward (legged_gym's tiles are 8 m for a larger legged robot)."""
-    cell: float = 0.02
-    """Heightfield grid spacing, m, > 0. A height change between two nodes is a ramp one cell
-    wide, so the cell is how far the field can misplace an edge: at 0.02 m, a fifth of the 0.1 m
-    wheel radius, a 0.15 m step's face leans 7.6° from vertical and the wheel meets it 13 mm
-    (axle height) to 20 mm (top corner) beyond a box step's edge, on top exactly
-    (``tests/benchmarks/bench_hfield.py``); the height scan's 0.1 m spacing is 5 cells; the
-    narrowest ditch (0.05 m) is still 3 nodes wide; and a map of 10 × 10 tiles of 4 m is
-    2001 × 2001 nodes (16 MB of float32 in the model). MuJoCo's heightfield collider only visits
-    the cells under a wheel's bounding box (about 11 × 4 here), so the cost per wheel does not
-    grow with the map, but a four-wheel cart's step costs about 8 times as much as on a box step
-    (the same benchmark)."""
-    platform: float = 1.0
-    """Side of the flat start platform at each tile's centre, m, > 0 (rounded to the grid): room
-    for the robot's 0.44 m wheelbase and track with a margin for its start pose."""
+    cell: float = 0.1
+    """Heightfield grid spacing, m, > 0: the field only carries smooth ground (the edges are
+    boxes), which a 0.1 m grid holds exactly (slopes) or by definition (rough ground drawn on it),
+    at the collision cost of a plane; a map of 10 × 10 tiles of 4 m is 401 × 401 nodes."""
+    platform: float = 1.4
+    """Side of the flat start platform at each tile's centre, m, > 0: room for the robot turned
+    any way (its tyres reach 0.55 m from the trunk centre: 0.44 m wheelbase, 0.77 m track, 0.1 m
+    radius) with a margin for its start pose; at 1.0 m a robot turned 45° stood against the first
+    stair. On the step tiles the flat start area is the outline turned with the feature, which
+    holds the disc of this half-side (``step_distance`` > ``platform / 2``)."""
     border: float = 0.1
-    """Width of the flat ring at height 0 round each tile's edge, m, >= 0 (rounded to the grid):
-    neighbouring tiles meet on 2 × border of level ground."""
+    """Width of the flat ring at height 0 round each tile's edge, m, >= 0: neighbouring tiles
+    meet on 2 × border of level ground."""
     types: tuple[str, ...] = TERRAIN_TYPES
     """Tile types by column, non-empty, each once, from :data:`TERRAIN_TYPES`."""
     rough_amplitude: tuple[float, float] = (0.0, 0.04)
     """rough: half range of the uniform height noise, m, each >= 0 (noise in ±amplitude)."""
     rough_cell: float = 0.1
-    """rough: spacing of the coarse noise grid, m (a whole number of cells >= 1); the noise is
+    """rough: spacing of the noise grid, m (a whole number of cells >= 1); the noise is
     interpolated bilinearly between its nodes, as legged_gym's ``random_uniform_terrain`` does
-    (a fresh value every 0.02 m node would be a washboard finer than the tyre)."""
+    (a fresh value every few cm would be a washboard finer than the tyre)."""
     slope_angle: tuple[float, float] = (0.0, math.radians(25.0))
     """slope_up / slope_down: the pyramid's face angle, rad, each in [0, π/2) (default 0 → 25°)."""
     stairs_rise: tuple[float, float] = (0.04, 0.20)
     """stairs_up / stairs_down: rise of each step, m, each > 0."""
     stairs_tread: tuple[float, float] = (0.6, 0.3)
-    """stairs_up / stairs_down: tread, m, each >= one cell (rounded to the grid); the first edge
-    is the platform's edge and the steps go on outward until the border ring."""
+    """stairs_up / stairs_down: tread, m, each > 0; the first edge is the platform's edge and the
+    steps go on outward until the border ring (the last tread may be shorter)."""
     step_height: tuple[float, float] = (0.02, 0.24)
-    """step_up / step_down: height of the single step (a curb), m, each >= 0."""
-    step_distance: float = 1.0
-    """step_up / step_down: half-side of the step's square outline, m (beyond ``platform / 2``)."""
+    """step_up / step_down: height of the curb band or of the raised platform, m, each > 0."""
+    step_distance: float = 0.8
+    """step_up / step_down: half-side of the square outline of the raised platform and of the
+    curb band's inner edge, m (beyond ``platform / 2``)."""
+    curb_width: float = 0.5
+    """step_up: width of the curb band, m, > 0: the robot climbs onto it and off its far side."""
     step_rotation: tuple[float, float] = (0.0, math.radians(45.0))
-    """step_up / step_down: the step's square outline is turned by this angle about the tile
-    centre, rad, each in [0, π/4] (default 0 → 45°): the robot driving straight out of the
-    platform along a tile axis then meets the edge at an angle up to 45° instead of head-on, and
-    at 45° the outline is a diamond whose edge lies √2 × step_distance out along the axes."""
+    """step_up / step_down: the square outline is turned by this angle about the tile centre, rad,
+    each in [0, π/4] (default 0 → 45°): the robot driving straight out of the platform along a tile
+    axis then meets the edge at an angle up to 45° instead of head-on."""
     ditch_width: tuple[float, float] = (0.05, 0.30)
-    """ditch: width of the square trench, m, each > 0, rounded to whole cells (half up, at least
-    one): that many nodes lie at the bottom, so this is the width at half depth (0.05 m becomes
-    3 nodes, 0.06 m)."""
+    """ditch: width of the square trench, m, each > 0 (box rims: exact)."""
     ditch_depth: float = 0.20
     """ditch: depth of the trench, m, >= 0.15: 1.5 wheel radii, more than a plain wheel rolls up
     (about one radius), so a wheel that drops in has to be lifted out: the trench is a gap to
     cross, not a dip to roll through (a 0.3 m trench is wider than the wheel, whose rim reaches
     the bottom)."""
     ditch_distance: float = 1.0
-    """ditch: distance of the trench's inner edge from the tile centre, m (beyond ``platform / 2``)."""
+    """ditch: distance of the trench's inner rim from the tile centre, m (beyond ``platform / 2``)."""
     box_height: tuple[float, float] = (0.02, 0.15)
-    """boxes: largest box height, m, each >= 0; each box's height is drawn uniformly from
+    """boxes: largest box height, m, each > 0; each box's height is drawn uniformly from
     [box_height / 2, box_height] of its tile (legged_gym's discrete obstacles)."""
     box_side: tuple[float, float] = (0.3, 0.5)
     """boxes: range of the uniformly drawn box side, m, (low, high) with 0 < low <= high (not a
-    difficulty range; rounded to the grid)."""
+    difficulty range)."""
     box_count: int = 16
     """boxes: boxes per tile, whole number >= 0 (16 cover about a fifth of a default tile's
     feature area; overlapping boxes merge, the higher one on top)."""
+    apron: float = 2.0
+    """Width of the flat ground at 0 round the tiles, m, >= 0, a whole number of cells: without it a
+    robot on an edge tile heading outward fell off the world before it reached the tile's border."""
+    pool_radius: float = 1.5
+    """Boxes of the tiles within this distance (along x and y) of the trunk are in the physics,
+    m, in [1.0, tile_size / 2): beyond the wheels' reach (0.7 m) with room for a control step's
+    motion, and under half a tile, so at most 2 × 2 tiles are near at once (:class:`BoxPool`)."""
 
     def __post_init__(self):
         check_int("TerrainMapParams.levels", self.levels, 2)
         check_int("TerrainMapParams.box_count", self.box_count, 0)
         check_fields(self, tile_size=POSITIVE, cell=POSITIVE, platform=POSITIVE, border=NON_NEGATIVE,
-                     rough_cell=POSITIVE, step_distance=POSITIVE, ditch_distance=POSITIVE)
+                     rough_cell=POSITIVE, step_distance=POSITIVE, ditch_distance=POSITIVE, curb_width=POSITIVE)
         check_real("TerrainMapParams.ditch_depth", self.ditch_depth, 0.15, unit="m")
         _whole("TerrainMapParams.tile_size", self.tile_size / (2 * self.cell), "cell pairs (2 × cell)")
+        _whole("TerrainMapParams.platform", self.platform / (2 * self.cell), "cell pairs (2 × cell)")
+        if self.border > 0:
+            _whole("TerrainMapParams.border", self.border / self.cell, "cells")
+        check_real("TerrainMapParams.apron", self.apron, 0.0, unit="m")
+        if self.apron > 0:
+            _whole("TerrainMapParams.apron", self.apron / self.cell, "cells")
         _whole("TerrainMapParams.rough_cell", self.rough_cell / self.cell, "cells")
         check_type("TerrainMapParams.types", self.types, tuple)
         if not self.types:
@@ -198,31 +235,33 @@ class TerrainMapParams:
         _check_ends("TerrainMapParams.slope_angle", self.slope_angle, 0.0, math.nextafter(math.pi / 2, 0.0),
                     unit="rad (below π/2)")
         _check_ends("TerrainMapParams.stairs_rise", self.stairs_rise, 0.0, low_open=True, unit="m")
-        _check_ends("TerrainMapParams.stairs_tread", self.stairs_tread, self.cell, unit="m (from one cell)")
-        _check_ends("TerrainMapParams.step_height", self.step_height, 0.0, unit="m")
+        _check_ends("TerrainMapParams.stairs_tread", self.stairs_tread, 0.0, low_open=True, unit="m")
+        _check_ends("TerrainMapParams.step_height", self.step_height, 0.0, low_open=True, unit="m")
         _check_ends("TerrainMapParams.step_rotation", self.step_rotation, 0.0, math.pi / 4, unit="rad")
         _check_ends("TerrainMapParams.ditch_width", self.ditch_width, 0.0, low_open=True, unit="m")
-        _check_ends("TerrainMapParams.box_height", self.box_height, 0.0, unit="m")
+        _check_ends("TerrainMapParams.box_height", self.box_height, 0.0, low_open=True, unit="m")
         lo, hi = _check_ends("TerrainMapParams.box_side", self.box_side, 0.0, low_open=True, unit="m")
         if hi < lo:
             raise ValueError(f"TerrainMapParams.box_side must be (low, high) with low <= high, got {self.box_side!r}")
-        # the parts of a tile must fit inside it, counted in grid nodes as the generator builds them
-        c, inner, outer = self.cell, self._inner, self._outer
-        if outer - inner < 2:
+        inner, outer, c = self.platform / 2, self.edge, self.cell
+        if outer - inner < 2 * c:
             raise ValueError(f"TerrainMapParams.platform must leave two cells of feature ring inside the border: "
                              f"platform / 2 + border <= tile_size / 2 - 2 cell = {self.tile_size / 2 - 2 * c:.6g} m, "
                              f"got platform {self.platform!r} with border {self.border!r}")
         turn = max(self.step_rotation)
-        # the turned outline reaches step_distance·(cos + sin) out along the axes; its nodes stay off the border
-        check_real("TerrainMapParams.step_distance", self.step_distance, inner * c,
-                   (outer - 1) * c / (math.cos(turn) + math.sin(turn)), low_open=True,
-                   unit="m (beyond platform / 2, the turned outline inside the border)")
-        widest = max(self._ditch_cells(w) for w in self.ditch_width)
-        check_real("TerrainMapParams.ditch_distance", self.ditch_distance, (inner + 0.5) * c,
-                   (outer - 1 - widest) * c, unit="m (beyond platform / 2, the widest trench inside the border)")
-        if round(hi / c) > outer - inner - 2:
+        # the turned curb's outer corners reach (distance + width)·(cos + sin) along the axes
+        check_real("TerrainMapParams.step_distance", self.step_distance, inner,
+                   outer / (math.cos(turn) + math.sin(turn)) - self.curb_width, low_open=True,
+                   unit="m (beyond platform / 2, the turned curb band inside the border)")
+        widest = max(self.ditch_width)
+        # the field rises to the border within the last cell, under the outer rim
+        check_real("TerrainMapParams.ditch_distance", self.ditch_distance, inner, outer - widest - c, low_open=True,
+                   unit="m (beyond platform / 2, the widest trench and a cell inside the border)")
+        if hi > outer - inner:
             raise ValueError(f"TerrainMapParams.box_side must fit between the platform and the border "
-                             f"({(outer - inner - 2) * c:.6g} m), got {self.box_side!r}")
+                             f"({outer - inner:.6g} m), got {self.box_side!r}")
+        check_real("TerrainMapParams.pool_radius", self.pool_radius, 1.0, math.nextafter(self.tile_size / 2, 0.0),
+                   unit="m (from the wheels' reach to below half a tile)")
 
     # ------------------------------------------------------------------ grid
     @property
@@ -231,29 +270,32 @@ class TerrainMapParams:
         return 2 * round(self.tile_size / (2 * self.cell))
 
     @property
-    def _inner(self) -> int:
-        # platform half-side, nodes from the tile centre: nodes at Chebyshev distance <= this are the platform
-        return round(self.platform / 2 / self.cell)
+    def edge(self) -> float:
+        """Distance of the border ring's inner edge from a tile's centre, m: ``tile_size / 2 - border``."""
+        return self.tile_size / 2 - self.border
 
     @property
-    def _outer(self) -> int:
-        # nodes at Chebyshev distance >= this from the tile centre are the border ring (height 0)
-        return self.tile_cells // 2 - round(self.border / self.cell)
-
-    def _ditch_cells(self, width: float) -> int:
-        return max(1, math.floor(width / self.cell + 0.5))
+    def apron_cells(self) -> int:
+        """Cells of the apron on each side."""
+        return round(self.apron / self.cell)
 
     @property
     def grid_shape(self) -> tuple[int, int]:
         """(rows along y, columns along x) of :attr:`TerrainMap.heights`: ``levels``, ``len(types)``
-        tiles of :attr:`tile_cells` cells each, plus the last node."""
-        n = self.tile_cells
-        return (self.levels * n + 1, len(self.types) * n + 1)
+        tiles of :attr:`tile_cells` cells each, the apron's cells on both sides, plus the last node."""
+        n, a = self.tile_cells, 2 * self.apron_cells
+        return (self.levels * n + a + 1, len(self.types) * n + a + 1)
+
+    @property
+    def tiles_extent(self) -> tuple[float, float]:
+        """(width along x, depth along y) of the tiles, m; they are centred at the world origin."""
+        return (len(self.types) * self.tile_size, self.levels * self.tile_size)
 
     @property
     def extent(self) -> tuple[float, float]:
-        """(width along x, depth along y) of the map, m; it is centred at the world origin."""
-        return (len(self.types) * self.tile_size, self.levels * self.tile_size)
+        """(width along x, depth along y) of the heightfield, m: the tiles and the apron."""
+        w, dep = self.tiles_extent
+        return (w + 2 * self.apron, dep + 2 * self.apron)
 
     def difficulty(self, level: int) -> float:
         """d = level / (levels - 1), in [0, 1]."""
@@ -262,35 +304,54 @@ class TerrainMapParams:
 
     @cached_property
     def height_bounds(self) -> tuple[float, float]:
-        """(-reach, reach): the range the heightfield spans, m, where reach is the largest height
-        above or below 0 any map of these parameters can have (over every level of every type in
-        :attr:`types`). MuJoCo stores elevations as float32 fractions of the range (resolution
-        about 2 · reach × 6e-8 m); symmetric, so that the base height 0 is stored exactly."""
+        """(-reach, reach): the range the heightfield spans, m, where reach is the largest field
+        height above or below 0 any map of these parameters can have (over every level of every
+        type in :attr:`types`). MuJoCo stores elevations as float32 fractions of the range
+        (resolution about 2 · reach × 6e-8 m); symmetric, so that the base height 0 is stored exactly."""
         lows, highs = [0.0], [0.0]
         for name in self.types:
             for level in range(self.levels):
                 f = tile_features(self, name, self.difficulty(level))
-                lows.append(f["low"])
-                highs.append(f["high"])
-        # symmetric about 0, so that the base height 0 is stored exactly (as the fraction 0.5): the
-        # tiles' borders meet at exactly 0; an all-flat map still gets the range MuJoCo needs (> 0)
+                lows.append(f["field_low"])
+                highs.append(f["field_high"])
+        # an all-flat map still gets the range MuJoCo needs (> 0)
         reach = max(-min(lows), max(highs), 0.005)
         return -reach, reach
 
+    @cached_property
+    def pool_capacity(self) -> int:
+        """Box geoms the physics needs: the most boxes in any 2 × 2 block of neighbouring tiles (a
+        :attr:`pool_radius` under half a tile reaches no farther), at least 1."""
+        counts = np.array([[tile_box_count(self, name, self.difficulty(level)) for name in self.types]
+                           for level in range(self.levels)])
+        padded = np.pad(counts, ((0, 1), (0, 1)))
+        blocks = padded[:-1, :-1] + padded[1:, :-1] + padded[:-1, 1:] + padded[1:, 1:]
+        return max(int(blocks.max()), 1)
+
 
 # ---------------------------------------------------------------------------- tile features
+def _stairs(p: TerrainMapParams, d: float) -> tuple[float, float, int]:
+    """(rise, tread, steps) of a stairs tile at difficulty d: edges at ``platform/2 + k·tread``
+    for k < steps, the last one inside the border."""
+    rise, tread = _lerp(p.stairs_rise, d), _lerp(p.stairs_tread, d)
+    steps = max(1, math.ceil((p.edge - p.platform / 2) / tread - 1e-9))
+    return rise, tread, steps
+
+
 def tile_features(params: TerrainMapParams, type_name: str, d: float) -> dict[str, float]:
     """The deterministic sizes of a tile of ``type_name`` at difficulty ``d`` (m, rad, counts),
-    as the generator builds it (grid-rounded), with ``low`` and ``high``: the range its heights
-    can take, m. Keys by type: rough ``amplitude``; slope ``angle``, ``drop`` (platform to border);
-    stairs ``rise``, ``tread``, ``steps``, ``drop``; step ``height``, ``rotation``, ``distance``;
-    ditch ``width``, ``depth``, ``distance``; boxes ``height`` (the largest); flat none."""
+    with ``low`` and ``high``: the range its ground can take, and ``field_low``, ``field_high``:
+    that of its heightfield, m. Keys by type: rough ``amplitude``; slope ``angle``, ``drop``
+    (platform to border); stairs ``rise``, ``tread``, ``steps``, ``drop``; step ``height``,
+    ``rotation``, ``distance`` (and ``width`` of the step_up curb); ditch ``width``, ``depth``,
+    ``distance``; boxes ``height`` (the largest); flat none."""
     check_type("type_name", type_name, str)
     if type_name not in TERRAIN_TYPES:
         raise ValueError(f"type_name must be one of {list(TERRAIN_TYPES)}, got {type_name!r}")
     d = check_real("d", d, 0.0, 1.0)
-    p, c = params, params.cell
-    run = (p._outer - p._inner) * c  # platform edge to border ring
+    p = params
+    run = p.edge - p.platform / 2  # platform edge to border ring
+    field_low = field_high = None
     if type_name == "flat":
         f, low, high = {}, 0.0, 0.0
     elif type_name == "rough":
@@ -302,79 +363,118 @@ def tile_features(params: TerrainMapParams, type_name: str, d: float) -> dict[st
         f = {"angle": angle, "drop": drop}
         low, high = (-drop, 0.0) if type_name == "slope_up" else (0.0, drop)
     elif type_name.startswith("stairs"):
-        rise, tread_cells = _lerp(p.stairs_rise, d), max(1, round(_lerp(p.stairs_tread, d) / c))
-        steps = math.ceil((p._outer - p._inner) / tread_cells)
-        f = {"rise": rise, "tread": tread_cells * c, "steps": steps, "drop": steps * rise}
+        rise, tread, steps = _stairs(p, d)
+        f = {"rise": rise, "tread": tread, "steps": steps, "drop": steps * rise}
         low, high = (-steps * rise, 0.0) if type_name == "stairs_up" else (0.0, steps * rise)
+        field_low, field_high = (low, 0.0) if type_name == "stairs_up" else (0.0, 0.0)
     elif type_name.startswith("step"):
         height = _lerp(p.step_height, d)
         f = {"height": height, "rotation": _lerp(p.step_rotation, d), "distance": p.step_distance}
-        low, high = (-height, 0.0) if type_name == "step_up" else (0.0, height)
+        if type_name == "step_up":
+            f["width"] = p.curb_width
+        low, high = 0.0, height
+        field_low = field_high = 0.0
     elif type_name == "ditch":
-        f = {"width": p._ditch_cells(_lerp(p.ditch_width, d)) * c, "depth": p.ditch_depth,
-             "distance": round(p.ditch_distance / c) * c}
+        f = {"width": _lerp(p.ditch_width, d), "depth": p.ditch_depth, "distance": p.ditch_distance}
         low, high = -p.ditch_depth, 0.0
     else:  # boxes
         h = _lerp(p.box_height, d)
         f, low, high = {"height": h}, 0.0, h
+        field_low = field_high = 0.0
     f["low"], f["high"] = low, high
+    f["field_low"] = low if field_low is None else field_low
+    f["field_high"] = high if field_high is None else field_high
     return f
 
 
-def _tile_heights(params: TerrainMapParams, type_name: str, d: float, rng: np.random.Generator) -> np.ndarray:
-    """(n+1, n+1) heights of one tile, m, rows along y (n = tile_cells); see the module docstring."""
+def tile_box_count(params: TerrainMapParams, type_name: str, d: float) -> int:
+    """How many boxes a tile of ``type_name`` at difficulty ``d`` has (the same for every seed)."""
+    if type_name == "stairs_up":
+        return 4 * _stairs(params, d)[2]
+    if type_name == "stairs_down":
+        return _stairs(params, d)[2]
+    return {"step_up": 4, "step_down": 1, "ditch": 5, "boxes": params.box_count}.get(type_name, 0)
+
+
+def _box(cx, cy, hx, hy, top, bottom, yaw=0.0) -> list[float]:
+    return [cx, cy, hx, hy, math.cos(yaw), math.sin(yaw), top, bottom]
+
+
+def _frame(inner: float, outer: float, top: float, bottom: float, yaw: float = 0.0) -> list[list[float]]:
+    """The four boxes of a square ring from Chebyshev distance ``inner`` to ``outer`` about the
+    origin, turned by ``yaw``: two sides the full outer width, two between them."""
+    w, mid = (outer - inner) / 2, (outer + inner) / 2
+    c, s = math.cos(yaw), math.sin(yaw)
+    out = []
+    for u, v, hx, hy in ((mid, 0.0, w, inner), (-mid, 0.0, w, inner), (0.0, mid, outer, w), (0.0, -mid, outer, w)):
+        out.append(_box(c * u - s * v, s * u + c * v, hx, hy, top, bottom, yaw))
+    return out
+
+
+def _tile_layout(params: TerrainMapParams, type_name: str, d: float,
+                 rng: np.random.Generator) -> tuple[np.ndarray, list[list[float]]]:
+    """(field, boxes) of one tile: the (n+1, n+1) heightfield node heights, m, rows along y (n =
+    tile_cells), and its boxes in tile coordinates (centre at 0); see the module docstring."""
     p, c, n = params, params.cell, params.tile_cells
-    inner, outer = p._inner, p._outer
+    inner, outer = p.platform / 2, p.edge
     f = tile_features(p, type_name, d)
-    a = np.arange(-(n // 2), n // 2 + 1)  # node offsets from the centre, cells
+    a = np.arange(-(n // 2), n // 2 + 1) * c  # node offsets from the centre, m
     A, B = a[None, :], a[:, None]  # x along columns, y along rows
-    R = np.maximum(np.abs(A), np.abs(B))  # Chebyshev distance, cells: the square rings
-    sign = -1.0 if type_name.endswith("_up") else 1.0  # "up": the platform lies below the border
+    R = np.maximum(np.abs(A), np.abs(B))  # Chebyshev distance, m: the square rings
+    eps = 1e-9 * p.tile_size
     h = np.zeros((n + 1, n + 1))
+    boxes: list[list[float]] = []
     if type_name == "rough":
         amp, k = f["amplitude"], round(p.rough_cell / c)
         m = -(-(n // 2) // k)  # coarse nodes each side of the centre, covering the tile
         coarse = rng.uniform(-amp, amp, size=(2 * m + 1, 2 * m + 1))
-        ca = np.arange(-m, m + 1) * k
+        ca = np.arange(-m, m + 1) * k * c
         cr = np.maximum(np.abs(ca[None, :]), np.abs(ca[:, None]))
-        coarse[(cr <= inner) | (cr >= outer)] = 0.0  # the noise fades into platform and border
-        s = (a + m * k) / k  # fine node in coarse units
+        coarse[(cr <= inner + eps) | (cr >= outer - eps)] = 0.0  # the noise fades into platform and border
+        s = (np.arange(n + 1) - n // 2 + m * k) / k  # node in coarse units
         i0 = np.minimum(np.floor(s).astype(int), 2 * m - 1)
         t = s - i0
         rows = coarse[i0] * (1 - t)[:, None] + coarse[i0 + 1] * t[:, None]  # along y
         h = rows[:, i0] * (1 - t)[None, :] + rows[:, i0 + 1] * t[None, :]  # then along x
-        h[(R <= inner) | (R >= outer)] = 0.0
+        h[(R <= inner + eps) | (R >= outer - eps)] = 0.0
     elif type_name.startswith("slope"):
-        h = sign * math.tan(f["angle"]) * c * np.clip(outer - R, 0, outer - inner)
-    elif type_name.startswith("stairs"):
-        tread = round(f["tread"] / c)
-        for k in range(f["steps"]):
-            # edge k at inner + k·tread: the nodes inside it lie one rise further from the border level
-            h += sign * f["rise"] * (R <= inner + k * tread)
-    elif type_name.startswith("step"):
-        phi = f["rotation"]
-        u = math.cos(phi) * A + math.sin(phi) * B  # node in the outline's turned frame, cells
-        v = -math.sin(phi) * A + math.cos(phi) * B
-        inside = np.maximum(np.abs(u), np.abs(v)) <= p.step_distance / c + 1e-9
-        h = sign * f["height"] * inside
-    elif type_name == "ditch":
-        e, w = round(f["distance"] / c), round(f["width"] / c)
-        h = np.where((R > e) & (R <= e + w), -f["depth"], 0.0)
+        sign = -1.0 if type_name == "slope_up" else 1.0
+        h = sign * math.tan(f["angle"]) * np.clip(outer - R, 0.0, outer - inner)
+    elif type_name == "stairs_up":  # a pit: frames rising outward; the field is the pit's floor under them
+        rise, tread, steps, drop = f["rise"], f["tread"], f["steps"], f["drop"]
+        for k in range(steps):
+            boxes += _frame(inner + k * tread, outer, -(steps - k - 1) * rise, -drop - BOX_DEPTH)
+        h = np.where(R < outer - eps, -drop, 0.0)  # the ramp to the border lies under the last frame
+    elif type_name == "stairs_down":  # nested squares, the highest in the middle
+        rise, tread, steps = f["rise"], f["tread"], f["steps"]
+        for k in range(steps):
+            e = inner + k * tread
+            boxes.append(_box(0.0, 0.0, e, e, (steps - k) * rise, -BOX_DEPTH))
+    elif type_name == "step_down":  # a raised, turned platform
+        e = f["distance"]
+        boxes.append(_box(0.0, 0.0, e, e, f["height"], -BOX_DEPTH, f["rotation"]))
+    elif type_name == "step_up":  # a turned curb band round the platform
+        boxes += _frame(f["distance"], f["distance"] + f["width"], f["height"], -BOX_DEPTH, f["rotation"])
+    elif type_name == "ditch":  # box rims over a field at the trench floor (not at 0 under them:
+        # coincident with their tops, a wheel got contacts from both)
+        e, w, depth = f["distance"], f["width"], f["depth"]
+        boxes.append(_box(0.0, 0.0, e, e, 0.0, -depth - BOX_DEPTH))
+        boxes += _frame(e + w, outer, 0.0, -depth - BOX_DEPTH)
+        h = np.where(R < outer - eps, -depth, 0.0)  # the ramp to the border lies under the outer rim
     elif type_name == "boxes":
-        hmax, reach = f["height"], outer - 1  # box nodes stay inside the border ring
+        hmax = f["height"]
         for _ in range(p.box_count):
-            side = max(1, round(rng.uniform(*p.box_side) / c))
+            side = rng.uniform(*p.box_side)
             for _attempt in range(10_000):
-                x0, y0 = rng.integers(-reach, reach - side, endpoint=True, size=2)
-                # outside the platform: the box's node square misses the platform's
+                x0, y0 = rng.uniform(-outer, outer - side, size=2)
+                # outside the platform: the box's square misses the platform's
                 if x0 > inner or x0 + side < -inner or y0 > inner or y0 + side < -inner:
                     break
             else:  # unreachable for valid parameters: the feature area is most of the tile
                 raise RuntimeError("could not place a box outside the platform")
-            top = rng.uniform(hmax / 2, hmax)
-            ix, iy = x0 + n // 2, y0 + n // 2
-            np.maximum(h[iy:iy + side + 1, ix:ix + side + 1], top, out=h[iy:iy + side + 1, ix:ix + side + 1])
-    return h
+            boxes.append(_box(x0 + side / 2, y0 + side / 2, side / 2, side / 2, rng.uniform(hmax / 2, hmax),
+                              -BOX_DEPTH))
+    return h, boxes
 
 
 # ---------------------------------------------------------------------------- the map
@@ -403,20 +503,23 @@ def _normalise(params: TerrainMapParams, heights: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class TerrainMap:
-    """A drawn map: the height grid, its parameters and its tiles.
+    """A drawn map: the heightfield, the boxes, its parameters and its tiles.
 
     ``heights`` (``params.grid_shape``, float64, m, read-only) is checked (finite, inside
     ``params.height_bounds``) and rounded, when the map is made, to what the MuJoCo model stores
     (float32 fractions of the height range, see :func:`apply_map`), so :meth:`height_at` is the
-    simulated surface to rounding (1e-15 m), not just to float32's 1e-7 m. ``tiles`` is
-    level-major: ``tiles[level * len(params.types) + type_index]``. A custom map can be made
-    with ``dataclasses.replace(terrain_map, heights=...)`` (its tiles then still describe the
-    drawn map's features).
+    simulated surface to rounding (1e-15 m), not just to float32's 1e-7 m. ``boxes`` is (n, 8)
+    float64 (:data:`BOX`), world coordinates, tile by tile: the boxes of tile t are rows
+    ``box_offsets[t]:box_offsets[t + 1]``. ``tiles`` is level-major: ``tiles[level *
+    len(params.types) + type_index]``, the order of ``box_offsets`` too.
     """
 
     params: TerrainMapParams
     heights: np.ndarray
     tiles: tuple[Tile, ...]
+    boxes: np.ndarray = field(default_factory=lambda: np.zeros((0, len(BOX_COLUMNS))))
+    box_offsets: np.ndarray | None = None
+    """(tiles + 1,) int64 offsets into ``boxes``; None: all tiles without boxes (``boxes`` empty)."""
 
     def __post_init__(self):
         p = check_type("TerrainMap.params", self.params, TerrainMapParams)
@@ -438,8 +541,25 @@ class TerrainMap:
         geometry = np.array([-w / 2, -dep / 2, (2 * (w / 2)) / (ncol - 1), (2 * (dep / 2)) / (nrow - 1)])
         geometry.flags.writeable = False
         object.__setattr__(self, "_geometry", geometry)
-        if len(check_type("TerrainMap.tiles", self.tiles, tuple)) != p.levels * len(p.types):
-            raise ValueError(f"TerrainMap.tiles must hold {p.levels * len(p.types)} tiles, got {len(self.tiles)}")
+        ntiles = p.levels * len(p.types)
+        if len(check_type("TerrainMap.tiles", self.tiles, tuple)) != ntiles:
+            raise ValueError(f"TerrainMap.tiles must hold {ntiles} tiles, got {len(self.tiles)}")
+        boxes = np.ascontiguousarray(self.boxes, dtype=float).reshape(-1, len(BOX_COLUMNS))
+        offsets = np.zeros(ntiles + 1, np.int64) if self.box_offsets is None else \
+            np.asarray(self.box_offsets, dtype=np.int64)
+        if self.box_offsets is None and len(boxes):
+            raise ValueError("TerrainMap.box_offsets must say which tile each box belongs to")
+        if offsets.shape != (ntiles + 1,) or offsets[0] != 0 or offsets[-1] != len(boxes) or \
+                np.any(np.diff(offsets) < 0):
+            raise ValueError(f"TerrainMap.box_offsets must be {ntiles + 1} rising offsets from 0 to the "
+                             f"{len(boxes)} boxes, got {offsets.tolist()[:5]}...")
+        if not np.all(np.isfinite(boxes)) or np.any(boxes[:, [BOX.half_x, BOX.half_y]] <= 0) or \
+                np.any(boxes[:, BOX.top] <= boxes[:, BOX.bottom]):
+            raise ValueError("TerrainMap.boxes must be finite, with positive half extents and top above bottom")
+        for a in (boxes, offsets):
+            a.flags.writeable = False
+        object.__setattr__(self, "boxes", boxes)
+        object.__setattr__(self, "box_offsets", offsets)
 
     @property
     def elevation(self) -> np.ndarray:
@@ -471,15 +591,21 @@ class TerrainMap:
 
     def tile_of(self, x: float, y: float) -> tuple[int, int]:
         """(level, type_index) of the tile holding world (x, y); a point on a shared edge goes to
-        the tile with the larger index. ``ValueError`` outside the map."""
+        the tile with the larger index. ``ValueError`` outside the tiles (on the apron, or beyond)."""
         x, y = check_real("x", x, unit="m"), check_real("y", y, unit="m")
-        w, dep = self.params.extent
+        w, dep = self.params.tiles_extent
         if abs(x) > w / 2 or abs(y) > dep / 2:
-            raise ValueError(f"(x, y) = ({x!r}, {y!r}) m is outside the map (|x| <= {w / 2:.6g}, |y| <= {dep / 2:.6g})")
+            raise ValueError(f"(x, y) = ({x!r}, {y!r}) m is outside the tiles (|x| <= {w / 2:.6g}, "
+                             f"|y| <= {dep / 2:.6g})")
         t = self.params.tile_size
         col = min(int(math.floor((x + w / 2) / t)), len(self.params.types) - 1)
         row = min(int(math.floor((y + dep / 2) / t)), self.params.levels - 1)
         return row, col
+
+    def tile_boxes(self, level: int, type_name: str) -> np.ndarray:
+        """(k, 8) read-only rows of :attr:`boxes` of one tile (world coordinates)."""
+        t = self.tiles.index(self.tile(level, type_name))
+        return self.boxes[self.box_offsets[t]:self.box_offsets[t + 1]]
 
     def start_height(self, level: int, type_name: str) -> float:
         """Ground height at the tile's centre, m (where a robot starts)."""
@@ -487,29 +613,31 @@ class TerrainMap:
 
     # ------------------------------------------------------------------ heights
     def height_at(self, x, y) -> np.ndarray:
-        """Ground height at world (x, y), m: MuJoCo's triangulated surface (:func:`surface_height`).
-        Broadcast over ``x`` and ``y``; outside the map it is the height of the map's nearest edge
-        point (the base height 0: MuJoCo has no ground there). Non-finite input: ``ValueError``."""
+        """Ground height at world (x, y), m: the higher of MuJoCo's triangulated heightfield
+        surface (:func:`surface_height`) and the tops of the boxes over the point
+        (:func:`ground_height`, over all the map's boxes). Broadcast over ``x`` and ``y``; outside
+        the map the field is the height of the map's nearest edge point (the base height 0:
+        MuJoCo has no ground there). Non-finite input: ``ValueError``."""
         x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
             raise ValueError("height_at: x and y must be finite")
         out = np.empty(x.shape)
-        _surface_heights(self.heights, self.geometry, np.ascontiguousarray(x).reshape(-1),
-                         np.ascontiguousarray(y).reshape(-1), out.reshape(-1))
+        _ground_heights(self.boxes, self.heights, self.geometry, np.ascontiguousarray(x).reshape(-1),
+                        np.ascontiguousarray(y).reshape(-1), out.reshape(-1))
         return out
 
     def height_scan(self, x: float, y: float, yaw: float, points: np.ndarray = SCAN_POINTS) -> np.ndarray:
         """Ground heights (m, absolute world z) at ``points`` given in the trunk's heading frame
         (x forward along ``yaw``, y to the left; roll and pitch ignored), the frame's origin at
         world (x, y): ``(n,)`` for ``points`` (n, 2) m, default :data:`SCAN_POINTS`
-        (``.reshape(SCAN_SHAPE)`` gives the grid). The same compiled call (:func:`scan_heights`)
-        an observation kernel can make."""
+        (``.reshape(SCAN_SHAPE)`` gives the grid). The compiled call the observation makes
+        (:func:`ground_scan`), here over all the map's boxes."""
         x, y, yaw = check_real("x", x, unit="m"), check_real("y", y, unit="m"), check_real("yaw", yaw, unit="rad")
         pts = np.ascontiguousarray(points, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
             raise ValueError(f"points must be a finite (n, 2) array of (x, y) in m, got shape {pts.shape}")
         out = np.empty(pts.shape[0])
-        scan_heights(self.heights, self.geometry, x, y, yaw, pts, out)
+        ground_scan(self.boxes, self.heights, self.geometry, x, y, yaw, pts, out)
         return out
 
 
@@ -521,20 +649,25 @@ def generate(params: TerrainMapParams, rng: np.random.Generator) -> TerrainMap:
     """
     p = check_type("params", params, TerrainMapParams)
     check_type("rng", rng, np.random.Generator)
-    n, w, dep = p.tile_cells, *p.extent
+    n, a, w, dep = p.tile_cells, p.apron_cells, *p.tiles_extent
     heights = np.zeros(p.grid_shape)
-    tiles = []
+    tiles, boxes, offsets = [], [], [0]
     for level in range(p.levels):
         d = p.difficulty(level)
         for j, name in enumerate(p.types):
+            field_h, tile_boxes = _tile_layout(p, name, d, rng)
             # neighbouring tiles share their edge nodes, which are 0 (border ring) in both
-            heights[level * n:(level + 1) * n + 1, j * n:(j + 1) * n + 1] = _tile_heights(p, name, d, rng)
+            heights[a + level * n:a + (level + 1) * n + 1, a + j * n:a + (j + 1) * n + 1] = field_h
             center = (-w / 2 + (j + 0.5) * p.tile_size, -dep / 2 + (level + 0.5) * p.tile_size)
+            for b in tile_boxes:
+                boxes.append([b[0] + center[0], b[1] + center[1], *b[2:]])
+            offsets.append(len(boxes))
             tiles.append(Tile(level, j, name, d, center, MappingProxyType(tile_features(p, name, d))))
-    return TerrainMap(p, heights, tuple(tiles))
+    return TerrainMap(p, heights, tuple(tiles), np.array(boxes, dtype=float).reshape(-1, len(BOX_COLUMNS)),
+                      np.array(offsets, dtype=np.int64))
 
 
-# ---------------------------------------------------------------------------- compiled height
+# ---------------------------------------------------------------------------- compiled ground
 @numba.njit(cache=True)
 def surface_height(heights, geometry, x, y):
     """Height (m) of MuJoCo's triangulated heightfield surface at world (x, y).
@@ -576,15 +709,42 @@ def _surface_heights(heights, geometry, x, y, out):
 
 
 @numba.njit(cache=True)
-def scan_heights(heights, geometry, x, y, yaw, points, out):
-    """``out[i]`` = :func:`surface_height` at ``points[i]`` (m, heading frame: x forward, y left)
-    turned by ``yaw`` (rad, about world z) and moved to world (x, y)."""
+def ground_height(boxes, heights, geometry, x, y):
+    """The ground at world (x, y), m: the highest box top over the point (``boxes`` (n, 8),
+    :data:`BOX`; a point on a box's side counts as on it), else the heightfield surface
+    (:func:`surface_height`; ``heights``, ``geometry`` of a :class:`TerrainMap`) or, where
+    ``heights`` is (0, 0) (no map: the flat floor), 0. The one ground function of the package:
+    the observations, the height scan and the tasks' tests read it."""
+    h = surface_height(heights, geometry, x, y) if heights.shape[0] > 0 else 0.0
+    for k in range(boxes.shape[0]):
+        b = boxes[k]
+        top = b[BOX.top]
+        if top <= h:
+            continue
+        dx = x - b[BOX.cx]
+        dy = y - b[BOX.cy]
+        c, s = b[BOX.cos], b[BOX.sin]
+        if abs(c * dx + s * dy) <= b[BOX.half_x] and abs(c * dy - s * dx) <= b[BOX.half_y]:
+            h = top
+    return h
+
+
+@numba.njit(cache=True)
+def _ground_heights(boxes, heights, geometry, x, y, out):
+    for i in range(x.shape[0]):
+        out[i] = ground_height(boxes, heights, geometry, x[i], y[i])
+
+
+@numba.njit(cache=True)
+def ground_scan(boxes, heights, geometry, x, y, yaw, points, out):
+    """``out[i]`` = :func:`ground_height` at ``points[i]`` (m, heading frame: x forward, y left)
+    turned by ``yaw`` (rad, about world z) and moved to world (x, y): the height scan."""
     cy = np.cos(yaw)
     sy = np.sin(yaw)
     for i in range(points.shape[0]):
         px = points[i, 0]
         py = points[i, 1]
-        out[i] = surface_height(heights, geometry, x + cy * px - sy * py, y + sy * px + cy * py)
+        out[i] = ground_height(boxes, heights, geometry, x + cy * px - sy * py, y + sy * px + cy * py)
 
 
 # ---------------------------------------------------------------------------- MuJoCo
@@ -614,6 +774,113 @@ def add_heightfield(spec: mujoco.MjSpec, params: TerrainMapParams, name: str = "
                     userdata=np.zeros(nrow * ncol, dtype=np.float32))
     spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=name, pos=[0.0, 0.0, lo],
                             friction=[friction, 0.005, 0.0001], rgba=rgba)
+
+
+POOL_BODY = "terrain_pool"
+"""Name of the static body whose box geoms ``pool0 .. pool{capacity-1}`` are the map's nearby boxes."""
+BOX_RGBA = (0.55, 0.45, 0.35, 1.0)
+"""Colour of the map's boxes (the StepClimb blocks' colour)."""
+_PARK_Z = -3.0  # below any pit; far lower, and the model's extent (hence the camera's near plane) grows
+
+
+def add_box_pool(spec: mujoco.MjSpec, capacity: int, friction: float = 1.0) -> None:
+    """Add the static body :data:`POOL_BODY` with ``capacity`` box geoms, parked (no collisions,
+    invisible, far below) until a :class:`BoxPool` places them."""
+    check_type("spec", spec, mujoco.MjSpec)
+    capacity = check_int("capacity", capacity, 1)
+    body = spec.worldbody.add_body(name=POOL_BODY, pos=[0.0, 0.0, 0.0])
+    for i in range(capacity):
+        body.add_geom(name=f"pool{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.05, 0.05, 0.05],
+                      pos=[0.0, 0.0, _PARK_Z], friction=[friction, 0.005, 0.0001], rgba=list(BOX_RGBA),
+                      contype=0, conaffinity=0)
+
+
+class BoxPool:
+    """The boxes of the map near the robot, placed in the model's pool geoms (:func:`add_box_pool`).
+
+    :meth:`update` (each control step, with the trunk's x, y) finds the tiles within
+    ``params.pool_radius`` of the trunk along x and y (at most 2 × 2, since the radius is under
+    half a tile) and, when they change, writes their boxes into the pool geoms (pose, size,
+    bounding radius and box, collision on) and parks the rest (collision off, invisible). The new
+    boxes appear at least ``pool_radius`` minus the wheels' reach away from any wheel, so nothing
+    appears inside the robot. :attr:`active` is the (k, 8) array of the placed boxes, the ones
+    the observation's ground function reads.
+
+    MuJoCo's mid-phase keeps a bounding-volume tree over each body's geoms, built at compile
+    time; the pool's geoms move, so every node of the pool body's tree (if the compiler built one)
+    is set to cover the whole map once here (the geoms' own bounding radii and boxes, kept up to
+    date, still cull each pair before the narrow phase).
+    """
+
+    def __init__(self, model: mujoco.MjModel, terrain_map: TerrainMap):
+        self.model = check_type("model", model, mujoco.MjModel)
+        self.map = check_type("terrain_map", terrain_map, TerrainMap)
+        body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, POOL_BODY)
+        if body < 0:
+            raise ValueError(f"model has no body {POOL_BODY!r} (add_box_pool adds one)")
+        self.geoms = np.array([model.geom(f"pool{i}").id for i in range(model.body_geomnum[body])])
+        p = terrain_map.params
+        if len(self.geoms) < p.pool_capacity:
+            raise ValueError(f"the model's box pool has {len(self.geoms)} geoms, the map needs {p.pool_capacity}")
+        w, dep = p.extent
+        adr, num = model.body_bvhadr[body], model.body_bvhnum[body]
+        if num:  # (the compiler builds no tree over geoms that cannot collide, as parked ones)
+            model.bvh_aabb[adr:adr + num] = [0.0, 0.0, 0.0, w / 2 + 1.0, dep / 2 + 1.0, 10.0]
+        # the compiler marks geoms compiled unturned as sharing their body's rotation, and MuJoCo
+        # then never reads their geom_quat: a turned box would collide unturned
+        model.geom_sameframe[self.geoms] = int(mujoco.mjtSameFrame.mjSAMEFRAME_NONE)
+        floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+        self._contype = (1, 1) if floor < 0 else (int(model.geom_contype[floor]), int(model.geom_conaffinity[floor]))
+        # the compiler ORs the (parked: 0) geoms' bits into the body's, which the broad phase reads
+        model.body_contype[body], model.body_conaffinity[body] = self._contype
+        self.active = np.zeros((0, len(BOX_COLUMNS)))
+        self._tiles: tuple[int, ...] | None = None
+
+    def reset(self) -> None:
+        """Forget the placement: the next :meth:`update` places the boxes anew (after a map change)."""
+        self._tiles = None
+
+    def near_tiles(self, x: float, y: float) -> tuple[int, ...]:
+        """Indices (level-major) of the tiles within ``pool_radius`` of (x, y) along x and y."""
+        p = self.map.params
+        w, dep, t, r = *p.tiles_extent, p.tile_size, p.pool_radius
+        cols = range(max(int(math.floor((x - r + w / 2) / t)), 0), min(int(math.floor((x + r + w / 2) / t)),
+                                                                          len(p.types) - 1) + 1)
+        rows = range(max(int(math.floor((y - r + dep / 2) / t)), 0), min(int(math.floor((y + r + dep / 2) / t)),
+                                                                            p.levels - 1) + 1)
+        return tuple(row * len(p.types) + col for row in rows for col in cols)
+
+    def update(self, x: float, y: float) -> bool:
+        """Place the boxes of the tiles near world (x, y), m; whether the placement changed."""
+        tiles = self.near_tiles(x, y)
+        if tiles == self._tiles:
+            return False
+        self._tiles = tiles
+        off = self.map.box_offsets
+        parts = [self.map.boxes[off[t]:off[t + 1]] for t in tiles]
+        self.active = np.ascontiguousarray(np.concatenate(parts)) if parts else np.zeros((0, len(BOX_COLUMNS)))
+        m, k = self.model, len(self.active)
+        if k > len(self.geoms):  # pool_capacity bounds any 2 x 2 block; a custom map may not
+            raise RuntimeError(f"{k} boxes near ({x:.3g}, {y:.3g}) m, the pool holds {len(self.geoms)}")
+        for i, g in enumerate(self.geoms):
+            if i < k:
+                b = self.active[i]
+                half = np.array([b[BOX.half_x], b[BOX.half_y], (b[BOX.top] - b[BOX.bottom]) / 2])
+                m.geom_pos[g] = [b[BOX.cx], b[BOX.cy], (b[BOX.top] + b[BOX.bottom]) / 2]
+                yaw = math.atan2(b[BOX.sin], b[BOX.cos])
+                m.geom_quat[g] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+                m.geom_contype[g], m.geom_conaffinity[g] = self._contype
+                m.geom_rgba[g, 3] = BOX_RGBA[3]
+            else:
+                half = np.full(3, 0.05)
+                m.geom_pos[g] = [0.0, 0.0, _PARK_Z]
+                m.geom_quat[g] = [1.0, 0.0, 0.0, 0.0]
+                m.geom_contype[g] = m.geom_conaffinity[g] = 0
+                m.geom_rgba[g, 3] = 0.0
+            m.geom_size[g] = half
+            m.geom_rbound[g] = float(np.linalg.norm(half))
+            m.geom_aabb[g] = [0.0, 0.0, 0.0, *half]
+        return True
 
 
 def _hfield_geom(model: mujoco.MjModel, name: str) -> tuple[int, int]:
@@ -728,16 +995,19 @@ def render_overview(terrain_map: TerrainMap, path, width: int = 1600, use_mujoco
     ext = (-w / 2, w / 2, -dep / 2, dep / 2)
     if image is not None:
         ax.imshow(image, extent=ext, origin="upper", interpolation="antialiased")
-    else:
-        h = terrain_map.heights
-        gy, gx = np.gradient(h, p.cell)
+    else:  # the ground on a grid of a fifth of a cell: the field and the boxes
+        gx_, gy_ = np.meshgrid(np.linspace(-w / 2, w / 2, 5 * (p.grid_shape[1] - 1) + 1),
+                               np.linspace(-dep / 2, dep / 2, 5 * (p.grid_shape[0] - 1) + 1))
+        h = terrain_map.height_at(gx_, gy_)
+        gy, gx = np.gradient(h, p.cell / 5)
         shade = np.clip(0.5 + 0.5 * (gx - gy) / np.sqrt(1 + gx ** 2 + gy ** 2), 0.0, 1.0)
         ax.imshow(h, extent=ext, origin="lower", cmap="terrain", interpolation="antialiased")
         ax.imshow(shade, extent=ext, origin="lower", cmap="gray", alpha=0.35, interpolation="antialiased")
+    tw, td = p.tiles_extent
     for k in range(len(p.types) + 1):
-        ax.axvline(-w / 2 + k * p.tile_size, color="k", lw=0.5)
+        ax.plot([-tw / 2 + k * p.tile_size] * 2, [-td / 2, td / 2], color="k", lw=0.5)
     for k in range(p.levels + 1):
-        ax.axhline(-dep / 2 + k * p.tile_size, color="k", lw=0.5)
+        ax.plot([-tw / 2, tw / 2], [-td / 2 + k * p.tile_size] * 2, color="k", lw=0.5)
     size = max(4.0, min(10.0, 0.09 * width / len(p.types)))
     for t in terrain_map.tiles:
         ax.text(t.center[0], t.center[1] + 0.42 * p.tile_size, f"{t.type_name} L{t.level}", ha="center", va="top",
@@ -766,6 +1036,12 @@ def _render_mujoco(terrain_map: TerrainMap, width: int, height: int) -> np.ndarr
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
     spec.visual.headlight.diffuse = [0.2, 0.2, 0.2]
     add_heightfield(spec, p, name="terrain", rgba=(0.8, 0.75, 0.65, 1.0))
+    for b in terrain_map.boxes:  # all of them: no physics here, so no pool
+        yaw = math.atan2(b[BOX.sin], b[BOX.cos])
+        spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, rgba=list(BOX_RGBA),
+                                pos=[b[BOX.cx], b[BOX.cy], (b[BOX.top] + b[BOX.bottom]) / 2],
+                                quat=[math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)],
+                                size=[b[BOX.half_x], b[BOX.half_y], (b[BOX.top] - b[BOX.bottom]) / 2])
     # low sun from the -x, -y side: steps and slopes facing it light up, the others darken
     spec.worldbody.add_light(pos=[0, 0, 50], dir=[0.45, 0.6, -0.66], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
                              diffuse=[0.8, 0.8, 0.8], castshadow=False)

@@ -242,6 +242,15 @@ class WheelLegEnv(gym.Env):
 
     command_size = 0
 
+    task_observation: Mapping[str, int] = MappingProxyType({})
+    """The task's part of the observation after the base one, by name -> size (the sizes sum to
+    :attr:`command_size`); :attr:`observation_layout` names them, the randomisation's observation
+    noise reads them by name (:data:`~wheelleg.envs.tasks.randomize.OBSERVATION_NOISE`)."""
+
+    terrain_ahead_along_heading = False
+    """Sample the base observation's terrain ahead of the wheels along the trunk's heading (True)
+    or along world x, the step's normal (False)."""
+
     default_reward_weights: Mapping[str, float] = MappingProxyType(
         {"success": 20.0, "fall": -10.0, "effort": -0.1, "action_rate": -0.05,
          "action_smoothness": 0.0, "motor_power": 0.0, "wheel_impact": 0.0, "roll_pitch_rate": 0.0,
@@ -307,7 +316,7 @@ class WheelLegEnv(gym.Env):
         self._fall_up_z = math.cos(self.fall_tilt_rad)
         self.width = check_int("width", width, 1, MAX_RENDER_SIZE)
         self.height = check_int("height", height, 1, MAX_RENDER_SIZE)
-        self.robot = RobotModel.build(self.params)
+        self.robot = self._build_robot()
         self.model = self.robot.model
         self.data = mujoco.MjData(self.model)
         self.dt = self.frame_skip * self.model.opt.timestep
@@ -326,7 +335,7 @@ class WheelLegEnv(gym.Env):
         """The domain randomisation in force (None: off)."""
         self._randomizer = None if self.randomization is None else \
             Randomizer(self.randomization, self.robot, self.commander, self.frame_skip)
-        self.terrain = Terrain.flat(self.params.wheel.friction)
+        self.terrain = self._initial_terrain()
         self.wheel_radius = self.params.wheel.radius
         """Wheel radius, m."""
 
@@ -342,6 +351,8 @@ class WheelLegEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(10,), dtype=np.float32)
         n = BASE_OBS_SIZE + self.command_size
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
+        self.observation_layout = _full_layout(self.task_observation or {"command": self.command_size}, n)
+        """Name -> slice of the whole observation: :data:`OBSERVATION_LAYOUT`, then the task's parts."""
 
         self.render_mode = render_mode
         vis = self.model.vis.global_
@@ -429,6 +440,27 @@ class WheelLegEnv(gym.Env):
         return camera_id, camera_name
 
     # ------------------------------------------------------------------ hooks for the tasks
+    def _build_robot(self) -> RobotModel:
+        """The compiled robot and its ground (a task on a heightfield map builds it with the map)."""
+        return RobotModel.build(self.params)
+
+    def _initial_terrain(self) -> Terrain:
+        """The terrain the env holds before its first reset (that of :meth:`_build_robot`)."""
+        return Terrain.flat(self.params.wheel.friction)
+
+    def _ground(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(boxes, heights, geometry) of the ground the observation reads
+        (:func:`~wheelleg.envs.robot.terrain_map.ground_height`): the episode's terrain's."""
+        return (self.terrain.box_array, *self.terrain.surface_arrays)
+
+    def _start_pose(self) -> tuple[float, float, float]:
+        """World (x, y) of the episode's start, m, and its heading, rad; after :meth:`_sample_task`."""
+        return 0.0, 0.0, 0.0
+
+    def _out_of_bounds(self) -> bool:
+        """Whether the robot has left the terrain (the episode ends, not a fall)."""
+        return False
+
     def _check_options(self, options: Mapping[str, Any]) -> dict[str, Any]:
         """The reset options, checked (a task checks its values after this, and returns them)."""
         unknown = set(options) - set(self.reset_options)
@@ -511,10 +543,12 @@ class WheelLegEnv(gym.Env):
 
     @per_second
     def _reward_motor_saturation(self) -> float:
-        """Share of the leg motors that reached their envelope (load >= ``AT_LIMIT``) in this step:
-        what ``effort_at_limit_frac`` counts, as a rate the policy can be charged for."""
+        """1 when a leg motor reached its envelope (load >= ``AT_LIMIT``) in this step, else 0: the
+        step that ``effort_at_limit_frac`` counts, as a rate the policy can be charged for. (0.5
+        charged the share of the eight motors at it, so one saturated drive cost an eighth of what
+        the bar counts, and the policies kept a drive there in 20-67 % of their steps.)"""
         load = self.commander.motors.load()[:LEG_MOTORS]
-        return float(np.count_nonzero(load >= AT_LIMIT)) / LEG_MOTORS
+        return float(np.any(load >= AT_LIMIT))
 
     @per_second
     def _reward_action_bound(self) -> float:
@@ -564,9 +598,11 @@ class WheelLegEnv(gym.Env):
         p = self.params
         alpha = p.stance_alpha + rng.uniform(-s, s, 4)
         beta = rng.uniform(-s, s, 4)
-        z = p.nominal_ride_height + self.terrain.start_height() + 0.005
+        x0, y0, yaw0 = self._start_pose()
+        z = p.nominal_ride_height + self.terrain.start_height(x0, y0) + 0.005
         xy = rng.uniform(-s, s, 2) * 0.1
-        self.robot.set_stance(self.data, alpha, beta, trunk_xyz=(xy[0], xy[1], z))
+        quat = (1.0, 0.0, 0.0, 0.0) if yaw0 == 0.0 else (math.cos(yaw0 / 2), 0.0, 0.0, math.sin(yaw0 / 2))
+        self.robot.set_stance(self.data, alpha, beta, trunk_xyz=(x0 + xy[0], y0 + xy[1], z), trunk_quat=quat)
         self.commander.reset(self.data)
         self._prev_action = np.zeros(10)
         self._action = self._prev_prev_action = self._prev_action
@@ -637,7 +673,7 @@ class WheelLegEnv(gym.Env):
         self._fell = fell = self._fallen()
         self._update_task_state()
         self._success = success = bool(self._is_success())
-        terminated = fell or (success and self.end_on_success)
+        terminated = fell or (success and self.end_on_success) or self._out_of_bounds()
         self._action = a
         info = self._info_base(report, clipped)
         info["is_success"] = success
@@ -649,7 +685,8 @@ class WheelLegEnv(gym.Env):
         self._succeeded_before = self._succeeded_before or success
         self._last_obs = obs
         if terminated:
-            self._reset_needed = f"the episode ended ({'fall' if fell else 'success'})"
+            why = "fall" if fell else "success" if success and self.end_on_success else "left the terrain"
+            self._reset_needed = f"the episode ended ({why})"
         self._account(t0, t1, t2)
         if self.render_mode == "human":
             self.render()
@@ -665,13 +702,19 @@ class WheelLegEnv(gym.Env):
     def _observation(self, action: np.ndarray | None = None) -> np.ndarray:
         obs = np.empty(self.observation_space.shape[0])
         sensing.base_observation(obs, self.data, self.robot.trunk_body, self._obs_indices, self._side,
-                                 self._effort_scale, self._prev_action if action is None else action, self.terrain)
+                                 self._effort_scale, self._prev_action if action is None else action, self._ground(),
+                                 self._yaw_unwrapped if self.terrain_ahead_along_heading else None)
         obs[BASE_OBS_SIZE:] = self._command()
         if self.observation_noise_scale > 0:
             obs += self.np_random.normal(0.0, self.observation_noise_scale, obs.shape)
         if self._randomizer is not None:
-            obs += self._randomizer.noise(OBSERVATION_LAYOUT, obs.shape[0], self.np_random)
+            obs += self._randomizer.noise(self.observation_layout, obs.shape[0], self.np_random)
         return obs
+
+    def _trunk_yaw_rate(self) -> float:
+        """The trunk's yaw rate, rad/s: its angular velocity's world z component."""
+        R, w = self.data.xmat[self.robot.trunk_body], self.data.qvel[3:6]  # R row-major, trunk -> world
+        return float(R[6] * w[0] + R[7] * w[1] + R[8] * w[2])
 
     def _track_yaw(self) -> None:
         yaw = yaw_of_quat(self.data.qpos[3:7])
@@ -724,22 +767,33 @@ class WheelLegEnv(gym.Env):
             gym.logger.warn("render() called without a render_mode; pass render_mode= to gymnasium.make")
             return None
         if self._renderer is not None:
-            return self._renderer.render(self.render_mode)
+            return self._frame()
         from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
 
         backend = _pick_gl_backend(self.render_mode)
         cam, camera_id, camera_name, vopt = self._camera
         renderer = MujocoRenderer(self.model, self.data, cam, self.width, self.height,
                                   camera_id=camera_id, camera_name=camera_name, visual_options=vopt)
+        self._renderer = renderer
         try:  # the GL context is made on the first frame
-            frame = renderer.render(self.render_mode)
+            return self._frame()
         except Exception as e:  # noqa: BLE001 - GL failures come as FatalError, RuntimeError, ImportError...
+            self._renderer = None
             raise RuntimeError(
                 f"render(): no OpenGL context with MUJOCO_GL={backend!r} ({type(e).__name__}: {e}). Set MUJOCO_GL "
                 "before the first render: egl (headless, a GPU driver's libEGL), osmesa (headless, software "
                 "libOSMesa) or glfw (a display); render_mode='human' needs a display") from e
-        self._renderer = renderer
-        return frame
+
+    def _frame(self):
+        """One frame. Gymnasium's renderer turns its default camera into a free one at every frame
+        (a tracking ``type`` in the camera config is overwritten), so a tracking config would look
+        at the scene's centre for ever: here the free camera is moved onto the tracked body's
+        subtree centre of mass, where MuJoCo's tracking camera looks."""
+        cam, camera_id, camera_name, _ = self._camera
+        if cam.get("type") == mujoco.mjtCamera.mjCAMERA_TRACKING and camera_id in (None, -1) and camera_name is None:
+            viewer = self._renderer._get_viewer(self.render_mode)  # made on demand, one per mode
+            viewer.cam.lookat[:] = self.data.subtree_com[cam["trackbodyid"]]
+        return self._renderer.render(self.render_mode)
 
     # ------------------------------------------------------------------ copies
     def __getstate__(self) -> dict[str, Any]:
@@ -772,6 +826,20 @@ class WheelLegEnv(gym.Env):
         n = max(self._timing["steps"], 1)
         return {"physics_s_per_step": self._timing["physics_s"] / n,
                 "total_s_per_step": self._timing["total_s"] / n, "steps": self._timing["steps"]}
+
+
+def _full_layout(task_parts: Mapping[str, int], size: int) -> dict[str, slice]:
+    """:data:`OBSERVATION_LAYOUT` followed by the task's named parts, checked to fill ``size``."""
+    layout, start = dict(OBSERVATION_LAYOUT), BASE_OBS_SIZE
+    for name, n in task_parts.items():
+        if name in layout:
+            raise TypeError(f"task observation part {name!r} repeats a name of the base observation")
+        layout[name] = slice(start, start + n)
+        start += n
+    if start != size:
+        raise TypeError(f"the task's observation parts {dict(task_parts)} fill {start - BASE_OBS_SIZE} values, "
+                        f"command_size is {size - BASE_OBS_SIZE}")
+    return layout  # a plain dict: the env pickles
 
 
 def _visual_options(options: Mapping[Any, Any] | None) -> dict[int, bool]:

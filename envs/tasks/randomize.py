@@ -33,8 +33,11 @@ import numpy as np
 OBSERVATION_NOISE: Mapping[str, float] = MappingProxyType({
     "gravity": 0.05, "angular_velocity": 0.2, "linear_velocity": 0.1, "attitude": 0.01, "attitude_rate": 1.5,
     "wheel_speed": 1.5, "effort": 0.05, "previous_action": 0.0, "terrain": 0.02,
+    # the tasks' parts: commands are exact, a height scan is noisy as the wheels' terrain is
+    "command": 0.0, "height_scan": 0.02,
 })
-"""Standard deviation of the observation noise per block of the base observation, in its units
+"""Standard deviation of the observation noise per named block of the observation (the base
+observation's :data:`~wheelleg.envs.robot.sensing.OBSERVATION_LAYOUT`, then the tasks' parts), in its units
 (legged_gym's scales: gyro 0.2 rad/s, gravity 0.05, joint angles 0.01 rad, joint rates 1.5 rad/s,
 linear velocity 0.1 m/s, heights 0.02 m; wheel speeds as joint rates, efforts 5 % of the peak;
 the previous action is the policy's own and carries none)."""
@@ -176,7 +179,8 @@ class Randomizer:
         return True
 
     def noise(self, layout: Mapping[str, slice], size: int, rng: np.random.Generator) -> np.ndarray:
-        """Observation noise for the base observation (zeros past it: the command is exact)."""
+        """Observation noise for each named block of ``layout`` (the env's ``observation_layout``),
+        by :data:`OBSERVATION_NOISE`; a block without noise draws nothing."""
         out = np.zeros(size)
         for name, sl in layout.items():
             sigma = OBSERVATION_NOISE[name] * self.config.noise_scale

@@ -14,7 +14,7 @@ from typing import Mapping
 
 from wheelleg.envs.robot.params import RobotParams, SimParams
 
-REDUCTIONS = ("last", "mean", "mean_abs", "max", "max_abs")
+REDUCTIONS = ("last", "mean", "mean_abs", "max", "max_abs", "rms")
 """How an episode's per-step ``info`` values become one number (see :attr:`TaskSpec.episode_metrics`)."""
 
 
@@ -30,9 +30,18 @@ class TaskSpec:
     """``module:Class`` of the environment."""
     episode_seconds: float
     """Time limit of an episode, s (``max_episode_steps`` = this over the control period)."""
-    episode_metrics: Mapping[str, str] = field(default_factory=dict)
-    """``info`` key -> reduction over the episode's steps (one of :data:`REDUCTIONS`); ``evaluate``
-    reports each per episode and as the mean over episodes."""
+    episode_metrics: Mapping[str, str | tuple[str, str]] = field(default_factory=dict)
+    """Metric name -> reduction over the episode's steps of the ``info`` entry of that name (one of
+    :data:`REDUCTIONS`), or -> ``(info key, reduction)`` to read another entry; ``evaluate`` reports
+    each per episode and as the mean over episodes (:meth:`metric_sources` resolves them)."""
+    success_by: Mapping[str, tuple[str, str]] = field(default_factory=dict)
+    """Summary key -> (group ``info`` key, index ``info`` key): ``evaluate`` reports the success
+    rate per group and index as ``{group: [rate at index 0, 1, ...]}`` (None where no episode ran),
+    from the info of each episode's last step (Traverse: ``success_by_type`` per terrain level)."""
+    curriculum_state: tuple[str, ...] = ()
+    """Env attributes that hold a curriculum's per-env state (with a ``set_<name>`` method): the
+    training logs their mean as ``curriculum/<name>_mean``, saves them in its checkpoints and sets
+    them back on resume."""
     best_success: tuple[str, str] | None = None
     """(episode metric, summary key): the summary also gives the largest value of that metric
     among the successful episodes (e.g. the highest step climbed)."""
@@ -46,15 +55,21 @@ class TaskSpec:
 
     def __post_init__(self):
         for key, how in self.episode_metrics.items():
-            if how not in REDUCTIONS:
+            reduction = how[1] if isinstance(how, tuple) else how
+            if reduction not in REDUCTIONS:
                 raise ValueError(f"TaskSpec {self.name!r}: episode_metrics[{key!r}] = {how!r}, "
-                                 f"expected one of {REDUCTIONS}")
+                                 f"expected one of {REDUCTIONS} or (info key, one of them)")
         object.__setattr__(self, "episode_metrics", MappingProxyType(dict(self.episode_metrics)))
-        for name in ("bar_env_kwargs", "bars", "randomized_bars"):
+        for name in ("bar_env_kwargs", "bars", "randomized_bars", "success_by"):
             object.__setattr__(self, name, MappingProxyType(dict(getattr(self, name))))
         for key, (op, _) in (*self.bars.items(), *self.randomized_bars.items()):
             if op not in BAR_OPS:
                 raise ValueError(f"TaskSpec {self.name!r}: bar {key!r} has operator {op!r}, expected one of {BAR_OPS}")
+
+    def metric_sources(self) -> tuple[tuple[str, str, str], ...]:
+        """(metric name, info key, reduction) of each :attr:`episode_metrics` entry."""
+        return tuple((name, *(how if isinstance(how, tuple) else (name, how)))
+                     for name, how in self.episode_metrics.items())
 
     @property
     def config_file(self) -> str:
@@ -99,6 +114,13 @@ _SPECS = (
              bars={"success_rate": (">=", 0.95), "turn_radius_m": ("<=", 0.10 * _ROBOT.trunk.length),
                    "turning_yaw_rate_rad_s": (">=", 0.5), **MOTION_BARS},
              randomized_bars={"success_rate": (">=", 0.85)}),
+    TaskSpec("traverse", "WheelLeg/Traverse-v0", "wheelleg.envs.tasks.traverse:TraverseEnv", 20.0,
+             episode_metrics={"terrain_level_mean": ("terrain_level", "last"),
+                              "speed_tracking_rms": ("speed_error", "rms"),
+                              "yaw_rate_tracking_rms": ("yaw_rate_error", "rms")},
+             success_by={"success_by_type": ("terrain_type", "terrain_level")},
+             curriculum_state=("terrain_level",),
+             bars={**MOTION_BARS}),
 )
 
 TASKS: Mapping[str, TaskSpec] = MappingProxyType({s.name: s for s in _SPECS})

@@ -199,8 +199,7 @@ class TurnEnv(WheelLegEnv):
         self._turned = progress - self._progress
         self._progress = progress
         self._distance_m = self._distance()
-        R, w_body = self.data.xmat[self.robot.trunk_body], self.data.qvel[3:6]  # R row-major, trunk -> world
-        self._yaw_rate = float(R[6] * w_body[0] + R[7] * w_body[1] + R[8] * w_body[2])
+        self._yaw_rate = self._trunk_yaw_rate()
         self._peak_yaw_rate = max(self._peak_yaw_rate, abs(self._yaw_rate))
         if not self._arrived:  # the turn's pace: the steps until the heading first comes within tolerance
             self._turn_rate_sum += abs(self._yaw_rate)

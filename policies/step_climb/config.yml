@@ -25,8 +25,8 @@ env_kwargs:
     action_smoothness: -0.25
     motor_power: -0.2
     wheel_impact: -3.0
-    roll_pitch_rate: -0.1
-    motor_saturation: -2.0
+    roll_pitch_rate: -0.5
+    motor_saturation: -5.0
     action_bound: -20.0
     early_end: -6.0
   randomize: true
@@ -46,7 +46,7 @@ eval_freq: 50000
 eval_episodes: 20
 checkpoint_freq: 100000
 seed: 0
-wheelleg_version: 0.5.0
+wheelleg_version: 0.6.0
 observation_shape:
 - 61
 action_shape:
@@ -69,10 +69,3 @@ policy_architecture:
   action_shape:
   - 10
   normalize: true
-training:
-  env_steps: 3000320
-  wall_minutes_this_session: 72.8
-  final_step_height_range:
-  - 0.05
-  - 0.22
-  success_window_episodes: 100

@@ -22,19 +22,19 @@ env_kwargs:
     action_rate: -0.5
     action_smoothness: -0.25
     motor_power: -0.2
-    wheel_impact: -3.0
+    wheel_impact: -6.0
     roll_pitch_rate: -0.1
-    motor_saturation: -2.0
+    motor_saturation: -5.0
     action_bound: -20.0
     early_end: -1.0
     yaw_rate_excess: -4.0
   action_filter_hz: 4.0
   randomize: true
 caps:
-  temporal: 0.02
-  spatial: 0.01
+  temporal: 0.03
+  spatial: 0.015
   sigma: 0.05
-  after: 1600000
+  after: 1400000
 regularisation_ramp:
   start: 0.1
   steps: 1000000
@@ -43,7 +43,7 @@ eval_freq: 50000
 eval_episodes: 20
 checkpoint_freq: 100000
 seed: 0
-wheelleg_version: 0.5.0
+wheelleg_version: 0.6.0
 observation_shape:
 - 62
 action_shape:
@@ -66,8 +66,3 @@ policy_architecture:
   action_shape:
   - 10
   normalize: true
-training:
-  env_steps: 2200064
-  wall_minutes_this_session: 10.61
-  final_step_height_range: null
-  success_window_episodes: 100

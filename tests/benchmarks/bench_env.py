@@ -1,4 +1,4 @@
-"""``env.step`` throughput of ``WheelLeg/StepClimb-v0`` and ``WheelLeg/Turn-v0`` next to Gymnasium's ``Ant-v5``.
+"""``env.step`` throughput of ``WheelLeg/StepClimb-v0``, ``Turn-v0`` and ``Traverse-v0`` next to Gymnasium's ``Ant-v5``.
 
 Run from the repository root::
 
@@ -78,7 +78,7 @@ def main(argv=None) -> None:
     print(f"python {platform.python_version()}  mujoco {mujoco.__version__}  gymnasium {gym.__version__}  "
           f"numpy {np.__version__}")
     print(f"{args.steps} random-action steps per repeat, best of {args.repeats}\n")
-    ids = ["Ant-v5", "WheelLeg/StepClimb-v0", "WheelLeg/Turn-v0"]
+    ids = ["Ant-v5", "WheelLeg/StepClimb-v0", "WheelLeg/Turn-v0", "WheelLeg/Traverse-v0"]
     best = {i: 0.0 for i in ids}
     envs = {}
     for _ in range(args.repeats):  # interleaved, so load changes hit every row alike

@@ -21,7 +21,7 @@ env_kwargs:
   # effort, energy, impact, saturation and smoothness charges (signed weights, per second),
   # and a randomised robot and world every episode; CAPS (below) smooths the policy's mean action
   reward_weights: {success: 10.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
-                   motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.1, motor_saturation: -2.0,
+                   motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.5, motor_saturation: -5.0,
                    action_bound: -20.0, early_end: -6.0}
   randomize: true
 # CAPS temporal and spatial losses on the mean action (training/caps.py); null: plain PPO

@@ -26,7 +26,7 @@ env_kwargs:
   # the 1.5 rad/s pace: 2 s at 1 rad/s too fast costs 8, more than arriving 1 s sooner earns.
   end_on_success: true
   reward_weights: {success: 10.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
-                   motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.1, motor_saturation: -2.0,
+                   motor_power: -0.2, wheel_impact: -6.0, roll_pitch_rate: -0.1, motor_saturation: -5.0,
                    action_bound: -20.0, early_end: -1.0, yaw_rate_excess: -4.0}
   # a 4 Hz low-pass between policy and robot: it also low-passes the exploration noise, and without
   # it PPO took 450 k steps to make 4 % of its turns (white noise at 50 Hz steers nowhere)
@@ -36,8 +36,9 @@ env_kwargs:
 # spatial 0.02, with the filter, same seed) it made 9 % of the training turns at 300 k steps and
 # plain PPO 53 %, but plain PPO's turns at 1 M steps were bang-bang; so learn the task first, then
 # polish the motion with CAPS for the last 0.6 M steps (at temporal 0.1, spatial 0.05 the polish
-# undid the skill: 100 % of the training turns at 1.6 M steps, 5 % at 1.9 M)
-caps: {temporal: 0.02, spatial: 0.01, sigma: 0.05, after: 1600000}
+# undid the skill: 100 % of the training turns at 1.6 M steps, 5 % at 1.9 M; 0.02 / 0.01 for
+# 0.6 M steps left the motion just over its bars, hence 0.03 / 0.015 for 0.8 M)
+caps: {temporal: 0.03, spatial: 0.015, sigma: 0.05, after: 1400000}
 # the cost curriculum: the regularisation terms at 10 % of their weights at the start,
 # rising linearly to the full weights at 1.0 M steps (charged in full from the start, the policy
 # learned to stand still: 0 successes in 450 k steps)

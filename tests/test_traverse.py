@@ -1,0 +1,249 @@
+"""WheelLeg/Traverse-v0: the height scan against mj_ray, commands, the terrain curriculum, success,
+the box pool under a moving robot, rendering of the terrain, and bad input."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+import wheelleg  # noqa: F401
+from wheelleg.envs.robot.model import ROBOT_GEOM_GROUP
+from wheelleg.envs.robot.terrain_map import SCAN_POINTS, TerrainMapParams
+
+ID = "WheelLeg/Traverse-v0"
+TILE, BORDER = 4.0, 0.1  # the documented map defaults
+
+
+def make(**kwargs):
+    return gym.make(ID, **kwargs)
+
+
+def ground_groups():
+    g = np.ones(6, np.uint8)
+    g[ROBOT_GEOM_GROUP] = 0
+    return g
+
+
+def test_height_scan_is_the_ground_mj_ray_hits_under_the_scan_points():
+    """The observation's scan (ground minus trunk height at the scan points in the heading frame)
+    against rays cast straight down in the env's own model, on every box type and slopes, at poses
+    reached by driving (not only at the start)."""
+    env = make()
+    u = env.unwrapped
+    sl = u.observation_layout["height_scan"]
+    rng = np.random.default_rng(0)
+    checked = 0
+    for type_name in ("stairs_up", "stairs_down", "step_up", "step_down", "ditch", "boxes", "slope_up", "rough"):
+        obs, _ = env.reset(seed=int(rng.integers(1000)), options={"terrain_type": type_name, "level": 7,
+                                                                  "command": (0.8, 0.3)})
+        for k in range(60):
+            if k % 20 == 0:
+                q = u.data.qpos
+                yaw = u._yaw_unwrapped
+                c, s = math.cos(yaw), math.sin(yaw)
+                wx = q[0] + c * SCAN_POINTS[:, 0] - s * SCAN_POINTS[:, 1]
+                wy = q[1] + s * SCAN_POINTS[:, 0] + c * SCAN_POINTS[:, 1]
+                geom = np.zeros(1, np.int32)
+                for i in range(len(SCAN_POINTS)):
+                    d = mujoco.mj_ray(u.model, u.data, np.array([wx[i], wy[i], 5.0]), np.array([0, 0, -1.0]),
+                                      ground_groups(), 1, -1, geom)
+                    assert obs[sl][i] == pytest.approx(5.0 - d - q[2], abs=1e-6), (type_name, k, i)
+                checked += 1
+            obs, _, term, trunc, _ = env.step(np.r_[np.zeros(8), 0.4, 0.4].astype(np.float32))
+            if term or trunc:
+                break
+    assert checked >= 16
+
+
+def test_commands_are_drawn_held_and_resampled():
+    env = make(command_interval_s=(0.2, 0.2), zero_command_prob=0.0, speed_range=(0.2, 1.0),
+               yaw_rate_range=(-0.5, 0.5))
+    env.reset(seed=3)
+    cmds = []
+    for _ in range(60):
+        obs, *_, info = env.step(np.zeros(10, np.float32))
+        cmds.append((info["command_speed"], info["command_yaw_rate"]))
+        assert tuple(obs[env.unwrapped.observation_layout["command"]]) is not None
+    cmds = np.array(cmds)
+    changes = np.flatnonzero(np.any(np.diff(cmds, axis=0) != 0, axis=1))
+    assert len(changes) >= 5 and np.all(np.diff(changes) == 10)  # every 0.2 s = 10 control steps
+    assert np.all((cmds[:, 0] >= 0.2) & (cmds[:, 0] <= 1.0)) and np.all(np.abs(cmds[:, 1]) <= 0.5)
+    # the observation carries the command of the step to come
+    env.reset(seed=4, options={"command": (0.7, -0.2)})
+    for _ in range(30):
+        obs, *_, info = env.step(np.zeros(10, np.float32))
+        assert (info["command_speed"], info["command_yaw_rate"]) == (0.7, -0.2)
+        np.testing.assert_array_equal(obs[env.unwrapped.observation_layout["command"]], [0.7, -0.2])
+    zero = make(zero_command_prob=1.0, command_interval_s=(0.1, 0.1))
+    zero.reset(seed=0)
+    for _ in range(20):
+        *_, info = zero.step(np.zeros(10, np.float32))
+        assert info["command_speed"] == 0.0 and info["command_yaw_rate"] == 0.0
+    # about the asked share of zero commands over many draws
+    share = make(zero_command_prob=0.3, command_interval_s=(0.02, 0.02))
+    share.reset(seed=1)
+    zeros = [share.step(np.zeros(10, np.float32))[4]["command_speed"] == 0.0 for _ in range(400)]
+    assert 0.2 < np.mean(zeros) < 0.4
+
+
+def _teleport(env, dx, dy):
+    """Move the standing robot by (dx, dy) m from its tile centre, at its stance over the ground there."""
+    u = env.unwrapped
+    cx, cy = u._tile.center
+    x, y = cx + dx, cy + dy
+    z = u.params.nominal_ride_height + float(u.terrain_map.height_at(x, y)) + 0.002
+    u.robot.set_stance(u.data, u.params.stance_alpha, trunk_xyz=(x, y, z), trunk_quat=u.data.qpos[3:7].copy())
+    u.commander.reset(u.data)
+
+
+def test_curriculum_moves_the_level_by_legged_gyms_rule():
+    env = make(start_level=4, command_interval_s=(30.0, 30.0))
+    u = env.unwrapped
+    env.reset(seed=0, options={"terrain_type": "flat"})
+    assert u.terrain_level == 4
+    # far from the start (more than half a tile): up a level
+    env.step(np.zeros(10, np.float32))
+    _teleport(env, 2.3, 0.0)
+    *_, info = env.step(np.zeros(10, np.float32))
+    assert info["distance_from_start_m"] > TILE / 2
+    # (the probing episodes ask for nothing, so they move the level neither way)
+    env.reset(seed=1, options={"terrain_type": "flat", "command": (0.0, 0.0)})
+    assert u.terrain_level == 5 and env.step(np.zeros(10, np.float32))[4]["terrain_level"] == 5
+    # standing still while 1.5 m/s is asked for 2 s: down a level
+    env.reset(seed=2, options={"terrain_type": "flat", "command": (1.5, 0.0)})
+    for _ in range(100):
+        env.step(np.zeros(10, np.float32))
+    env.reset(seed=3, options={"terrain_type": "flat", "command": (0.0, 0.0)})
+    assert u.terrain_level == 4
+    # neither: stays
+    env.step(np.zeros(10, np.float32))
+    env.reset(seed=5, options={"terrain_type": "flat", "command": (0.0, 0.0)})
+    assert u.terrain_level == 4
+    # past the top level: a random level
+    u.set_terrain_level(9)
+    levels = set()
+    for seed in range(12):
+        env.reset(seed=10 + seed, options={"terrain_type": "flat", "command": (0.0, 0.0)})
+        u.set_terrain_level(9)
+        env.step(np.zeros(10, np.float32))
+        _teleport(env, 2.3, 0.0)
+        env.step(np.zeros(10, np.float32))
+        env.reset(seed=100 + seed, options={"terrain_type": "flat", "command": (0.0, 0.0)})
+        levels.add(u.terrain_level)
+    assert len(levels) >= 4 and levels <= set(range(10))
+    # curriculum off: the level stays whatever happened
+    fixed = make(start_level=2, curriculum=False)
+    fixed.reset(seed=0, options={"terrain_type": "flat"})
+    fixed.step(np.zeros(10, np.float32))
+    _teleport(fixed, 2.3, 0.0)
+    fixed.step(np.zeros(10, np.float32))
+    fixed.reset(seed=1)
+    assert fixed.unwrapped.terrain_level == 2
+    with pytest.raises(ValueError, match="level"):
+        u.set_terrain_level(10)
+
+
+def test_success_is_crossing_the_tile_in_time_and_leaving_the_map_ends_the_episode():
+    env = make(crossing_time_s=1.0)
+    env.reset(seed=0, options={"terrain_type": "flat", "level": 3, "command": (1.0, 0.0)})
+    *_, info = env.step(np.zeros(10, np.float32))
+    assert not info["is_success"] and not info["crossed"]
+    _teleport(env, TILE / 2 - BORDER / 2, 0.3)  # on the border ring: the features are behind
+    *_, info = env.step(np.zeros(10, np.float32))
+    assert info["is_success"] and info["crossed"]
+    _teleport(env, 0.0, 0.0)  # it stays crossed
+    assert env.step(np.zeros(10, np.float32))[4]["is_success"]
+    # too late: after crossing_time_s
+    env.reset(seed=1, options={"terrain_type": "flat", "level": 3, "command": (1.0, 0.0)})
+    for _ in range(55):
+        env.step(np.zeros(10, np.float32))
+    _teleport(env, TILE / 2 - BORDER / 2, 0.0)
+    assert not env.step(np.zeros(10, np.float32))[4]["is_success"]
+    # off the apron at the map's edge: the episode ends, and it is not a fall
+    u = env.unwrapped
+    env.reset(seed=2, options={"terrain_type": "flat", "level": 0})
+    w, dep = u.map_params.extent
+    cx, cy = u._tile.center
+    _teleport(env, 0.0, -dep / 2 - 0.3 - cy)
+    _, _, term, _, info = env.step(np.zeros(10, np.float32))
+    assert term and not info["fell"]
+
+
+def test_no_box_appears_inside_the_robot_as_it_drives_across_tiles():
+    """Driving straight across a row of tiles (the heading pinned along +x), the pool changes as
+    the robot nears each tile; no pool box ever penetrates a wheel by more than a settled contact."""
+    from wheelleg.policies.scripted import CommandDrive
+
+    env = make(terrain_types=("stairs_down",), start_level=0, curriculum=False)
+    u = env.unwrapped
+    policy = CommandDrive()
+    obs, _ = env.reset(seed=0, options={"terrain_type": "boxes", "level": 0, "command": (1.0, 0.0), "heading": 0.0})
+    changes, worst = 0, 0.0
+    before = None
+    for _ in range(250):
+        obs, _, term, trunc, info = env.step(policy.predict(obs)[0])
+        now = tuple(map(tuple, u._pool.active))
+        changes += now != before
+        before = now
+        pool = set(u._pool.geoms.tolist())
+        for k in range(u.data.ncon):
+            if pool & set(u.data.contact.geom[k].tolist()):
+                worst = max(worst, -u.data.contact.dist[k])
+        if term or trunc:
+            break
+    assert changes >= 2  # it did drive into the neighbourhood of other tiles
+    assert worst < 0.01
+
+
+def test_render_shows_the_terrain_and_a_redrawn_map():
+    env = make(render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0, options={"terrain_type": "flat", "level": 5})
+    flat = env.render().astype(int)
+    env.reset(seed=0, options={"terrain_type": "stairs_down", "level": 9})
+    stairs = env.render().astype(int)
+    assert np.any(flat != stairs, axis=-1).mean() > 0.05  # the boxes of the stairs are drawn
+    env.reset(seed=0, options={"terrain_type": "rough", "level": 9, "heading": 0.0})
+    a = env.render().astype(int)
+    env.reset(seed=0, options={"terrain_type": "rough", "level": 9, "heading": 0.0, "map_seed": 5})
+    b = env.render().astype(int)
+    assert np.any(a != b, axis=-1).mean() > 0.02  # the redrawn rough ground reached the renderer
+    env.close()
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(terrain_types=("lava",)), "terrain_types"),
+    (dict(terrain_types=()), "terrain_types"),
+    (dict(start_level=10), "start_level"),
+    (dict(start_level=-1), "start_level"),
+    (dict(speed_range=(1.0, 0.5)), "speed_range"),
+    (dict(yaw_rate_range=(0.0, math.nan)), "yaw_rate_range"),
+    (dict(command_interval_s=(0.0, 4.0)), "command_interval_s"),
+    (dict(zero_command_prob=1.5), "zero_command_prob"),
+    (dict(tracking_sigma=(0.25, 0.0)), "tracking_sigma"),
+    (dict(crossing_time_s=0.0), "crossing_time_s"),
+    (dict(map_seed=-1), "map_seed"),
+    (dict(terrain_map=TerrainMapParams(pool_radius=1.1)), "pool_radius"),
+])
+def test_bad_kwargs_name_the_argument(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        make(**kwargs)
+
+
+@pytest.mark.parametrize("options, name", [
+    ({"level": 10}, "level"),
+    ({"terrain_type": "lava"}, "terrain_type"),
+    ({"command": (math.nan, 0.0)}, "command"),
+    ({"heading": math.inf}, "heading"),
+    ({"map_seed": -3}, "map_seed"),
+    ({"step_height": 0.1}, "step_height"),
+])
+def test_bad_reset_options_name_the_option(options, name):
+    env = make()
+    with pytest.raises(ValueError, match=name):
+        env.reset(seed=0, options=options)
+    with pytest.raises(TypeError, match="terrain_map"):
+        make(terrain_map={"levels": 3})

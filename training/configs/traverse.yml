@@ -1,0 +1,39 @@
+# PPO hyperparameters for WheelLeg/Traverse-v0 (RL Zoo keys). Override with --set key=value.
+env_id: WheelLeg/Traverse-v0
+n_envs: 4
+n_timesteps: 10000000
+policy: MlpPolicy
+n_steps: 512            # per env: 2048 transitions per rollout
+batch_size: 256
+n_epochs: 5
+gamma: 0.99
+gae_lambda: 0.95
+learning_rate: 3.0e-4
+clip_range: 0.2
+ent_coef: 0.0
+vf_coef: 0.5
+max_grad_norm: 0.5
+policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+normalize: true         # VecNormalize on observations and rewards
+env_kwargs:
+  # deployable motion: the velocity-tracking terms of the task (its defaults), effort, energy,
+  # impact, saturation and smoothness charges (signed weights, per second) as for Turn, and a
+  # randomised robot and world every episode; no success bonus (the crossing is what the
+  # evaluation measures, not what the training pays)
+  reward_weights: {effort: -0.5, action_rate: -0.5, action_smoothness: -0.25, motor_power: -0.2,
+                   wheel_impact: -3.0, roll_pitch_rate: -0.1, motor_saturation: -5.0,
+                   action_bound: -20.0, early_end: -1.0}
+  # a 4 Hz low-pass between policy and robot (it also low-passes the exploration noise; see turn.yml)
+  action_filter_hz: 4.0
+  randomize: true
+# plain PPO (CAPS, training/caps.py, may polish the motion later, as for Turn)
+caps: null
+# the cost curriculum: the regularisation terms at 10 % of their weights at the start, rising
+# linearly to the full weights at 2.0 M steps
+regularisation_ramp: {start: 0.1, steps: 2000000}
+# the terrain curriculum is the env's own (legged_gym's rule, per env: envs/tasks/traverse.py);
+# the training logs its level as curriculum/terrain_level_mean and keeps it in its checkpoints
+curriculum: null
+eval_freq: 100000       # environment steps between evaluations
+eval_episodes: 10
+checkpoint_freq: 200000

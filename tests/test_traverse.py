@@ -123,6 +123,20 @@ def test_curriculum_moves_the_level_by_legged_gyms_rule():
     env.step(np.zeros(10, np.float32))
     env.reset(seed=5, options={"terrain_type": "flat", "command": (0.0, 0.0)})
     assert u.terrain_level == 4
+    # the commanded distance is where the commands lead, not their path length: one full circle
+    # (1 m/s at π rad/s for 2 s) asks to end where it began, so standing still keeps the level
+    env.reset(seed=6, options={"terrain_type": "flat", "command": (1.0, math.pi)})
+    for _ in range(100):
+        env.step(np.zeros(10, np.float32))
+    env.reset(seed=7, options={"terrain_type": "flat", "command": (0.0, 0.0)})
+    assert u.terrain_level == 4
+    # half that circle ends 0.64 m away (its diameter): standing still is down a level
+    env.reset(seed=8, options={"terrain_type": "flat", "command": (1.0, math.pi)})
+    for _ in range(50):
+        env.step(np.zeros(10, np.float32))
+    env.reset(seed=9, options={"terrain_type": "flat", "command": (0.0, 0.0)})
+    assert u.terrain_level == 3
+    u.set_terrain_level(4)
     # past the top level: a random level
     u.set_terrain_level(9)
     levels = set()

@@ -716,15 +716,14 @@ def ground_height(boxes, heights, geometry, x, y):
     ``heights`` is (0, 0) (no map: the flat floor), 0. The one ground function of the package:
     the observations, the height scan and the tasks' tests read it."""
     h = surface_height(heights, geometry, x, y) if heights.shape[0] > 0 else 0.0
-    for k in range(boxes.shape[0]):
-        b = boxes[k]
-        top = b[BOX.top]
+    for k in range(boxes.shape[0]):  # 2-D indexing: a row view per box cost as much as the test
+        top = boxes[k, BOX.top]
         if top <= h:
             continue
-        dx = x - b[BOX.cx]
-        dy = y - b[BOX.cy]
-        c, s = b[BOX.cos], b[BOX.sin]
-        if abs(c * dx + s * dy) <= b[BOX.half_x] and abs(c * dy - s * dx) <= b[BOX.half_y]:
+        dx = x - boxes[k, BOX.cx]
+        dy = y - boxes[k, BOX.cy]
+        c, s = boxes[k, BOX.cos], boxes[k, BOX.sin]
+        if abs(c * dx + s * dy) <= boxes[k, BOX.half_x] and abs(c * dy - s * dx) <= boxes[k, BOX.half_y]:
             h = top
     return h
 
@@ -835,23 +834,33 @@ class BoxPool:
         model.body_contype[body], model.body_conaffinity[body] = self._contype
         self.active = np.zeros((0, len(BOX_COLUMNS)))
         self._tiles: tuple[int, ...] | None = None
+        self._last_span = None
 
     def reset(self) -> None:
         """Forget the placement: the next :meth:`update` places the boxes anew (after a map change)."""
         self._tiles = None
 
-    def near_tiles(self, x: float, y: float) -> tuple[int, ...]:
-        """Indices (level-major) of the tiles within ``pool_radius`` of (x, y) along x and y."""
+    def _span(self, x: float, y: float) -> tuple[int, int, int, int]:
+        """(first col, last col, first row, last row) of the tiles within ``pool_radius`` of (x, y)."""
         p = self.map.params
         w, dep, t, r = *p.tiles_extent, p.tile_size, p.pool_radius
-        cols = range(max(int(math.floor((x - r + w / 2) / t)), 0), min(int(math.floor((x + r + w / 2) / t)),
-                                                                          len(p.types) - 1) + 1)
-        rows = range(max(int(math.floor((y - r + dep / 2) / t)), 0), min(int(math.floor((y + r + dep / 2) / t)),
-                                                                            p.levels - 1) + 1)
-        return tuple(row * len(p.types) + col for row in rows for col in cols)
+        return (max(int(math.floor((x - r + w / 2) / t)), 0),
+                min(int(math.floor((x + r + w / 2) / t)), len(p.types) - 1),
+                max(int(math.floor((y - r + dep / 2) / t)), 0),
+                min(int(math.floor((y + r + dep / 2) / t)), p.levels - 1))
+
+    def near_tiles(self, x: float, y: float) -> tuple[int, ...]:
+        """Indices (level-major) of the tiles within ``pool_radius`` of (x, y) along x and y."""
+        c0, c1, r0, r1 = self._span(x, y)
+        n = len(self.map.params.types)
+        return tuple(row * n + col for row in range(r0, r1 + 1) for col in range(c0, c1 + 1))
 
     def update(self, x: float, y: float) -> bool:
         """Place the boxes of the tiles near world (x, y), m; whether the placement changed."""
+        span = self._span(x, y)
+        if self._tiles is not None and span == self._last_span:
+            return False
+        self._last_span = span
         tiles = self.near_tiles(x, y)
         if tiles == self._tiles:
             return False
@@ -1036,9 +1045,12 @@ def _render_mujoco(terrain_map: TerrainMap, width: int, height: int) -> np.ndarr
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
     spec.visual.headlight.diffuse = [0.2, 0.2, 0.2]
     add_heightfield(spec, p, name="terrain", rgba=(0.8, 0.75, 0.65, 1.0))
+    lo, hi = p.height_bounds
     for b in terrain_map.boxes:  # all of them: no physics here, so no pool
         yaw = math.atan2(b[BOX.sin], b[BOX.cos])
-        spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, rgba=list(BOX_RGBA),
+        # lit from above every top looks alike: shade each by its height, so stairs show as rings
+        shade = 0.35 + 0.6 * (b[BOX.top] - lo) / (hi - lo)
+        spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, rgba=[shade, 0.8 * shade, 0.6 * shade, 1.0],
                                 pos=[b[BOX.cx], b[BOX.cy], (b[BOX.top] + b[BOX.bottom]) / 2],
                                 quat=[math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)],
                                 size=[b[BOX.half_x], b[BOX.half_y], (b[BOX.top] - b[BOX.bottom]) / 2])

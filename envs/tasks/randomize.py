@@ -180,10 +180,12 @@ class Randomizer:
 
     def noise(self, layout: Mapping[str, slice], size: int, rng: np.random.Generator) -> np.ndarray:
         """Observation noise for each named block of ``layout`` (the env's ``observation_layout``),
-        by :data:`OBSERVATION_NOISE`; a block without noise draws nothing."""
-        out = np.zeros(size)
-        for name, sl in layout.items():
-            sigma = OBSERVATION_NOISE[name] * self.config.noise_scale
-            if sigma > 0:
-                out[sl] = rng.normal(0.0, sigma, sl.stop - sl.start)
-        return out
+        by :data:`OBSERVATION_NOISE`: one standard normal draw per entry, scaled (a call per block
+        cost 65 µs a step, as much as the leg command)."""
+        key = (size, tuple((name, sl.start, sl.stop) for name, sl in layout.items()))
+        if getattr(self, "_sigma_key", None) != key:
+            sigma = np.zeros(size)
+            for name, sl in layout.items():
+                sigma[sl] = OBSERVATION_NOISE[name] * self.config.noise_scale
+            self._sigma_key, self._sigma = key, sigma
+        return rng.standard_normal(size) * self._sigma

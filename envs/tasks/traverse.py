@@ -20,8 +20,10 @@ description (:func:`~wheelleg.envs.robot.terrain.ground_scan`); ``tests/test_tra
 against ``mj_ray``. The base observation's terrain entries look ahead of the wheels along the heading.
 
 Curriculum (legged_gym's rule, per env, at each reset after an episode): up a level when the robot
-ended more than half a tile from its start, down when it covered less than half the distance its
-commands asked for; past the top level, a random level. ``terrain_level`` (the attribute, and
+ended more than half a tile from its start, down when it ended less than half as far from its start
+as its commands asked (the end point of the commands followed exactly from the start pose: with a
+yaw-rate command that is a circle, not the path length legged_gym's straight commands give);
+past the top level, a random level. ``terrain_level`` (the attribute, and
 ``info["terrain_level"]``) is the level; ``set_terrain_level`` sets it (a resumed training puts
 its workers back where they were); ``curriculum=False`` keeps it; ``reset(options={"level": L,
 "terrain_type": name})`` pins the episode's tile, ``{"heading": yaw}`` (rad) its start heading.
@@ -147,7 +149,7 @@ class TraverseEnv(WheelLegEnv):
         self._tile = self._map.tile(self.terrain_level or 0, self.terrain_types[0])
         self._episode = None  # (distance, commanded distance) of the episode that ran, for the curriculum
         self._command_now = np.zeros(2)
-        self._commanded_m = 0.0
+        self._ideal = np.zeros(3)
         self._crossed = False
         self._fixed_command = None
         self._scan = np.empty(SCAN_SIZE)
@@ -221,7 +223,7 @@ class TraverseEnv(WheelLegEnv):
         self._fixed_command = options.get("command")
         self._command_now = np.zeros(2)
         self._next_draw = 0
-        self._commanded_m = 0.0
+        self._ideal = None  # (x, y, yaw) of the commands followed exactly; from the start pose
         self._crossed = False
         self._forward_speed = self._yaw_rate_now = 0.0
         self._draw_command(0)
@@ -269,7 +271,13 @@ class TraverseEnv(WheelLegEnv):
 
     def _update_task_state(self) -> None:
         now = self._steps_taken * self.dt
-        self._commanded_m += abs(float(self._command_now[0])) * self.dt
+        if self._ideal is None:
+            self._ideal = np.array([*self._start_xy, self._start_yaw])
+        ix, iy, iyaw = self._ideal
+        v, w = float(self._command_now[0]), float(self._command_now[1])
+        iyaw += w * self.dt
+        self._ideal = np.array([ix + v * math.cos(iyaw) * self.dt, iy + v * math.sin(iyaw) * self.dt, iyaw])
+        commanded = math.hypot(self._ideal[0] - self._start_xy[0], self._ideal[1] - self._start_xy[1])
         q, v = self.data.qpos, self.data.qvel
         yaw = self._yaw_unwrapped
         self._forward_speed = float(v[0] * math.cos(yaw) + v[1] * math.sin(yaw))
@@ -281,7 +289,7 @@ class TraverseEnv(WheelLegEnv):
         reach = self.map_params.tile_size / 2 - self.map_params.border
         if not self._crossed and not self._fell and now <= self.crossing_time_s:
             self._crossed = max(abs(q[0] - cx), abs(q[1] - cy)) >= reach
-        self._episode = (self._distance_m, self._commanded_m)
+        self._episode = (self._distance_m, commanded)
         self._tracked = self._command_now  # what this step is rewarded against
         if self._steps_taken == self._next_draw:  # the command of the next step (its observation comes first)
             self._draw_command(self._steps_taken)

@@ -462,3 +462,27 @@ def test_headless_rendering(mode):
     else:
         assert np.ptp(frame) > 0
     env.close()
+
+
+def test_the_default_camera_follows_the_trunk():
+    """Gymnasium's renderer turns the default camera into a free one at every frame; the env keeps
+    it on the trunk: the distance to what the image centre shows is about the camera's 2.2 m
+    wherever the robot stands (with the free camera left at the start, it was the floor behind)."""
+    env = gym.make("WheelLeg/StepClimb-v0", render_mode="depth_array", width=96, height=72,
+                   step_height_range=(0.05, 0.05), step_distance_range=(3.0, 3.0))
+    env.reset(seed=0)
+    u = env.unwrapped
+    extent = u.model.stat.extent
+    near, far = u.model.vis.map.znear * extent, u.model.vis.map.zfar * extent
+
+    def centre_distance():  # the depth buffer (0..1) to metres
+        d = float(env.render()[36, 48])
+        return near / (1.0 - d * (1.0 - near / far))
+
+    first = centre_distance()
+    u.robot.set_stance(u.data, u.params.stance_alpha, trunk_xyz=(-2.0, 1.5, u.params.nominal_ride_height))
+    u.commander.reset(u.data)
+    env.step(np.zeros(10, np.float32))
+    moved = centre_distance()
+    assert 0.5 < first < 2.3 and moved == pytest.approx(first, abs=0.1), (first, moved)
+    env.close()

@@ -374,9 +374,12 @@ def test_kill_9_resume_takes_the_newest_complete_checkpoint(tmp_path, capfd):
     assert yaml.safe_load((run / "config.yml").read_text())["training"]["env_steps"] == steps + 64
 
 
-def test_ctrl_c_to_the_process_group_saves_and_exits_130(tmp_path):
+@pytest.mark.parametrize("task", ["turn", "traverse"])
+def test_ctrl_c_to_the_process_group_saves_and_exits_130(tmp_path, task):
+    """Also with an env-side curriculum (Traverse): its checkpoint once read the workers' reply to
+    the interrupted step as the level (an array) and failed to write its state."""
     run = tmp_path / "interrupted"
-    proc = _start(["--task", "turn", "--seed", "6", "--run-dir", str(run), "--set", *RUNAWAY, "n_envs=2",
+    proc = _start(["--task", task, "--seed", "6", "--run-dir", str(run), "--set", *RUNAWAY, "n_envs=2",
                    "checkpoint_freq=128"], tmp_path / "session")
     _wait_for_checkpoint_after(run, 0, proc)
     time.sleep(random.uniform(0.0, 0.4))
@@ -393,3 +396,8 @@ def test_ctrl_c_to_the_process_group_saves_and_exits_130(tmp_path):
     policy, venv, *_ = evaluate.load_policy(checkpoint)
     venv.close()
     assert list(policy.observation_space.shape) == yaml.safe_load((run / "config.yml").read_text())["observation_shape"]
+    if task == "traverse":
+        import json
+
+        levels = json.loads((checkpoint / "state.json").read_text())["curriculum_state"].get("terrain_level", [])
+        assert all(isinstance(v, int) for v in levels)

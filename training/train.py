@@ -173,11 +173,11 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
                 self.save()
             return True
 
-        def save(self) -> Path:
+        def save(self, interrupted: bool = False) -> Path:
             norm = model.get_vec_normalize_env()
             self._saved_at = model.num_timesteps
             state = {"num_timesteps": model.num_timesteps, "n_updates": model._n_updates,
-                     "curriculum": curriculum.state(), "curriculum_state": env_state.state()}
+                     "curriculum": curriculum.state(), "curriculum_state": env_state.state(query=not interrupted)}
             return run_folder.write_checkpoint(
                 run_dir / "checkpoints", model.num_timesteps, model.policy,
                 normalization_stats(norm) if norm is not None else None, state,
@@ -229,14 +229,20 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
             return {name: [v.item() if hasattr(v, "item") else v for v in venv.get_attr(name)]
                     for name in self.names}
 
-        def state(self) -> dict[str, list]:
-            """``{name: [value of env 0, 1, ...]}`` now (the last rollout's if the envs cannot answer)."""
+        def state(self, query: bool = True) -> dict[str, list]:
+            """``{name: [value of env 0, 1, ...]}`` now, or the last values read (``query=False``, or
+            if the envs cannot answer). After a Ctrl-C the workers' pipes may still hold the reply
+            to the interrupted step, which a query would read as the attribute (an array): the
+            interrupt's checkpoint takes the values read at the last rollout's end."""
             if not self.names:
                 return {}
-            try:
-                self._last = self._read()
-            except (EOFError, BrokenPipeError, ConnectionError):  # workers gone (a kill): the last values read
-                pass
+            if query:
+                try:
+                    read = self._read()
+                    if all(v is None or isinstance(v, (int, float)) for vs in read.values() for v in vs):
+                        self._last = read
+                except (EOFError, BrokenPipeError, ConnectionError):  # workers gone (a kill)
+                    pass
             return dict(self._last)
 
         def restore(self, saved: dict[str, list] | None) -> None:
@@ -513,7 +519,7 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
     except KeyboardInterrupt:
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the save short
         try:
-            path = checkpoint.save()
+            path = checkpoint.save(interrupted=True)
             print(f"\ninterrupted: checkpoint saved to {path}; continue with --resume {run_dir}", flush=True)
         finally:
             signal.signal(signal.SIGINT, previous)

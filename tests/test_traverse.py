@@ -187,6 +187,32 @@ def test_success_is_crossing_the_tile_in_time_and_leaving_the_map_ends_the_episo
     assert term and not info["fell"]
 
 
+def test_the_trunk_on_a_box_is_a_fall():
+    """Terrain contact ends the episode: the robot at its stance over the tallest box of a boxes
+    tile of level 9 (taller than the trunk's 0.126 m clearance), its wheels round the box on the
+    ground, rests its trunk on the box: a fall; beside the box it is not."""
+    from wheelleg.envs.robot.terrain_map import BOX
+
+    env = make()
+    u = env.unwrapped
+    env.reset(seed=0, options={"terrain_type": "boxes", "level": 9, "heading": 0.0})
+    boxes = u.terrain_map.tile_boxes(9, "boxes")
+    b = boxes[np.argmax(boxes[:, BOX.top])]
+    assert b[BOX.top] > 0.13
+    *_, info = env.step(np.zeros(10, np.float32))
+    assert not info["fell"]
+    u.robot.set_stance(u.data, u.params.stance_alpha,
+                       trunk_xyz=(b[BOX.cx], b[BOX.cy], u.params.nominal_ride_height + 0.002))
+    u.commander.reset(u.data)
+    fell = False
+    for _ in range(10):
+        _, _, term, _, info = env.step(np.zeros(10, np.float32))
+        fell = fell or info["fell"]
+        if term:
+            break
+    assert fell and term
+
+
 def test_no_box_appears_inside_the_robot_as_it_drives_across_tiles():
     """Driving straight across a row of tiles (the heading pinned along +x), the pool changes as
     the robot nears each tile; no pool box ever penetrates a wheel by more than a settled contact."""

@@ -160,12 +160,13 @@ def _map_action(action, scale, side, clipped, alpha, beta, ctrl, diff_adr):
 
 
 @numba.njit(cache=True)
-def _touching(contact_geom, ncon, a, b):
-    """Whether any of the first ``ncon`` contacts is between geoms ``a`` and ``b``."""
+def _touching(contact_geom, ncon, a, others):
+    """Whether any of the first ``ncon`` contacts is between geom ``a`` and one of ``others`` (ids)."""
     for c in range(ncon):
         g0, g1 = contact_geom[c, 0], contact_geom[c, 1]
-        if (g0 == a and g1 == b) or (g0 == b and g1 == a):
-            return True
+        for b in others:
+            if (g0 == a and g1 == b) or (g0 == b and g1 == a):
+                return True
     return False
 
 
@@ -361,6 +362,8 @@ class WheelLegEnv(gym.Env):
                         _visual_options(visual_options))
         self._renderer = None
         self._floor_geom = self.model.geom("floor").id
+        self._fall_geoms = np.array([self._floor_geom], dtype=np.int64)
+        """The ground geoms the trunk must not touch (a task on the terrain map adds its boxes)."""
         act = self.params.actuators
         self._effort_scale = np.array([act.screw_force_max, act.drive_torque_max])
         self._prev_action = np.zeros(10)
@@ -731,8 +734,8 @@ class WheelLegEnv(gym.Env):
         if d.xmat[r.trunk_body, 8] < self._fall_up_z:  # the trunk's up axis, world z component
             return True
         ncon = d.ncon
-        if ncon:  # the trunk box touching the floor is a fall (resting on a step's edge is not)
-            return _touching(d.contact.geom, ncon, r.trunk_geom, self._floor_geom)
+        if ncon:  # the trunk box touching the ground is a fall (resting on a step's edge is not)
+            return _touching(d.contact.geom, ncon, r.trunk_geom, self._fall_geoms)
         return False
 
     def _info_base(self, report: LegReport | None, clipped: int) -> dict[str, Any]:

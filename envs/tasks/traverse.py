@@ -32,7 +32,8 @@ Success (for the evaluation; the training pays nothing for it): the trunk has cr
 features, i.e. reached the flat border ring (Chebyshev distance from the tile centre at least
 ``tile_size / 2 - border``), within ``crossing_time_s`` and without falling; ``is_success`` stays
 true once reached. The episode ends on a fall (tilt past ``fall_tilt_rad``, or the trunk touching
-the ground), on leaving the map, or on a diverging simulation; the time limit truncates it.
+the ground: the field or any box, a stair's edge included), on leaving the map, or on a diverging
+simulation; the time limit truncates it.
 
 Reward terms (weights by name in ``reward_weights``, defaults in
 :attr:`TraverseEnv.default_reward_weights`, each weighted term in ``info["reward_<name>"]``):
@@ -146,6 +147,9 @@ class TraverseEnv(WheelLegEnv):
         self._map = generate(self.map_params, np.random.default_rng(self.map_seed))
         super().__init__(**kwargs)
         self._pool = BoxPool(self.model, self._map)
+        # the trunk on a step's edge, a box or a stair is a fall here: "terrain contact" (the map's
+        # boxes are obstacles to drive over, not a top to rest on as StepClimb's step is)
+        self._fall_geoms = np.array([self._floor_geom, *self._pool.geoms], dtype=np.int64)
         self._tile = self._map.tile(self.terrain_level or 0, self.terrain_types[0])
         self._episode = None  # (distance, commanded distance) of the episode that ran, for the curriculum
         self._command_now = np.zeros(2)

@@ -20,7 +20,10 @@ pinned to one CPU) for
    (the world body's collision-midphase BVH is computed at compile time, so a block moved
    afterwards can be culled from the collision; the "contacts right after set_stance" lines show
    which model sees the step);
-3. ``ant zero`` / ``ant rand``: Gymnasium's Ant-v5 model (``gymnasium/envs/mujoco/assets/ant.xml``
+3. ``robot map flat tile`` / ``robot map slope (drive)``: the robot on Traverse's terrain map
+   (its 0.1 m heightfield and box pool), standing on a flat tile's platform, and driving at
+   5 rad/s up the slope of a slope_up tile of level 5;
+4. ``ant zero`` / ``ant rand``: Gymnasium's Ant-v5 model (``gymnasium/envs/mujoco/assets/ant.xml``
    via ``mujoco.MjModel.from_xml_path``), reset to ``qpos0``, zero ctrl / a random ctrl in [-1, 1]
    (seed 0) held constant.
 
@@ -204,12 +207,35 @@ def robot_cases() -> tuple[list[Case], "RobotParams"]:  # noqa: F821
                     + " rad/s"]
         return check
 
+    # Traverse's ground: the map's 0.1 m heightfield and its box pool, placed for the tile
+    import numpy as np_
+
+    from wheelleg.envs.robot.terrain_map import BoxPool, TerrainMapParams, generate
+    mp = TerrainMapParams()
+    tmap = generate(mp, np_.random.default_rng(0))
+    on_map = RobotModel.build(terrain=Terrain(surface=tmap), terrain_map=mp)
+    pool = BoxPool(on_map.model, tmap)
+
+    def reset_map(type_name, drive):
+        cx, cy = tmap.tile_center(5, type_name)
+        ids = [on_map.model.actuator("front_diff").id, on_map.model.actuator("rear_diff").id]
+
+        def reset(d):
+            pool.update(cx, cy)
+            on_map.set_stance(d, alpha, trunk_xyz=(cx, cy, P.nominal_ride_height + tmap.start_height(5, type_name)))
+            for a in ids:
+                d.ctrl[a] = drive
+        return reset
+
     cases = [
         Case("robot flat", flat.model, reset_flat, check_robot(flat), extra=dict(rm=flat)),
         Case("robot step (build)", built.model, reset_driving(built), check_robot(built),
              extra=dict(rm=built, edge=edge)),
         Case("robot step (spec)", compiled.model, reset_driving(compiled), check_robot(compiled),
              extra=dict(rm=compiled, edge=edge)),
+        Case("robot map flat tile", on_map.model, reset_map("flat", 0.0), check_robot(on_map), extra=dict(rm=on_map)),
+        Case("robot map slope (drive)", on_map.model, reset_map("slope_up", DIFF_SPEED), check_robot(on_map),
+             extra=dict(rm=on_map)),
     ]
     for c in cases:
         c.extra["initial"] = initial_contacts(c.extra["rm"], c.reset)

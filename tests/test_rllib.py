@@ -1,0 +1,138 @@
+"""RLlib training (training/rllib.py) on a simulated two-node Ray cluster: one env runner on each
+node, checkpoints, resume with the step count continuing; and the errors of the command line.
+
+Skipped without Ray (``pip install "wheelleg[ray]"``). The cluster is two Ray nodes on this machine
+with one CPU each (``ray.cluster_utils.Cluster``), shut down even when a test fails.
+"""
+
+from __future__ import annotations
+
+import csv
+import signal
+import socket
+import sys
+
+import pytest
+import yaml
+
+ray = pytest.importorskip("ray")
+pytest.importorskip("ray.rllib")
+
+from wheelleg.training import rllib  # noqa: E402 - after the skip: it needs nothing of Ray to import
+from wheelleg.training.train import load_config  # noqa: E402
+
+ITERATION = 32
+"""Environment steps per iteration of the tiny runs: n_steps * n_envs."""
+TINY = ["n_envs=2", "n_steps=16", "batch_size=16", "n_epochs=1", f"n_timesteps={2 * ITERATION}",
+        f"checkpoint_freq={ITERATION}",
+        # 8-step episodes (gymnasium.make's own kwarg), so that some end in each iteration's 32 steps
+        "env_kwargs.max_episode_steps=8"]
+LIMIT_S = 300
+"""The whole module's bound: a hung Ray call fails the test instead of the CI run."""
+
+
+@pytest.fixture(scope="module", autouse=True)
+def bounded():
+    def expire(signum, frame):
+        raise TimeoutError(f"tests/test_rllib.py ran past {LIMIT_S} s")
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.alarm(LIMIT_S)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """Two Ray nodes (a head and one more) of one CPU each on this machine."""
+    from ray.cluster_utils import Cluster
+
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False})
+    try:
+        cluster.add_node(num_cpus=1)
+        cluster.wait_for_nodes()
+        yield cluster
+    finally:
+        ray.shutdown()  # the command's own connection, if a failure left it open
+        cluster.shutdown()
+
+
+def _steps(run) -> list[int]:
+    with (run / "progress.csv").open() as fh:
+        return [int(float(row["time/total_timesteps"])) for row in csv.DictReader(fh)]
+
+
+def test_two_nodes_train_checkpoint_and_resume(cluster, tmp_path):
+    run = tmp_path / "run"
+    out = rllib.main(["--task", "step_climb", "--address", cluster.address, "--env-runners", "2",
+                      "--envs-per-runner", "1", "--run-dir", str(run), "--set", *TINY])
+    # one env runner on each node: the env (registered with ray.tune) was built on both
+    assert len(out["env_runner_nodes"]) == 2
+    assert set(out["env_runner_nodes"]) == {node.node_id for node in cluster.list_all_nodes()}
+    assert out["iterations"] == 2 and out["env_steps"] == 2 * ITERATION
+    checkpoints = rllib.checkpoints_newest_first(run / "checkpoints")
+    assert [c.name for c in checkpoints] == [f"rllib_{2 * ITERATION}_steps", f"rllib_{ITERATION}_steps"]
+    assert all(rllib.incomplete_reason(c) is None for c in checkpoints)
+    assert _steps(run) == [ITERATION, 2 * ITERATION]
+    with (run / "progress.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    # 8-step episodes ended: their unnormalised return and outcome were reported
+    assert any(r.get("rollout/ep_rew_mean") for r in rows) and any(r.get("rollout/success_rate") for r in rows)
+    assert list(run.glob("events.out.tfevents.*"))
+    config = yaml.safe_load((run / "config.yml").read_text())
+    assert config["rllib"]["env_runners"] == 2 and config["rllib"]["address"] == cluster.address
+    assert config["rllib"]["ppo"]["train_batch_size_per_learner"] == ITERATION
+    assert config["env_kwargs"]["randomize"] is True  # the task's env_kwargs reached the run
+
+    # the resumed run takes the address and runners from config.yml; its step count goes on
+    resumed = rllib.main(["--resume", str(run), "--set", f"n_timesteps={3 * ITERATION}"])
+    assert resumed["iterations"] == 3 and resumed["env_steps"] == 3 * ITERATION
+    assert set(resumed["env_runner_nodes"]) == set(out["env_runner_nodes"])
+    assert _steps(run) == [ITERATION, 2 * ITERATION, 3 * ITERATION]
+    assert rllib.checkpoints_newest_first(run / "checkpoints")[0].name == f"rllib_{3 * ITERATION}_steps"
+
+
+def test_more_env_runners_than_cpus_exits_2(cluster, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        rllib.main(["--task", "turn", "--address", cluster.address, "--env-runners", "3",
+                    "--run-dir", str(tmp_path / "run"), "--set", *TINY])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "--env-runners 3" in err and "2 CPUs" in err
+    assert not (tmp_path / "run").exists()  # refused before the run folder was made
+
+
+def test_unreachable_address_exits_2(tmp_path, capsys):
+    with socket.socket() as s:  # a port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with pytest.raises(SystemExit) as exc:
+        rllib.main(["--task", "turn", "--address", f"127.0.0.1:{port}", "--run-dir", str(tmp_path / "run")])
+    assert exc.value.code == 2
+    assert f"--address 127.0.0.1:{port}: no Ray cluster answers there" in capsys.readouterr().err
+
+
+def test_without_ray_it_says_how_to_install(monkeypatch, tmp_path, capsys):
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` raises ImportError
+    with pytest.raises(SystemExit) as exc:
+        rllib.main(["--task", "turn", "--run-dir", str(tmp_path / "run")])
+    assert exc.value.code == 1
+    assert 'pip install "wheelleg[ray]"' in capsys.readouterr().err
+
+
+def test_the_sb3_hyperparameters_map_to_rllib():
+    config = load_config("step_climb")
+    ppo = rllib.ppo_hyperparameters(config)
+    assert ppo["train_batch_size_per_learner"] == config["n_steps"] * config["n_envs"] == 2048
+    assert (ppo["minibatch_size"], ppo["num_epochs"], ppo["lambda_"], ppo["lr"], ppo["clip_param"]) == (
+        256, 5, 0.95, 3.0e-4, 0.2)
+    assert (ppo["entropy_coeff"], ppo["vf_loss_coeff"], ppo["grad_clip"]) == (0.0, 0.5, 0.5)
+    assert ppo["use_kl_loss"] is False and ppo["vf_clip_param"] == float("inf")  # as SB3's PPO
+    model, log_std_init = rllib.model_config(config)
+    assert model["fcnet_hiddens"] == [128, 128] and model["free_log_std"] and not model["vf_share_layers"]
+    assert log_std_init == -1.0
+    with pytest.raises(rllib.ConfigError, match="same layers for pi and vf"):
+        rllib.model_config({"policy_kwargs": "dict(net_arch=dict(pi=[64], vf=[32]))"})

@@ -1,0 +1,562 @@
+"""Train PPO with RLlib (Ray) on a wheelleg task, on one machine or across a Ray cluster.
+
+    pip install "wheelleg[ray]"
+    python -m wheelleg.training.rllib --task step_climb                            # a local Ray instance
+    python -m wheelleg.training.rllib --task turn --address auto --env-runners 8 --envs-per-runner 2
+    python -m wheelleg.training.rllib --task traverse --address 10.0.0.5:6379 --set n_timesteps=500000
+    python -m wheelleg.training.rllib --resume runs/step_climb_rllib_s0             # after Ctrl-C
+
+``--address``: ``local`` (default: start a Ray instance on this machine, stopped at the end),
+``auto`` (the cluster that ``ray start`` runs on this machine, or ``RAY_ADDRESS``) or ``HOST:PORT``
+of a head node's GCS (``ray start --head --port=PORT``). Every node needs wheelleg installed: the
+env runners import it to build the environments, which are registered for Ray with
+``ray.tune.register_env`` under their Gymnasium ids (Gymnasium's own registry lives in one process
+and does not reach the remote workers). ``--env-runners N`` (default: ``n_envs`` of the config,
+at most the cluster's CPUs; 0 samples in this process) Ray actors of one CPU each step
+``--envs-per-runner M`` (default 1) environments each.
+
+PPO runs on RLlib's current API stack (RLModule, Learner, EnvRunner, ConnectorV2), with the
+hyperparameters of the same YAML files as :mod:`wheelleg.training.train`
+(``training/configs/<task>.yml``, ``--config``, ``--set key=value``) mapped as in
+:func:`ppo_hyperparameters` and :func:`model_config`: ``n_steps * n_envs`` environment steps per
+iteration (whatever the runner layout), ``batch_size`` per minibatch, ``n_epochs`` passes, no KL
+penalty and no value clipping (as in SB3), an MLP of ``net_arch`` (tanh) for the policy and another
+for the value function, and a state-independent log standard deviation starting at
+``log_std_init``. The same ``env_kwargs`` reach every environment (``randomize`` included).
+``normalize: true`` standardises observations with RLlib's ``MeanStdFilter`` (clipped at 10, as
+VecNormalize; its statistics are merged over the runners and saved in the checkpoints) and
+rewards with Gymnasium's ``NormalizeReward`` in each environment (its statistics start afresh on
+resume); returns are reported unnormalised. ``regularisation_ramp`` is applied at each
+iteration's start, as in the SB3 trainer. Not supported yet, and named in a note at the start:
+``caps`` (CAPS needs a custom Learner loss), ``curriculum`` (StepClimb's step-height curriculum:
+its envs keep the configured range), the periodic evaluations (``eval_freq``) and SB3's
+orthogonal initialisation; an env-side curriculum (Traverse's ``terrain_level``) runs inside the
+environments but is not saved in the checkpoints.
+
+A run writes one folder (default ``runs/<task>_rllib_s<seed>``): ``config.yml`` (the resolved
+config, the environment's id, version and spaces, and an ``rllib`` section with the RLlib settings
+it was mapped to), ``progress.csv`` and TensorBoard files with SB3's key names
+(``time/total_timesteps``, ``rollout/ep_rew_mean``, ``rollout/success_rate``, ``time/fps``,
+``train/...``), ``learning_curve.png`` and ``checkpoints/rllib_<steps>_steps/`` (RLlib's
+``save_to_path``, then ``complete.json`` with the sha256 of every file, written last: a checkpoint
+cut short has none and is skipped by ``--resume``) every ``--checkpoint-every`` iterations
+(default: ``checkpoint_freq`` environment steps), at the end and on Ctrl-C (exit status 130).
+RLlib's checkpoints hold pickles: resume only runs you made yourself. Each iteration prints one
+line: iteration, environment steps, steps per second of that iteration, the mean unnormalised
+return and success rate of the last 100 episodes (per runner) and the minutes so far.
+
+A folder that already holds a run is refused unless ``--resume`` or ``--overwrite``. Bad flags and
+config values stop with exit status 2 and a message naming them, and so do an ``--address`` where
+no Ray cluster answers and ``--env-runners`` above the cluster's CPUs. Without Ray the command says
+``pip install "wheelleg[ray]"`` and exits with status 1. This module imports without Ray.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import logging
+import math
+import os
+import re
+import signal
+import socket
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from wheelleg.envs.tasks.registry import TASKS
+from wheelleg.training import run_folder, train as sb3_train
+from wheelleg.training.policy_io import atomic_write, fsync_dir, sha256
+from wheelleg.training.validation import ConfigError, check_int, int_flag, policy_kwargs, seed_flag, validate_config
+
+INSTALL_HINT = 'pip install "wheelleg[ray]"'
+CHECKPOINT_PREFIX = "rllib"
+CHECKPOINT_DIR = re.compile(rf"{CHECKPOINT_PREFIX}_(\d+)_steps")
+COMPLETE = run_folder.COMPLETE
+STATE = "wheelleg_state.json"
+SECTION = "rllib"
+"""The key of config.yml under which a run records its RLlib settings (and that marks an RLlib run)."""
+NOT_SUPPORTED = {"caps": "CAPS needs a custom Learner loss", "curriculum": "the step-height curriculum"}
+"""Config sections the RLlib trainer ignores (named in a note when they are set)."""
+OBS_CLIP = 10.0
+"""Standardised observations are clipped to +-this, as VecNormalize's ``clip_obs``."""
+SUCCESS_WINDOW = 100
+"""Episodes per runner over which the mean return and success rate are taken (SB3's stats_window_size)."""
+RETURN_KEY, SUCCESS_KEY = "wheelleg/episode_return", "wheelleg/success_rate"
+USER_ERRORS = sb3_train.USER_ERRORS
+
+
+class RayMissing(RuntimeError):
+    """Ray (RLlib) is not installed."""
+
+
+class AddressError(ConfigError):
+    """No Ray cluster answers at ``--address``, or it has too few CPUs for ``--env-runners``."""
+
+
+def require_ray():
+    """The ``ray`` module, or :class:`RayMissing` saying how to install it."""
+    try:
+        import ray
+        import ray.rllib  # noqa: F401 - ray without its RLlib dependencies fails here
+    except ImportError as exc:
+        raise RayMissing(f"RLlib training needs Ray: {INSTALL_HINT} ({exc})") from None
+    return ray
+
+
+# ------------------------------------------------------------------------------ config mapping
+def ppo_hyperparameters(config: dict[str, Any]) -> dict[str, Any]:
+    """``PPOConfig.training`` kwargs of an SB3-style config (SB3's defaults where a key is absent).
+
+    One local Learner, so the per-learner batch is the whole iteration's ``n_steps * n_envs``.
+    RLlib's PPO adds a KL penalty and clips the value loss at 10 by default; SB3's has neither."""
+    return {"train_batch_size_per_learner": config["n_steps"] * config["n_envs"],
+            "minibatch_size": config["batch_size"],
+            "num_epochs": config.get("n_epochs", 10),
+            "gamma": config["gamma"],
+            "lambda_": config.get("gae_lambda", 0.95),
+            "lr": config.get("learning_rate", 3e-4),
+            "clip_param": config.get("clip_range", 0.2),
+            "entropy_coeff": config.get("ent_coef", 0.0),
+            "vf_loss_coeff": config.get("vf_coef", 0.5),
+            "grad_clip": config.get("max_grad_norm", 0.5),
+            "grad_clip_by": "global_norm",  # SB3's clip_grad_norm_ over all parameters
+            "use_kl_loss": False,
+            "vf_clip_param": math.inf}
+
+
+def model_config(config: dict[str, Any]) -> tuple[dict[str, Any], float]:
+    """(``DefaultModelConfig`` kwargs, initial log std) of the config's ``policy_kwargs``.
+
+    SB3's MlpPolicy: separate tanh MLPs for policy and value, linear output layers, and a log
+    standard deviation that does not depend on the state (RLlib's ``free_log_std``). RLlib's default
+    module has one ``fcnet_hiddens`` for both networks, so ``net_arch`` pi and vf must agree."""
+    kwargs = policy_kwargs(config.get("policy_kwargs"))
+    arch = kwargs.get("net_arch", [64, 64])  # SB3's default for MlpPolicy
+    pi, vf = (arch["pi"], arch["vf"]) if isinstance(arch, dict) else (arch, arch)
+    if list(pi) != list(vf):
+        raise ConfigError(f"policy_kwargs.net_arch: the RLlib trainer needs the same layers for pi and vf, "
+                          f"got pi={pi}, vf={vf}")
+    return ({"fcnet_hiddens": list(pi), "fcnet_activation": "tanh", "head_fcnet_hiddens": [],
+             "vf_share_layers": False, "free_log_std": True},
+            float(kwargs.get("log_std_init", 0.0)))
+
+
+def ignored_sections(config: dict[str, Any]) -> list[str]:
+    """The config sections that are set but not supported here, with why."""
+    return [f"{key} ({why})" for key, why in NOT_SUPPORTED.items() if config.get(key)]
+
+
+# ------------------------------------------------------------------------------ environments
+def make_env(env_id: str, context) -> Any:
+    """The environment of one env-runner slot (what ``register_env`` calls, on any node).
+
+    ``context`` is RLlib's ``EnvContext``: the ``env_config`` of :func:`algorithm_config`."""
+    import gymnasium as gym
+    import torch
+
+    torch.set_num_threads(1)  # one CPU per env runner: torch must not spread over the node's cores
+    env = gym.make(f"wheelleg:{env_id}", **dict(context.get("env_kwargs") or {}))
+    # inside the reward normalisation: the episode's own return is what is reported
+    env = gym.wrappers.RecordEpisodeStatistics(env)
+    if context.get("normalize_reward"):
+        env = gym.wrappers.NormalizeReward(env, gamma=context["gamma"])
+    return env
+
+
+def register_envs() -> None:
+    """Register every task's id for Ray (after ``ray.init``: the registry is kept by the cluster,
+    under the job's id)."""
+    import ray
+    from ray.tune.registry import _global_registry, register_env
+
+    # the registry keeps the job id of the process's first connection: after a ray.shutdown() and
+    # a new ray.init() (a second run in one process: the tests, a notebook) it would register
+    # under the old job, where the new job's env runners do not look
+    if getattr(_global_registry, "_prefix", None) != ray.get_runtime_context().get_job_id():
+        _global_registry._prefix = None
+    for spec in TASKS.values():
+        register_env(spec.env_id, functools.partial(make_env, spec.env_id))
+
+
+def observation_filter(env=None, spaces=None, device=None):
+    """The env-to-module connector of a normalised run: running mean/std of the observations."""
+    from ray.rllib.connectors.env_to_module.mean_std_filter import MeanStdFilter
+
+    return MeanStdFilter(clip_by_value=OBS_CLIP)
+
+
+def on_episode_end(*, episode, metrics_logger, **_) -> None:
+    """Log the finished episode's unnormalised return and outcome (RLlib callback, in the runner)."""
+    info = episode.get_infos(-1) or {}
+    if "episode" in info:  # RecordEpisodeStatistics, at the last step
+        metrics_logger.log_value(RETURN_KEY, float(info["episode"]["r"]), reduce="mean", window=SUCCESS_WINDOW)
+    if "is_success" in info:
+        metrics_logger.log_value(SUCCESS_KEY, float(info["is_success"]), reduce="mean", window=SUCCESS_WINDOW)
+
+
+# ------------------------------------------------------------------------------ Ray
+def _check_reachable(address: str, timeout: float = 5.0) -> None:
+    """Refuse a ``HOST:PORT`` where nothing listens: ``ray.init`` would retry for minutes."""
+    host, sep, port = address.rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise AddressError(f"--address {address!r}: expected local, auto or HOST:PORT")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise AddressError(f"--address {address}: no Ray cluster answers there ({exc.strerror or exc}); "
+                           f"start one with `ray start --head --port={port}` on {host}, "
+                           f"or use --address local") from None
+
+
+def connect(address: str) -> int:
+    """``ray.init`` for ``--address``; the cluster's CPUs."""
+    ray = require_ray()
+    if address == "local":
+        # a new instance even when RAY_ADDRESS names another; its dashboard is not needed
+        ray.init(address="local", include_dashboard=False, logging_level=logging.WARNING)
+    else:
+        if address != "auto":
+            _check_reachable(address)
+        try:
+            ray.init(address=address, logging_level=logging.WARNING)
+        except ConnectionError as exc:
+            raise AddressError(f"--address {address}: {exc}") from None
+    return int(ray.cluster_resources().get("CPU", 0))
+
+
+def check_env_runners(env_runners: int, cpus: int, address: str) -> None:
+    """Each env runner takes one CPU: more than the cluster has would wait forever for a place."""
+    if env_runners > cpus:
+        raise AddressError(f"--env-runners {env_runners}: more env runners than the {cpus} CPUs of the Ray "
+                           f"cluster at --address {address} (each takes one CPU); use at most {cpus}")
+
+
+def env_runner_nodes(algo) -> list[str]:
+    """The Ray node id of each remote env runner (of this process when it samples itself)."""
+    import ray
+
+    if algo.env_runner_group.num_remote_env_runners() == 0:
+        return [ray.get_runtime_context().get_node_id()]
+    return list(algo.env_runner_group.foreach_env_runner(
+        lambda runner: __import__("ray").get_runtime_context().get_node_id(), local_env_runner=False))
+
+
+# ------------------------------------------------------------------------------ algorithm
+def algorithm_config(config: dict[str, Any], seed: int, env_runners: int, envs_per_runner: int):
+    """The ``PPOConfig`` of a run (new API stack)."""
+    from ray.rllib.algorithms.ppo import PPOConfig
+    from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
+
+    normalize = config.get("normalize", True)
+    env_config = {"env_kwargs": dict(config.get("env_kwargs") or {}), "normalize_reward": normalize,
+                  "gamma": config["gamma"]}
+    model, _ = model_config(config)
+    return (PPOConfig()
+            .environment(config["env_id"], env_config=env_config)
+            .env_runners(num_env_runners=env_runners, num_envs_per_env_runner=envs_per_runner,
+                         env_to_module_connector=observation_filter if normalize else None)
+            .training(**ppo_hyperparameters(config))
+            .rl_module(model_config=DefaultModelConfig(**model))
+            .callbacks(on_episode_end=on_episode_end)
+            .debugging(seed=seed))
+
+
+def set_log_std(algo, value: float) -> None:
+    """Start the policy's free log std at ``value`` (SB3's ``log_std_init``; RLlib starts at 0)."""
+    import torch
+
+    def fill(learner):
+        with torch.no_grad():
+            for module in learner.module.values():
+                module.pi.log_std.fill_(value)
+
+    algo.learner_group.foreach_learner(fill)
+    algo.env_runner_group.sync_weights(from_worker_or_learner_group=algo.learner_group, inference_only=True)
+
+
+def env_steps(algo) -> int:
+    """Environment steps sampled over the whole run (restored with a checkpoint)."""
+    from ray.rllib.utils.metrics import ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME
+
+    return int(algo.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0))
+
+
+def regularisation_scale(spec: dict | None, steps: int) -> float | None:
+    """The cost curriculum's factor at ``steps`` (as the SB3 trainer's), None without one."""
+    if not spec:
+        return None
+    return spec["start"] + (1.0 - spec["start"]) * min(steps / spec["steps"], 1.0)
+
+
+def set_regularisation_scale(algo, scale: float) -> None:
+    """``set_regularisation_scale`` on every environment of every env runner."""
+
+    def call(runner):
+        if getattr(runner, "env", None) is not None:  # the driver's runner has none when others sample
+            runner.env.unwrapped.call("set_regularisation_scale", scale)  # the SyncVectorEnv under RLlib's wrapper
+
+    algo.env_runner_group.foreach_env_runner(call, local_env_runner=True)
+
+
+# ------------------------------------------------------------------------------ checkpoints
+def checkpoints_newest_first(checkpoints: Path) -> list[Path]:
+    found = [(int(m.group(1)), p) for p in checkpoints.glob(f"{CHECKPOINT_PREFIX}_*_steps")
+             if p.is_dir() and (m := CHECKPOINT_DIR.fullmatch(p.name))]
+    return [p for _, p in sorted(found, reverse=True)]
+
+
+def _files(folder: Path) -> list[Path]:
+    return sorted(p for p in folder.rglob("*") if p.is_file() and p.name != COMPLETE)
+
+
+def write_checkpoint(algo, run_dir: Path, identity: dict[str, Any], iteration: int) -> Path:
+    """``checkpoints/rllib_<steps>_steps/``: RLlib's files, then ``complete.json`` (hashes) last."""
+    steps = env_steps(algo)
+    folder = run_dir / "checkpoints" / f"{CHECKPOINT_PREFIX}_{steps}_steps"
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / COMPLETE).unlink(missing_ok=True)  # rewriting the same steps: incomplete until the marker is back
+    algo.save_to_path(str(folder.resolve()))  # RLlib takes a URI: a relative path has no scheme
+    atomic_write(folder / STATE, json.dumps({"num_timesteps": steps, "iteration": iteration}).encode())
+    hashes = {}
+    for path in _files(folder):  # RLlib writes in place: make its files durable before the marker
+        with open(path, "rb") as fh:
+            os.fsync(fh.fileno())
+        hashes[str(path.relative_to(folder))] = sha256(path)
+    atomic_write(folder / COMPLETE, json.dumps({**identity, "num_timesteps": steps, "files": hashes},
+                                               indent=1).encode())
+    fsync_dir(folder.parent)
+    return folder
+
+
+def incomplete_reason(folder: Path) -> str | None:
+    """Why the checkpoint ``folder`` is not whole, or None if it is."""
+    try:
+        marker = json.loads((folder / COMPLETE).read_text())
+    except FileNotFoundError:
+        return f"no {COMPLETE} (its write was cut short)"
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        return f"{COMPLETE} is damaged ({exc})"
+    files = marker.get("files") or {}
+    for name, digest in files.items():
+        if not (folder / name).is_file():
+            return f"{name} is missing"
+        if sha256(folder / name) != digest:
+            return f"{name} does not match its sha256 in {COMPLETE} (truncated or changed)"
+    if STATE not in files:
+        return f"{COMPLETE} lists no {STATE}"
+    return None
+
+
+def newest_complete(run_dir: Path) -> tuple[Path, dict[str, Any]]:
+    """(folder, ``complete.json``) of the newest whole checkpoint; the ones skipped are named."""
+    checkpoints = run_dir / "checkpoints"
+    for folder in checkpoints_newest_first(checkpoints):
+        reason = incomplete_reason(folder)
+        if reason is None:
+            return folder, json.loads((folder / COMPLETE).read_text())
+        print(f"skipping checkpoint {folder.name}: {reason}", file=sys.stderr, flush=True)
+    raise run_folder.CheckpointError(f"--resume {run_dir}: no complete RLlib checkpoint under {checkpoints}")
+
+
+# ------------------------------------------------------------------------------ logs
+def _mean(result: dict, key: str):
+    value = result.get("env_runners", {}).get(key)
+    return None if value is None or not math.isfinite(float(value)) else float(value)
+
+
+def log_iteration(logger, result: dict, steps: int, iteration: int, scale: float | None) -> dict[str, Any]:
+    """Record one iteration under SB3's key names (progress.csv, TensorBoard); what was recorded."""
+    learner = result.get("learners", {}).get("default_policy", {})
+    seconds = float(result.get("time_this_iter_s") or 0.0)
+    row = {"time/iterations": iteration, "time/total_timesteps": steps,
+           "time/fps": result.get("env_runners", {}).get("num_env_steps_sampled", 0) / max(seconds, 1e-9),
+           "rollout/ep_rew_mean": _mean(result, RETURN_KEY), "rollout/success_rate": _mean(result, SUCCESS_KEY),
+           "rollout/ep_len_mean": _mean(result, "episode_len_mean"),
+           "train/policy_gradient_loss": learner.get("policy_loss"), "train/value_loss": learner.get("vf_loss"),
+           "train/entropy_loss": None if learner.get("entropy") is None else -float(learner["entropy"]),
+           "train/explained_variance": learner.get("vf_explained_var"),
+           "train/learning_rate": learner.get("default_optimizer_learning_rate"),
+           "train/regularisation_scale": scale}
+    row = {k: float(v) for k, v in row.items() if v is not None}
+    for key, value in row.items():
+        logger.record(key, value)
+    logger.dump(step=steps)
+    return row
+
+
+def progress_line(row: dict[str, Any], minutes: float) -> str:
+    ret, success = row.get("rollout/ep_rew_mean"), row.get("rollout/success_rate")
+    return (f"iteration {int(row['time/iterations']):5d}  env steps {int(row['time/total_timesteps']):>11,d}  "
+            f"{row['time/fps']:7.0f} steps/s  mean return {'n/a' if ret is None else f'{ret:9.2f}'}  "
+            f"success {'n/a' if success is None else f'{100 * success:5.1f} %'}  ({minutes:.1f} min)")
+
+
+# ------------------------------------------------------------------------------ main
+def train(config: dict[str, Any], run_dir: str | os.PathLike, seed: int, *, address: str = "local",
+          env_runners: int | None = None, envs_per_runner: int = 1, checkpoint_every: int | None = None,
+          resume: bool = False, overwrite: bool = False) -> dict[str, Any]:
+    """Train (or with ``resume`` continue) the RLlib run in ``run_dir``; see the module docstring.
+
+    Returns ``{"run_dir", "env_steps", "iterations", "checkpoint", "env_runner_nodes"}``.
+    ``ValueError`` (ConfigError, AddressError, the run-folder errors) for what the user can fix,
+    :class:`RayMissing` without Ray, ``SystemExit(130)`` after saving a checkpoint on Ctrl-C."""
+    ray = require_ray()
+    seed = check_int("seed", seed, 0, sb3_train.SEED_MAX)
+    envs_per_runner = check_int("--envs-per-runner", envs_per_runner, 1, 1024)
+    config = validate_config({k: v for k, v in config.items() if k != SECTION})
+    if config.get("seed", seed) != seed:
+        raise ConfigError(f"config seed = {config['seed']} differs from the seed argument {seed}; use --seed")
+    model_config(config)  # a net_arch RLlib cannot build is refused before anything starts
+    run_dir = Path(run_dir)
+    env_id, env_kwargs = config["env_id"], dict(config.get("env_kwargs") or {})
+    config = {**config, "seed": seed, **sb3_train.env_signature(env_id, env_kwargs)}
+    if address == "local" and env_runners is not None:  # refused before a Ray instance starts
+        check_env_runners(env_runners, os.cpu_count() or 1, address)
+    cpus = connect(address)
+    try:
+        env_runners = min(config["n_envs"], cpus) if env_runners is None else env_runners
+        check_env_runners(env_runners, cpus, address)
+        # everything is checked before prepare(): --overwrite empties the folder
+        run_folder.prepare(run_dir, resume, overwrite)
+        start = None
+        if resume:
+            start, marker = newest_complete(run_dir)
+            run_folder.check_identity(start, marker, config)
+        for note in ignored_sections(config):
+            print(f"note: not supported by the RLlib trainer yet, ignored: {note}", file=sys.stderr, flush=True)
+        register_envs()
+        algo_config = algorithm_config(config, seed, env_runners, envs_per_runner)
+        algo = algo_config.build_algo()
+        try:
+            return _run(config, run_dir, algo, algo_config, start, address, env_runners, envs_per_runner,
+                        checkpoint_every)
+        finally:
+            algo.stop()
+    finally:
+        ray.shutdown()
+
+
+def _run(config, run_dir: Path, algo, algo_config, start, address, env_runners, envs_per_runner,
+         checkpoint_every) -> dict[str, Any]:
+    from stable_baselines3.common.logger import configure
+
+    ray_version = __import__("ray").__version__
+    hyper = ppo_hyperparameters(config)
+    model, log_std_init = model_config(config)
+    if start is None:
+        set_log_std(algo, log_std_init)
+    else:
+        algo.restore_from_path(str(start.resolve()))
+        print(f"resuming from {start} at {env_steps(algo)} steps", flush=True)
+    iteration = int(algo.iteration or 0)
+    every = checkpoint_every or max(1, config["checkpoint_freq"] // hyper["train_batch_size_per_learner"])
+    nodes = env_runner_nodes(algo)
+    print(f"Ray {ray_version} at {address}: {env_runners} env runners x {envs_per_runner} envs on "
+          f"{len(set(nodes))} node(s); {hyper['train_batch_size_per_learner']} env steps per iteration, "
+          f"a checkpoint every {every} iterations", flush=True)
+    identity = {k: config[k] for k in (*run_folder.IDENTITY, "wheelleg_version")}
+    config[SECTION] = {"ray_version": ray_version, "address": address, "env_runners": env_runners,
+                       "envs_per_runner": envs_per_runner, "checkpoint_every": every, "ppo": hyper,
+                       "model": {**model, "log_std_init": log_std_init},
+                       "ignored": [s.split(" ")[0] for s in ignored_sections(config)]}
+    sb3_train._write_config(run_dir, config)
+
+    logger = configure(str(run_dir), ["tensorboard"])
+    logger.output_formats.append(run_folder.appending_csv(run_dir / "progress.csv"))
+    t0, saved_at = time.time(), (env_steps(algo) if start else None)
+    checkpoint = start
+    try:
+        while env_steps(algo) < config["n_timesteps"]:
+            scale = regularisation_scale(config.get("regularisation_ramp"), env_steps(algo))
+            if scale is not None:
+                set_regularisation_scale(algo, scale)
+            result = algo.train()
+            iteration += 1
+            row = log_iteration(logger, result, env_steps(algo), iteration, scale)
+            print(progress_line(row, (time.time() - t0) / 60), flush=True)
+            if iteration % every == 0:
+                checkpoint, saved_at = write_checkpoint(algo, run_dir, identity, iteration), env_steps(algo)
+    except KeyboardInterrupt:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the save short
+        try:
+            path = write_checkpoint(algo, run_dir, identity, iteration)
+            print(f"\ninterrupted: checkpoint saved to {path}; continue with --resume {run_dir}", flush=True)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        raise SystemExit(130) from None
+    finally:
+        logger.close()
+    if saved_at != env_steps(algo):  # the final state, unless the last iteration saved it already
+        checkpoint = write_checkpoint(algo, run_dir, identity, iteration)
+    config["training"] = {"env_steps": env_steps(algo), "iterations": iteration,
+                          "wall_minutes_this_session": round((time.time() - t0) / 60, 2),
+                          "env_runner_nodes": sorted(set(nodes))}
+    sb3_train._write_config(run_dir, config)
+    sb3_train.plot_learning_curve(run_dir)
+    return {"run_dir": run_dir, "env_steps": env_steps(algo), "iterations": iteration, "checkpoint": checkpoint,
+            "env_runner_nodes": nodes}
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(description="Train PPO with RLlib (Ray) on a wheelleg task.")
+    parser.add_argument("--task", choices=sorted(TASKS), help="the task (default step_climb)")
+    parser.add_argument("--config", help="a YAML file instead of the task's shipped config")
+    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="override config entries")
+    parser.add_argument("--seed", type=seed_flag, help=f"0..{sb3_train.SEED_MAX} (default 0; --resume: the run's)")
+    parser.add_argument("--run-dir", help="output folder (default runs/<task>_rllib_s<seed>)")
+    parser.add_argument("--resume", metavar="RUN_DIR", help="continue a run from its newest complete checkpoint")
+    parser.add_argument("--overwrite", action="store_true", help="empty an existing run folder first")
+    parser.add_argument("--address", help="local (default; --resume: the run's), auto or HOST:PORT of a Ray cluster")
+    parser.add_argument("--env-runners", type=int_flag(0, 100_000),
+                        help="Ray actors that sample, one CPU each (default: n_envs, at most the cluster's CPUs)")
+    parser.add_argument("--envs-per-runner", type=int_flag(1, 1024), help="environments per env runner (default 1)")
+    parser.add_argument("--checkpoint-every", type=int_flag(1), metavar="N",
+                        help="iterations between checkpoints (default: checkpoint_freq env steps)")
+    return parser
+
+
+def _flags(args, recorded: dict[str, Any]) -> dict[str, Any]:
+    """The Ray settings: the flags, else (``--resume``) those the run was started with."""
+    def pick(flag, key, default):
+        return flag if flag is not None else recorded.get(key, default)
+
+    return {"address": pick(args.address, "address", "local"),
+            "env_runners": pick(args.env_runners, "env_runners", None),
+            "envs_per_runner": pick(args.envs_per_runner, "envs_per_runner", 1),
+            "checkpoint_every": args.checkpoint_every}
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    parser = make_parser()
+    args = parser.parse_args(argv)
+    if not args.resume and not args.run_dir:
+        args.run_dir = f"runs/{args.task or 'step_climb'}_rllib_s{args.seed or 0}"
+    try:
+        require_ray()
+        config, run_dir, seed = sb3_train._resolve(parser, args)
+        recorded = config.pop(SECTION, None)
+        if args.resume and recorded is None:
+            parser.error(f"--resume {run_dir}: not an RLlib run (config.yml has no {SECTION} section); "
+                         f"continue it with python -m wheelleg.training.train --resume {run_dir}")
+        out = train(config, run_dir, seed, resume=bool(args.resume), overwrite=args.overwrite,
+                    **_flags(args, recorded if args.resume else {}))
+    except RayMissing as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        raise SystemExit(1) from None
+    except USER_ERRORS as exc:
+        parser.error(str(exc))
+    except KeyboardInterrupt:  # outside the training loop: set-up, connecting, building the runners
+        print("\ninterrupted (outside training: no checkpoint written)", file=sys.stderr, flush=True)
+        raise SystemExit(130) from None
+    print(f"run folder: {out['run_dir']}")
+    return out
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -43,7 +43,7 @@ cut short has none and is skipped by ``--resume``) every ``--checkpoint-every`` 
 (default: ``checkpoint_freq`` environment steps), at the end and on Ctrl-C (exit status 130).
 RLlib's checkpoints hold pickles: resume only runs you made yourself. Each iteration prints one
 line: iteration, environment steps, steps per second of that iteration, the mean unnormalised
-return and success rate of the last 100 episodes (per runner) and the minutes so far.
+return and success rate of the last 100 episodes (of this session) and the minutes so far.
 
 A folder that already holds a run is refused unless ``--resume`` or ``--overwrite``. Bad flags and
 config values stop with exit status 2 and a message naming them, and so do an ``--address`` where
@@ -64,6 +64,7 @@ import signal
 import socket
 import sys
 import time
+from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -86,7 +87,7 @@ NOT_SUPPORTED = {"caps": "CAPS needs a custom Learner loss", "curriculum": "the 
 OBS_CLIP = 10.0
 """Standardised observations are clipped to +-this, as VecNormalize's ``clip_obs``."""
 SUCCESS_WINDOW = 100
-"""Episodes per runner over which the mean return and success rate are taken (SB3's stats_window_size)."""
+"""Episodes over which the mean return and success rate are taken (SB3's stats_window_size)."""
 RETURN_KEY, SUCCESS_KEY = "wheelleg/episode_return", "wheelleg/success_rate"
 USER_ERRORS = sb3_train.USER_ERRORS
 
@@ -370,14 +371,38 @@ def _mean(result: dict, key: str):
     return None if value is None or not math.isfinite(float(value)) else float(value)
 
 
-def log_iteration(logger, result: dict, steps: int, iteration: int, scale: float | None) -> dict[str, Any]:
+class EpisodeWindow:
+    """The mean of a per-episode value over the last ``size`` episodes, from each iteration's mean
+    and episode count: RLlib's windowed metrics are reduced, and emptied, once per iteration, so an
+    iteration in which no episode ended has none (SB3's ``ep_info_buffer`` spans iterations)."""
+
+    def __init__(self, size: int = SUCCESS_WINDOW):
+        self.size, self.parts = size, deque()
+
+    def add(self, mean: float | None, count: int) -> float | None:
+        """Take one iteration's (mean, episodes); the mean over the last ``size`` episodes, or None."""
+        if mean is not None and count > 0:
+            self.parts.append((mean, count))
+        while self.parts and sum(n for _, n in self.parts) - self.parts[0][1] >= self.size:
+            self.parts.popleft()  # the newer iterations alone hold the window
+        total = weight = 0.0
+        for part_mean, n in reversed(self.parts):  # newest first; the oldest may count in part
+            take = min(n, self.size - weight)
+            total, weight = total + part_mean * take, weight + take
+        return total / weight if weight else None
+
+
+def log_iteration(logger, result: dict, steps: int, iteration: int, scale: float | None,
+                  windows: dict[str, EpisodeWindow]) -> dict[str, Any]:
     """Record one iteration under SB3's key names (progress.csv, TensorBoard); what was recorded."""
     learner = result.get("learners", {}).get("default_policy", {})
     seconds = float(result.get("time_this_iter_s") or 0.0)
+    episodes = int(result.get("env_runners", {}).get("num_episodes", 0) or 0)
     row = {"time/iterations": iteration, "time/total_timesteps": steps,
            "time/fps": result.get("env_runners", {}).get("num_env_steps_sampled", 0) / max(seconds, 1e-9),
-           "rollout/ep_rew_mean": _mean(result, RETURN_KEY), "rollout/success_rate": _mean(result, SUCCESS_KEY),
-           "rollout/ep_len_mean": _mean(result, "episode_len_mean"),
+           **{name: windows.setdefault(name, EpisodeWindow()).add(_mean(result, key), episodes)
+              for name, key in (("rollout/ep_rew_mean", RETURN_KEY), ("rollout/success_rate", SUCCESS_KEY),
+                                ("rollout/ep_len_mean", "episode_len_mean"))},
            "train/policy_gradient_loss": learner.get("policy_loss"), "train/value_loss": learner.get("vf_loss"),
            "train/entropy_loss": None if learner.get("entropy") is None else -float(learner["entropy"]),
            "train/explained_variance": learner.get("vf_explained_var"),
@@ -470,6 +495,7 @@ def _run(config, run_dir: Path, algo, algo_config, start, address, env_runners, 
     logger = configure(str(run_dir), ["tensorboard"])
     logger.output_formats.append(run_folder.appending_csv(run_dir / "progress.csv"))
     t0, saved_at = time.time(), (env_steps(algo) if start else None)
+    windows: dict[str, EpisodeWindow] = {}  # over the episodes of this session
     checkpoint = start
     try:
         while env_steps(algo) < config["n_timesteps"]:
@@ -478,7 +504,7 @@ def _run(config, run_dir: Path, algo, algo_config, start, address, env_runners, 
                 set_regularisation_scale(algo, scale)
             result = algo.train()
             iteration += 1
-            row = log_iteration(logger, result, env_steps(algo), iteration, scale)
+            row = log_iteration(logger, result, env_steps(algo), iteration, scale, windows)
             print(progress_line(row, (time.time() - t0) / 60), flush=True)
             if iteration % every == 0:
                 checkpoint, saved_at = write_checkpoint(algo, run_dir, identity, iteration), env_steps(algo)

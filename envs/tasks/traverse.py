@@ -157,6 +157,7 @@ class TraverseEnv(WheelLegEnv):
         self._crossed = False
         self._fixed_command = None
         self._scan = np.empty(SCAN_SIZE)
+        self._upload = False  # a redrawn map's field is still to reach the renderer
 
     # ------------------------------------------------------------------ terrain
     @property
@@ -253,7 +254,7 @@ class TraverseEnv(WheelLegEnv):
 
     def reset(self, *, seed=None, options=None):
         obs, info = super().reset(seed=seed, options=options)
-        if getattr(self, "_upload", False) and self._renderer is not None:
+        if self._upload and self._renderer is not None:
             upload_to_renderer(self.model, self._renderer, name="floor")
         self._upload = False
         return obs, info
@@ -290,9 +291,8 @@ class TraverseEnv(WheelLegEnv):
         self._yaw_rate_error = self._yaw_rate_now - float(self._command_now[1])
         cx, cy = self._tile.center
         self._distance_m = math.hypot(q[0] - self._start_xy[0], q[1] - self._start_xy[1])
-        reach = self.map_params.tile_size / 2 - self.map_params.border
         if not self._crossed and not self._fell and now <= self.crossing_time_s:
-            self._crossed = max(abs(q[0] - cx), abs(q[1] - cy)) >= reach
+            self._crossed = max(abs(q[0] - cx), abs(q[1] - cy)) >= self.map_params.edge
         self._episode = (self._distance_m, commanded)
         self._tracked = self._command_now  # what this step is rewarded against
         if self._steps_taken == self._next_draw:  # the command of the next step (its observation comes first)

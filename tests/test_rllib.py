@@ -93,6 +93,36 @@ def test_two_nodes_train_checkpoint_and_resume(cluster, tmp_path):
     assert set(resumed["env_runner_nodes"]) == set(out["env_runner_nodes"])
     assert _steps(run) == [ITERATION, 2 * ITERATION, 3 * ITERATION]
     assert rllib.checkpoints_newest_first(run / "checkpoints")[0].name == f"rllib_{3 * ITERATION}_steps"
+    check_policy_folder(run)
+
+
+def check_policy_folder(run):
+    """The run folder is a policy folder: evaluate reads it, and its exported ``policy.pt2`` gives
+    RLlib's own deterministic actions (its MeanStdFilter, then its module's mean, clipped)."""
+    import numpy as np
+    import torch
+    from ray.rllib.connectors.env_to_module.env_to_module_pipeline import EnvToModulePipeline
+    from ray.rllib.core.rl_module.rl_module import RLModule
+
+    from wheelleg.training import evaluate, export
+
+    newest = rllib.checkpoints_newest_first(run / "checkpoints")[0]
+    assert evaluate.policy_files(newest).weights == newest / "policy.pt"  # a checkpoint is one too
+    summary = evaluate.evaluate_dir(run, episodes=1, seed=0)
+    assert summary["episodes"] == 1 and 0.0 <= summary["success_rate"] <= 1.0
+    program = torch.export.load(export.export_policy(run)).module()
+
+    module = RLModule.from_checkpoint(newest / "learner_group" / "learner" / "rl_module" / "default_policy")
+    pipeline = EnvToModulePipeline.from_checkpoint(newest / "env_runner" / "env_to_module_connector")
+    (obs_filter,) = [c for c in pipeline.connectors if type(c).__name__ == "MeanStdFilter"]
+    config = yaml.safe_load((run / "config.yml").read_text())
+    obs_dim, act_dim = config["observation_shape"][0], config["action_shape"][0]
+    obs = np.random.default_rng(1).normal(scale=2.0, size=(64, obs_dim)).astype(np.float32)
+    normalized = obs_filter._filters[None](obs, update=False)
+    with torch.no_grad():
+        mean = module.forward_inference({"obs": torch.as_tensor(normalized)})["action_dist_inputs"][:, :act_dim]
+        deployed = program(torch.as_tensor(obs)).numpy()
+    np.testing.assert_allclose(deployed, np.clip(mean.numpy(), -1.0, 1.0), atol=1e-5)
 
 
 def test_more_env_runners_than_cpus_exits_2(cluster, tmp_path, capsys):
@@ -136,3 +166,12 @@ def test_the_sb3_hyperparameters_map_to_rllib():
     assert log_std_init == -1.0
     with pytest.raises(rllib.ConfigError, match="same layers for pi and vf"):
         rllib.model_config({"policy_kwargs": "dict(net_arch=dict(pi=[64], vf=[32]))"})
+
+
+def test_the_episode_window_spans_iterations():
+    window = rllib.EpisodeWindow(size=4)
+    assert window.add(None, 0) is None  # no episode has ended yet
+    assert window.add(1.0, 2) == 1.0
+    assert window.add(None, 0) == 1.0  # an iteration without episodes keeps the last ones
+    assert window.add(0.0, 3) == 0.25  # the 3 newest and 1 of the 2 before
+    assert window.add(0.5, 4) == 0.5 and len(window.parts) == 1

@@ -9,7 +9,9 @@ e.g. ``python -m wheelleg.training.evaluate policies/step_climb --episodes 100 -
 The folder holds ``policy.pt``, ``normalization.npz`` and ``config.yml`` (written by
 ``wheelleg.training.train``; the format of :mod:`wheelleg.training.policy_io`, read without
 pickle); a run folder without a final ``policy.pt`` (an interrupted run) is evaluated at its newest
-complete checkpoint, and ``RUN/checkpoints/rl_model_<steps>_steps`` at that one. SB3's
+complete checkpoint, and ``RUN/checkpoints/rl_model_<steps>_steps`` at that one (the same for a run
+of :mod:`wheelleg.training.rllib`, whose checkpoints ``rllib_<steps>_steps`` hold the policy in
+this format beside RLlib's files). SB3's
 ``model.zip``/``vecnormalize.pkl`` (and checkpoint ``.zip``) are read only with ``--trust-pickle``:
 unpickling runs whatever code the files carry. A folder whose config says it was trained with
 normalisation but that lacks the statistics is refused, and so is a policy saved for another
@@ -112,6 +114,7 @@ def policy_files(path: str | os.PathLike) -> PolicyFiles:
     """The files of a policy: a folder's final ones, else (a run interrupted) its newest complete
     checkpoint's; a checkpoint folder ``RUN/checkpoints/rl_model_<steps>_steps``; or SB3's pickle
     files (``model.zip``, a checkpoint ``.zip``), which :func:`load_policy` reads only when trusted."""
+    from wheelleg.training import rllib
     from wheelleg.training.train import newest_sb3_checkpoint, sb3_checkpoint_files
 
     d = Path(path)
@@ -123,6 +126,11 @@ def policy_files(path: str | os.PathLike) -> PolicyFiles:
         if reason:
             raise PolicyFormatError(f"checkpoint {d} is incomplete: {reason}")
         return safe_files(d, d.parent.parent / "config.yml")
+    if d.is_dir() and rllib.CHECKPOINT_DIR.fullmatch(d.name):  # RLlib's: policy.pt beside RLlib's files
+        reason = rllib.incomplete_reason(d)
+        if reason:
+            raise PolicyFormatError(f"checkpoint {d} is incomplete: {reason}")
+        return safe_files(d, d.parent.parent / "config.yml")
     if (d / WEIGHTS).exists():
         return safe_files(d)
     if (d / SB3_MODEL).exists():
@@ -130,6 +138,8 @@ def policy_files(path: str | os.PathLike) -> PolicyFiles:
     checkpoints = d / "checkpoints"
     if run_folder.checkpoints_newest_first(checkpoints):
         return safe_files(run_folder.newest_complete(checkpoints)[0], d / "config.yml")
+    if rllib.checkpoints_newest_first(checkpoints):  # an interrupted RLlib run (training/rllib.py)
+        return safe_files(rllib.newest_complete(d)[0], d / "config.yml")
     sb3 = newest_sb3_checkpoint(checkpoints)
     if sb3 is not None:
         return PolicyFiles(sb3[0], sb3[1], d / "config.yml", pickle=True)

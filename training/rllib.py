@@ -34,14 +34,18 @@ orthogonal initialisation; an env-side curriculum (Traverse's ``terrain_level``)
 environments but is not saved in the checkpoints.
 
 A run writes one folder (default ``runs/<task>_rllib_s<seed>``): ``config.yml`` (the resolved
-config, the environment's id, version and spaces, and an ``rllib`` section with the RLlib settings
-it was mapped to), ``progress.csv`` and TensorBoard files with SB3's key names
-(``time/total_timesteps``, ``rollout/ep_rew_mean``, ``rollout/success_rate``, ``time/fps``,
-``train/...``), ``learning_curve.png`` and ``checkpoints/rllib_<steps>_steps/`` (RLlib's
-``save_to_path``, then ``complete.json`` with the sha256 of every file, written last: a checkpoint
-cut short has none and is skipped by ``--resume``) every ``--checkpoint-every`` iterations
-(default: ``checkpoint_freq`` environment steps), at the end and on Ctrl-C (exit status 130).
-RLlib's checkpoints hold pickles: resume only runs you made yourself. Each iteration prints one
+config, the environment's id, version and spaces, the ``policy_architecture``, and an ``rllib``
+section with the RLlib settings it was mapped to), ``progress.csv`` and TensorBoard files with
+SB3's key names (``time/total_timesteps``, ``rollout/ep_rew_mean``, ``rollout/success_rate``,
+``time/fps``, ``train/...``), ``learning_curve.png``, ``checkpoints/rllib_<steps>_steps/`` (RLlib's
+``save_to_path``, the policy as below, then ``complete.json`` with the sha256 of every file, written
+last: a checkpoint cut short has none and is skipped by ``--resume``) every ``--checkpoint-every``
+iterations (default: ``checkpoint_freq`` environment steps), at the end and on Ctrl-C (exit status
+130), and at the end ``policy.pt`` and ``normalization.npz``: the policy in the format of
+:mod:`wheelleg.training.policy_io` (RLlib's module has SB3's layers: :func:`sb3_state_dict`;
+checked against RLlib's forward pass each time it is written), so that ``evaluate``, ``export``,
+``bars`` and ``capability`` read the run folder or any of its checkpoints, without Ray or pickle.
+RLlib's own checkpoint files hold pickles: resume only runs you made yourself. Each iteration prints one
 line: iteration, environment steps, steps per second of that iteration, the mean unnormalised
 return and success rate of the last 100 episodes (of this session) and the minutes so far.
 
@@ -72,7 +76,7 @@ import yaml
 
 from wheelleg.envs.tasks.registry import TASKS
 from wheelleg.training import run_folder, train as sb3_train
-from wheelleg.training.policy_io import atomic_write, fsync_dir, sha256
+from wheelleg.training.policy_io import PolicyFormatError, atomic_write, fsync_dir, sha256
 from wheelleg.training.validation import ConfigError, check_int, int_flag, policy_kwargs, seed_flag, validate_config
 
 INSTALL_HINT = 'pip install "wheelleg[ray]"'
@@ -268,6 +272,12 @@ def algorithm_config(config: dict[str, Any], seed: int, env_runners: int, envs_p
             .debugging(seed=seed))
 
 
+def on_learner(algo, func):
+    """``func(learner)`` on the run's one Learner (local or remote); its result, or its error raised."""
+    (call,) = list(algo.learner_group.foreach_learner(func))
+    return call.get()
+
+
 def set_log_std(algo, value: float) -> None:
     """Start the policy's free log std at ``value`` (SB3's ``log_std_init``; RLlib starts at 0)."""
     import torch
@@ -277,7 +287,7 @@ def set_log_std(algo, value: float) -> None:
             for module in learner.module.values():
                 module.pi.log_std.fill_(value)
 
-    algo.learner_group.foreach_learner(fill)
+    on_learner(algo, fill)
     algo.env_runner_group.sync_weights(from_worker_or_learner_group=algo.learner_group, inference_only=True)
 
 
@@ -305,6 +315,116 @@ def set_regularisation_scale(algo, scale: float) -> None:
     algo.env_runner_group.foreach_env_runner(call, local_env_runner=True)
 
 
+# ------------------------------------------------------------------------------ policy folders
+def sb3_state_dict(state: dict[str, Any]) -> dict[str, Any]:
+    """The ``state_dict`` of SB3's ``ActorCriticPolicy`` holding the weights of RLlib's default PPO
+    module (``vf_share_layers=False``, ``free_log_std``): the same layers under other names, the
+    linear layers of each part in their order (both Sequentials are Linear, Tanh, Linear, Tanh...)."""
+    def linears(prefix: str) -> list[tuple[Any, Any]]:
+        index = sorted(int(k[len(prefix):].split(".")[0]) for k in state
+                       if k.startswith(prefix) and k.endswith(".weight"))
+        return [(state[f"{prefix}{i}.weight"], state[f"{prefix}{i}.bias"]) for i in index]
+
+    out = {"log_std": state["pi.log_std"]}
+    for sb3, rl in (("mlp_extractor.policy_net", "encoder.actor_encoder.net.mlp."),
+                    ("mlp_extractor.value_net", "encoder.critic_encoder.net.mlp.")):
+        for j, (weight, bias) in enumerate(linears(rl)):
+            out[f"{sb3}.{2 * j}.weight"], out[f"{sb3}.{2 * j}.bias"] = weight, bias
+    for sb3, rl in (("action_net", "pi.net.mlp."), ("value_net", "vf.net.mlp.")):
+        (weight, bias), = linears(rl)  # the heads are linear (head_fcnet_hiddens=[])
+        out[f"{sb3}.weight"], out[f"{sb3}.bias"] = weight, bias
+    return out
+
+
+def sb3_policy(algo, config: dict[str, Any], observation_space, action_space, samples: int = 64):
+    """The trained RLlib policy as the SB3 ``ActorCriticPolicy`` of the project's policy folders
+    (what ``evaluate``, ``export``, ``bars`` and ``capability`` read), checked on ``samples``
+    standardised observations against RLlib's own forward pass (mean and log std of every action)."""
+    import numpy as np
+    import torch
+    from ray.rllib.core import DEFAULT_MODULE_ID
+
+    from wheelleg.training.policy_io import FORMAT, build_policy
+
+    model, log_std_init = model_config(config)
+    arch = {"format": FORMAT, "policy_class": "ActorCriticPolicy",
+            "net_arch": {"pi": model["fcnet_hiddens"], "vf": model["fcnet_hiddens"]}, "activation_fn": "Tanh",
+            "log_std_init": log_std_init, "share_features_extractor": True,
+            "observation_shape": list(observation_space.shape), "action_shape": list(action_space.shape),
+            "normalize": bool(config.get("normalize", True))}
+    obs = np.random.default_rng(0).normal(size=(samples, *observation_space.shape)).astype(np.float32)
+
+    def read(learner):
+        module = learner.module[DEFAULT_MODULE_ID]
+        with torch.no_grad():
+            out = module.forward_inference({"obs": torch.as_tensor(obs)})["action_dist_inputs"]
+        return {k: v.detach().cpu().clone() for k, v in module.state_dict().items()}, out.cpu().numpy()
+
+    state, rllib_out = on_learner(algo, read)
+    policy = build_policy(arch, observation_space, action_space)
+    policy.load_state_dict(sb3_state_dict(state))  # strict: every SB3 tensor, each of its shape
+    with torch.no_grad():
+        dist = policy.get_distribution(torch.as_tensor(obs)).distribution
+    n = action_space.shape[0]
+    errors = (np.abs(dist.mean.numpy() - rllib_out[:, :n]).max(),
+              np.abs(np.log(dist.stddev.numpy()) - rllib_out[:, n:]).max())
+    if not max(errors) <= 1e-5:
+        raise PolicyFormatError(f"the SB3 policy converted from RLlib's module does not reproduce its actions "
+                                f"(largest difference of the mean {errors[0]:.3g}, of the log std {errors[1]:.3g})")
+    return policy
+
+
+def observation_stats(algo, gamma: float) -> dict[str, Any] | None:
+    """The ``MeanStdFilter`` statistics as the ``normalization.npz`` arrays of a policy folder, or
+    None for a run without normalisation. The filter divides by ``std + 1e-6`` (float32); stored as
+    ``obs_var`` = that squared with ``epsilon`` 0, VecNormalize's ``sqrt(var + epsilon)`` is the
+    same divisor. Reward statistics stay in the envs (``norm_reward`` false: evaluation needs none)."""
+    import numpy as np
+    from ray.rllib.utils.filter import RunningStat
+    from ray.rllib.utils.numpy import SMALL_NUMBER
+
+    connectors = algo.get_state(components=["env_runner"])["env_runner"].get("env_to_module_connector") or {}
+    if "MeanStdFilter" not in connectors:
+        return None
+    agent = connectors["MeanStdFilter"][None]
+    (stat,) = [RunningStat.from_state(s) for s in agent["running_stats"]]
+    scale = (stat.std + SMALL_NUMBER).astype(np.float64)
+    return {"obs_mean": np.asarray(stat.mean, np.float64), "obs_var": scale ** 2,
+            "obs_count": np.float64(stat.n), "ret_mean": np.float64(0.0), "ret_var": np.float64(1.0),
+            "ret_count": np.float64(0.0), "clip_obs": np.float64(agent["clip_by_value"]),
+            "clip_reward": np.float64(OBS_CLIP), "epsilon": np.float64(0.0), "gamma": np.float64(gamma),
+            "norm_obs": np.bool_(True), "norm_reward": np.bool_(False)}
+
+
+class PolicyWriter:
+    """Writes the policy folder files (:func:`sb3_policy`, :func:`observation_stats`) of a run."""
+
+    def __init__(self, config: dict[str, Any]):
+        import gymnasium as gym
+
+        env = gym.make(f"wheelleg:{config['env_id']}", **dict(config.get("env_kwargs") or {}))
+        self.spaces = (env.observation_space, env.action_space)
+        env.close()
+        self.config = config
+
+    def policy(self, algo):
+        """(SB3 policy, normalisation statistics or None) of ``algo`` now."""
+        stats = observation_stats(algo, self.config["gamma"]) if self.config.get("normalize", True) else None
+        return sb3_policy(algo, self.config, *self.spaces), stats
+
+    def architecture(self, algo) -> dict[str, Any]:
+        from wheelleg.training.policy_io import architecture
+
+        policy, stats = self.policy(algo)
+        return architecture(policy, stats is not None)
+
+    def write(self, algo, folder: Path) -> dict[str, str]:
+        """``policy.pt`` (and ``normalization.npz``) in ``folder``; their sha256 by name."""
+        from wheelleg.training.policy_io import write_policy
+
+        return write_policy(folder, *self.policy(algo))
+
+
 # ------------------------------------------------------------------------------ checkpoints
 def checkpoints_newest_first(checkpoints: Path) -> list[Path]:
     found = [(int(m.group(1)), p) for p in checkpoints.glob(f"{CHECKPOINT_PREFIX}_*_steps")
@@ -316,13 +436,16 @@ def _files(folder: Path) -> list[Path]:
     return sorted(p for p in folder.rglob("*") if p.is_file() and p.name != COMPLETE)
 
 
-def write_checkpoint(algo, run_dir: Path, identity: dict[str, Any], iteration: int) -> Path:
-    """``checkpoints/rllib_<steps>_steps/``: RLlib's files, then ``complete.json`` (hashes) last."""
+def write_checkpoint(algo, run_dir: Path, identity: dict[str, Any], iteration: int,
+                     writer: PolicyWriter) -> Path:
+    """``checkpoints/rllib_<steps>_steps/``: RLlib's files, the policy in the policy-folder format
+    (``policy.pt``, ``normalization.npz``: what ``evaluate`` reads), then ``complete.json`` last."""
     steps = env_steps(algo)
     folder = run_dir / "checkpoints" / f"{CHECKPOINT_PREFIX}_{steps}_steps"
     folder.mkdir(parents=True, exist_ok=True)
     (folder / COMPLETE).unlink(missing_ok=True)  # rewriting the same steps: incomplete until the marker is back
     algo.save_to_path(str(folder.resolve()))  # RLlib takes a URI: a relative path has no scheme
+    writer.write(algo, folder)
     atomic_write(folder / STATE, json.dumps({"num_timesteps": steps, "iteration": iteration}).encode())
     hashes = {}
     for path in _files(folder):  # RLlib writes in place: make its files durable before the marker
@@ -362,7 +485,7 @@ def newest_complete(run_dir: Path) -> tuple[Path, dict[str, Any]]:
         if reason is None:
             return folder, json.loads((folder / COMPLETE).read_text())
         print(f"skipping checkpoint {folder.name}: {reason}", file=sys.stderr, flush=True)
-    raise run_folder.CheckpointError(f"--resume {run_dir}: no complete RLlib checkpoint under {checkpoints}")
+    raise run_folder.CheckpointError(f"no complete RLlib checkpoint under {checkpoints}")
 
 
 # ------------------------------------------------------------------------------ logs
@@ -441,18 +564,21 @@ def train(config: dict[str, Any], run_dir: str | os.PathLike, seed: int, *, addr
     run_dir = Path(run_dir)
     env_id, env_kwargs = config["env_id"], dict(config.get("env_kwargs") or {})
     config = {**config, "seed": seed, **sb3_train.env_signature(env_id, env_kwargs)}
-    if address == "local" and env_runners is not None:  # refused before a Ray instance starts
+    # what can be refused without Ray is refused before it starts (these calls change nothing)
+    if address == "local" and env_runners is not None:
         check_env_runners(env_runners, os.cpu_count() or 1, address)
+    if resume or (run_dir.is_dir() and any(run_dir.iterdir()) and not overwrite):
+        run_folder.prepare(run_dir, resume, overwrite)
+    start = None
+    if resume:
+        start, marker = newest_complete(run_dir)
+        run_folder.check_identity(start, marker, config)
     cpus = connect(address)
     try:
         env_runners = min(config["n_envs"], cpus) if env_runners is None else env_runners
         check_env_runners(env_runners, cpus, address)
         # everything is checked before prepare(): --overwrite empties the folder
         run_folder.prepare(run_dir, resume, overwrite)
-        start = None
-        if resume:
-            start, marker = newest_complete(run_dir)
-            run_folder.check_identity(start, marker, config)
         for note in ignored_sections(config):
             print(f"note: not supported by the RLlib trainer yet, ignored: {note}", file=sys.stderr, flush=True)
         register_envs()
@@ -486,6 +612,12 @@ def _run(config, run_dir: Path, algo, algo_config, start, address, env_runners, 
           f"{len(set(nodes))} node(s); {hyper['train_batch_size_per_learner']} env steps per iteration, "
           f"a checkpoint every {every} iterations", flush=True)
     identity = {k: config[k] for k in (*run_folder.IDENTITY, "wheelleg_version")}
+    writer = PolicyWriter(config)
+    arch = writer.architecture(algo)
+    if config.get("policy_architecture", arch) != arch:
+        raise PolicyFormatError(f"--resume {run_dir}: the checkpoint's network {arch} differs from "
+                                f"config.yml's {config['policy_architecture']}")
+    config["policy_architecture"] = arch
     config[SECTION] = {"ray_version": ray_version, "address": address, "env_runners": env_runners,
                        "envs_per_runner": envs_per_runner, "checkpoint_every": every, "ppo": hyper,
                        "model": {**model, "log_std_init": log_std_init},
@@ -507,11 +639,12 @@ def _run(config, run_dir: Path, algo, algo_config, start, address, env_runners, 
             row = log_iteration(logger, result, env_steps(algo), iteration, scale, windows)
             print(progress_line(row, (time.time() - t0) / 60), flush=True)
             if iteration % every == 0:
-                checkpoint, saved_at = write_checkpoint(algo, run_dir, identity, iteration), env_steps(algo)
+                checkpoint = write_checkpoint(algo, run_dir, identity, iteration, writer)
+                saved_at = env_steps(algo)
     except KeyboardInterrupt:
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the save short
         try:
-            path = write_checkpoint(algo, run_dir, identity, iteration)
+            path = write_checkpoint(algo, run_dir, identity, iteration, writer)
             print(f"\ninterrupted: checkpoint saved to {path}; continue with --resume {run_dir}", flush=True)
         finally:
             signal.signal(signal.SIGINT, previous)
@@ -519,7 +652,8 @@ def _run(config, run_dir: Path, algo, algo_config, start, address, env_runners, 
     finally:
         logger.close()
     if saved_at != env_steps(algo):  # the final state, unless the last iteration saved it already
-        checkpoint = write_checkpoint(algo, run_dir, identity, iteration)
+        checkpoint = write_checkpoint(algo, run_dir, identity, iteration, writer)
+    writer.write(algo, run_dir)  # the final policy: a run folder that evaluate and export read
     config["training"] = {"env_steps": env_steps(algo), "iterations": iteration,
                           "wall_minutes_this_session": round((time.time() - t0) / 60, 2),
                           "env_runner_nodes": sorted(set(nodes))}

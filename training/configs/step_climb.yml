@@ -18,13 +18,13 @@ normalize: true         # VecNormalize on observations and rewards
 env_kwargs:
   step_height_range: [0.05, 0.10]
   # deployable motion: a small once-only success bonus (the episode runs on after success),
-  # effort, energy, impact, saturation and smoothness charges (signed weights, per second; the
-  # bars on wheel impacts and trunk rates are peaks, and a spike of one step costs a per-second
-  # charge almost nothing: at -3 and -0.5 the policy landed its wheels at 2.5 weights and pitched
-  # at 4.6 rad/s, hence -30 and -2),
-  # and a randomised robot and world every episode; CAPS (below) smooths the policy's mean action
+  # effort, energy, impact, saturation and smoothness charges (signed weights, per second),
+  # and a randomised robot and world every episode; CAPS (below) smooths the policy's mean action.
+  # The bars on wheel impacts and trunk rates are peaks, which per-second charges barely see; ten
+  # times the impact charge, four times the rate's and twice the saturation's (-30, -2, -10) made
+  # no success in 0.5 M steps, its return falling with the cost ramp (runs/sc7, 0.6.0)
   reward_weights: {success: 10.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
-                   motor_power: -0.2, wheel_impact: -30.0, roll_pitch_rate: -2.0, motor_saturation: -10.0,
+                   motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.5, motor_saturation: -5.0,
                    action_bound: -20.0, early_end: -6.0}
   randomize: true
 # CAPS temporal and spatial losses on the mean action (training/caps.py); null: plain PPO

@@ -72,11 +72,9 @@ from collections import deque
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from wheelleg.envs.tasks.registry import TASKS
 from wheelleg.training import run_folder, train as sb3_train
-from wheelleg.training.policy_io import PolicyFormatError, atomic_write, fsync_dir, sha256
+from wheelleg.training.policy_io import WEIGHTS, PolicyFormatError, atomic_write, fsync_dir, sha256
 from wheelleg.training.validation import ConfigError, check_int, int_flag, policy_kwargs, seed_flag, validate_config
 
 INSTALL_HINT = 'pip install "wheelleg[ray]"'
@@ -418,11 +416,19 @@ class PolicyWriter:
         policy, stats = self.policy(algo)
         return architecture(policy, stats is not None)
 
-    def write(self, algo, folder: Path) -> dict[str, str]:
-        """``policy.pt`` (and ``normalization.npz``) in ``folder``; their sha256 by name."""
+    def write(self, algo, folder: Path, warn_only: bool = False) -> dict[str, str]:
+        """``policy.pt`` (and ``normalization.npz``) in ``folder``; their sha256 by name. With
+        ``warn_only`` a policy that fails its check is left out with a warning instead of stopping
+        the run (a checkpoint: RLlib's own files still resume it)."""
         from wheelleg.training.policy_io import write_policy
 
-        return write_policy(folder, *self.policy(algo))
+        try:
+            return write_policy(folder, *self.policy(algo))
+        except PolicyFormatError as exc:
+            if not warn_only:
+                raise
+            print(f"warning: {folder} without {WEIGHTS}: {exc}", file=sys.stderr, flush=True)
+            return {}
 
 
 # ------------------------------------------------------------------------------ checkpoints
@@ -443,9 +449,10 @@ def write_checkpoint(algo, run_dir: Path, identity: dict[str, Any], iteration: i
     steps = env_steps(algo)
     folder = run_dir / "checkpoints" / f"{CHECKPOINT_PREFIX}_{steps}_steps"
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / COMPLETE).unlink(missing_ok=True)  # rewriting the same steps: incomplete until the marker is back
+    for stale in (COMPLETE, WEIGHTS):  # rewriting the same steps: incomplete until the marker is back
+        (folder / stale).unlink(missing_ok=True)
     algo.save_to_path(str(folder.resolve()))  # RLlib takes a URI: a relative path has no scheme
-    writer.write(algo, folder)
+    writer.write(algo, folder, warn_only=True)
     atomic_write(folder / STATE, json.dumps({"num_timesteps": steps, "iteration": iteration}).encode())
     hashes = {}
     for path in _files(folder):  # RLlib writes in place: make its files durable before the marker
@@ -582,18 +589,16 @@ def train(config: dict[str, Any], run_dir: str | os.PathLike, seed: int, *, addr
         for note in ignored_sections(config):
             print(f"note: not supported by the RLlib trainer yet, ignored: {note}", file=sys.stderr, flush=True)
         register_envs()
-        algo_config = algorithm_config(config, seed, env_runners, envs_per_runner)
-        algo = algo_config.build_algo()
+        algo = algorithm_config(config, seed, env_runners, envs_per_runner).build_algo()
         try:
-            return _run(config, run_dir, algo, algo_config, start, address, env_runners, envs_per_runner,
-                        checkpoint_every)
+            return _run(config, run_dir, algo, start, address, env_runners, envs_per_runner, checkpoint_every)
         finally:
             algo.stop()
     finally:
         ray.shutdown()
 
 
-def _run(config, run_dir: Path, algo, algo_config, start, address, env_runners, envs_per_runner,
+def _run(config, run_dir: Path, algo, start, address, env_runners, envs_per_runner,
          checkpoint_every) -> dict[str, Any]:
     from stable_baselines3.common.logger import configure
 

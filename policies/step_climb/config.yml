@@ -69,3 +69,10 @@ policy_architecture:
   action_shape:
   - 10
   normalize: true
+training:
+  env_steps: 3000320
+  wall_minutes_this_session: 101.89
+  final_step_height_range:
+  - 0.05
+  - 0.22
+  success_window_episodes: 100

@@ -1,6 +1,6 @@
 env_id: WheelLeg/Turn-v0
 n_envs: 4
-n_timesteps: 2200000
+n_timesteps: 2600000
 policy: MlpPolicy
 n_steps: 512
 batch_size: 256
@@ -24,15 +24,16 @@ env_kwargs:
     motor_power: -0.2
     wheel_impact: -6.0
     roll_pitch_rate: -0.1
-    motor_saturation: -5.0
+    motor_saturation: -10.0
     action_bound: -20.0
     early_end: -1.0
     yaw_rate_excess: -4.0
   action_filter_hz: 4.0
   randomize: true
+  max_yaw_rate: 0.8
 caps:
-  temporal: 0.03
-  spatial: 0.015
+  temporal: 0.01
+  spatial: 0.005
   sigma: 0.05
   after: 1400000
 regularisation_ramp:
@@ -66,3 +67,9 @@ policy_architecture:
   action_shape:
   - 10
   normalize: true
+training:
+  env_steps: 2600768
+  wall_minutes_this_session: 46.95
+  final_step_height_range: null
+  final_curriculum_state: {}
+  success_window_episodes: 100

@@ -36,9 +36,10 @@ env_kwargs:
 # spatial 0.02, with the filter, same seed) it made 9 % of the training turns at 300 k steps and
 # plain PPO 53 %, but plain PPO's turns at 1 M steps were bang-bang; so learn the task first, then
 # polish the motion with CAPS for the last 0.6 M steps (at temporal 0.1, spatial 0.05 the polish
-# undid the skill: 100 % of the training turns at 1.6 M steps, 5 % at 1.9 M; 0.02 / 0.01 for
-# 0.6 M steps left the motion just over its bars, hence 0.03 / 0.015 for 0.8 M)
-caps: {temporal: 0.03, spatial: 0.015, sigma: 0.05, after: 1400000}
+# undid the skill: 100 % of the training turns at 1.6 M steps, 5 % at 1.9 M). On 0.6's robot
+# (runs/tu9*, the same seed): 0.03 / 0.015 from 1.4 M took the training turns from 97 % to 1 % in
+# 0.3 M steps, 0.02 / 0.01 to 80 % in 0.2 M; 0.01 / 0.005 from 1.5 M held 100 %
+caps: {temporal: 0.01, spatial: 0.005, sigma: 0.05, after: 1400000}
 # the cost curriculum: the regularisation terms at 10 % of their weights at the start,
 # rising linearly to the full weights at 1.0 M steps (charged in full from the start, the policy
 # learned to stand still: 0 successes in 450 k steps)

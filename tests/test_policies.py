@@ -40,8 +40,11 @@ def evaluate_shipped(task: str, **kwargs):
 def test_step_climb_policy_climbs_smoothly():
     summary = evaluate_shipped("step_climb", episodes=5, seed=777, env_kwargs={"step_height_range": [0.15, 0.15]})
     assert summary["success_rate"] >= 0.8, summary["per_episode"]
-    assert summary["action_saturation_frac"] <= 0.10, summary
-    assert summary["effort_at_limit_frac"] <= 0.30, summary  # 0.4: 1.00; now 0.14 at 0.14-0.16 m
+    # the two motion metrics of the check: a leg motor at its envelope (0.4: in every step)
+    # and the action's step-to-step change (0.4: 0.27). Saturated entries are no longer one: the
+    # 0.6 policies hold an entry at its end on purpose (StepClimb the front wheels at full speed,
+    # Turn its wheels at full steering lock), which the bars table reports, without jerking
+    assert summary["effort_at_limit_frac"] <= 0.30, summary
     assert summary["action_change_mean"] <= 0.10, summary
 
 
@@ -51,7 +54,7 @@ def test_turn_policy_makes_half_turns_on_a_small_radius():
     assert summary["success_rate"] >= 0.75, summary["per_episode"]
     assert summary["turning_yaw_rate_rad_s"] >= 0.5 and summary["turn_radius_m"] <= 0.25 * trunk_length, summary
     assert summary["peak_yaw_rate_rad_s"] <= 3.0, summary  # the 0.4 policy spun at 3.5 rad/s on average
-    assert summary["action_saturation_frac"] <= 0.10, summary
+    assert summary["effort_at_limit_frac"] <= 0.30, summary  # 0.4: 0.996; 0.5: 0.67
     assert summary["action_change_mean"] <= 0.10, summary
 
 

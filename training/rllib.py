@@ -75,7 +75,7 @@ from typing import Any
 from wheelleg.envs.tasks.registry import TASKS
 from wheelleg.training import run_folder, train as sb3_train
 from wheelleg.training.policy_io import WEIGHTS, PolicyFormatError, atomic_write, fsync_dir, sha256
-from wheelleg.training.validation import ConfigError, check_int, int_flag, policy_kwargs, seed_flag, validate_config
+from wheelleg.training.validation import ConfigError, check_int, int_flag, policy_kwargs, validate_config
 
 INSTALL_HINT = 'pip install "wheelleg[ray]"'
 CHECKPOINT_PREFIX = "rllib"
@@ -433,9 +433,8 @@ class PolicyWriter:
 
 # ------------------------------------------------------------------------------ checkpoints
 def checkpoints_newest_first(checkpoints: Path) -> list[Path]:
-    found = [(int(m.group(1)), p) for p in checkpoints.glob(f"{CHECKPOINT_PREFIX}_*_steps")
-             if p.is_dir() and (m := CHECKPOINT_DIR.fullmatch(p.name))]
-    return [p for _, p in sorted(found, reverse=True)]
+    """RLlib checkpoint folders under ``checkpoints``, most steps first."""
+    return run_folder.checkpoints_newest_first(checkpoints, CHECKPOINT_PREFIX)
 
 
 def _files(folder: Path) -> list[Path]:
@@ -466,33 +465,13 @@ def write_checkpoint(algo, run_dir: Path, identity: dict[str, Any], iteration: i
 
 
 def incomplete_reason(folder: Path) -> str | None:
-    """Why the checkpoint ``folder`` is not whole, or None if it is."""
-    try:
-        marker = json.loads((folder / COMPLETE).read_text())
-    except FileNotFoundError:
-        return f"no {COMPLETE} (its write was cut short)"
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        return f"{COMPLETE} is damaged ({exc})"
-    files = marker.get("files") or {}
-    for name, digest in files.items():
-        if not (folder / name).is_file():
-            return f"{name} is missing"
-        if sha256(folder / name) != digest:
-            return f"{name} does not match its sha256 in {COMPLETE} (truncated or changed)"
-    if STATE not in files:
-        return f"{COMPLETE} lists no {STATE}"
-    return None
+    """Why the RLlib checkpoint ``folder`` is not whole, or None if it is (its marker must list the state)."""
+    return run_folder.incomplete_reason(folder, STATE)
 
 
 def newest_complete(run_dir: Path) -> tuple[Path, dict[str, Any]]:
     """(folder, ``complete.json``) of the newest whole checkpoint; the ones skipped are named."""
-    checkpoints = run_dir / "checkpoints"
-    for folder in checkpoints_newest_first(checkpoints):
-        reason = incomplete_reason(folder)
-        if reason is None:
-            return folder, json.loads((folder / COMPLETE).read_text())
-        print(f"skipping checkpoint {folder.name}: {reason}", file=sys.stderr, flush=True)
-    raise run_folder.CheckpointError(f"no complete RLlib checkpoint under {checkpoints}")
+    return run_folder.newest_complete(run_dir / "checkpoints", prefix=CHECKPOINT_PREFIX, required=STATE, what="RLlib")
 
 
 # ------------------------------------------------------------------------------ logs
@@ -670,13 +649,7 @@ def _run(config, run_dir: Path, algo, start, address, env_runners, envs_per_runn
 
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description="Train PPO with RLlib (Ray) on a wheelleg task.")
-    parser.add_argument("--task", choices=sorted(TASKS), help="the task (default step_climb)")
-    parser.add_argument("--config", help="a YAML file instead of the task's shipped config")
-    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="override config entries")
-    parser.add_argument("--seed", type=seed_flag, help=f"0..{sb3_train.SEED_MAX} (default 0; --resume: the run's)")
-    parser.add_argument("--run-dir", help="output folder (default runs/<task>_rllib_s<seed>)")
-    parser.add_argument("--resume", metavar="RUN_DIR", help="continue a run from its newest complete checkpoint")
-    parser.add_argument("--overwrite", action="store_true", help="empty an existing run folder first")
+    sb3_train.add_run_arguments(parser, "runs/<task>_rllib_s<seed>")
     parser.add_argument("--address", help="local (default; --resume: the run's), auto or HOST:PORT of a Ray cluster")
     parser.add_argument("--env-runners", type=int_flag(0, 100_000),
                         help="Ray actors that sample, one CPU each (default: n_envs, at most the cluster's CPUs)")

@@ -88,40 +88,46 @@ def write_checkpoint(checkpoints: Path, steps: int, policy, stats, state: dict[s
     return folder
 
 
-def incomplete_reason(folder: Path) -> str | None:
-    """Why the checkpoint ``folder`` is not whole, or None if it is."""
+def incomplete_reason(folder: Path, required: str = WEIGHTS) -> str | None:
+    """Why the checkpoint ``folder`` is not whole, or None if it is; ``required``: the file its
+    ``complete.json`` must list (an RLlib checkpoint's is its state)."""
     try:
         marker = json.loads((folder / COMPLETE).read_text())
     except FileNotFoundError:
         return f"no {COMPLETE} (its write was cut short)"
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         return f"{COMPLETE} is damaged ({exc})"
-    for name, digest in marker.get("files", {}).items():
+    files = marker.get("files") or {}
+    for name, digest in files.items():
         if not (folder / name).is_file():
             return f"{name} is missing"
         if sha256(folder / name) != digest:
             return f"{name} does not match its sha256 in {COMPLETE} (truncated or changed)"
-    if WEIGHTS not in marker.get("files", {}):
-        return f"{COMPLETE} lists no {WEIGHTS}"
+    if required not in files:
+        return f"{COMPLETE} lists no {required}"
     return None
 
 
-def checkpoints_newest_first(checkpoints: Path) -> list[Path]:
-    found = [(int(m.group(1)), p) for p in checkpoints.glob(f"{CHECKPOINT_PREFIX}_*_steps")
-             if p.is_dir() and (m := CHECKPOINT_DIR.fullmatch(p.name))]
+def checkpoints_newest_first(checkpoints: Path, prefix: str = CHECKPOINT_PREFIX) -> list[Path]:
+    """The checkpoint folders ``<prefix>_<steps>_steps`` under ``checkpoints``, most steps first."""
+    pattern = re.compile(rf"{re.escape(prefix)}_(\d+)_steps")
+    found = [(int(m.group(1)), p) for p in checkpoints.glob(f"{prefix}_*_steps")
+             if p.is_dir() and (m := pattern.fullmatch(p.name))]
     return [p for _, p in sorted(found, reverse=True)]
 
 
-def newest_complete(checkpoints: Path, say: Callable[[str], None] | None = None) -> tuple[Path, dict[str, Any]]:
+def newest_complete(checkpoints: Path, say: Callable[[str], None] | None = None, prefix: str = CHECKPOINT_PREFIX,
+                    required: str = WEIGHTS, what: str = "") -> tuple[Path, dict[str, Any]]:
     """(folder, ``complete.json``) of the checkpoint with the most steps that is whole; the ones
-    skipped on the way are told to ``say`` (default: stderr)."""
+    skipped on the way are told to ``say`` (default: stderr). ``prefix``, ``required``: as for
+    :func:`checkpoints_newest_first` and :func:`incomplete_reason`; ``what`` names the kind in the error."""
     say = say or (lambda text: print(text, file=sys.stderr, flush=True))
-    for folder in checkpoints_newest_first(checkpoints):
-        reason = incomplete_reason(folder)
+    for folder in checkpoints_newest_first(checkpoints, prefix):
+        reason = incomplete_reason(folder, required)
         if reason is None:
             return folder, json.loads((folder / COMPLETE).read_text())
         say(f"skipping checkpoint {folder.name}: {reason}")
-    raise CheckpointError(f"no complete checkpoint under {checkpoints}")
+    raise CheckpointError(f"no complete {what + ' ' if what else ''}checkpoint under {checkpoints}")
 
 
 def check_identity(folder: Path, marker: dict[str, Any], run: dict[str, Any]) -> None:

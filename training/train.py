@@ -537,16 +537,22 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
     return run_dir
 
 
-def make_parser() -> argparse.ArgumentParser:
-    """The command line of :func:`main`; ``--task`` offers the tasks of the registry."""
-    parser = argparse.ArgumentParser(description="Train PPO on a wheelleg task (CPU).")
+def add_run_arguments(parser: argparse.ArgumentParser, run_dir: str) -> None:
+    """The flags every trainer takes (this one and :mod:`wheelleg.training.rllib`): the task, its
+    config and overrides, the seed and the run folder (``run_dir``: its default, for the help)."""
     parser.add_argument("--task", choices=sorted(TASKS), help="the task (default step_climb)")
     parser.add_argument("--config", help="a YAML file instead of the task's shipped config")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="override config entries")
     parser.add_argument("--seed", type=seed_flag, help=f"0..{SEED_MAX} (default 0; --resume: the run's)")
-    parser.add_argument("--run-dir", help="output folder (default runs/<task>_s<seed>)")
+    parser.add_argument("--run-dir", help=f"output folder (default {run_dir})")
     parser.add_argument("--resume", metavar="RUN_DIR", help="continue a run from its newest complete checkpoint")
     parser.add_argument("--overwrite", action="store_true", help="empty an existing run folder first")
+
+
+def make_parser() -> argparse.ArgumentParser:
+    """The command line of :func:`main`; ``--task`` offers the tasks of the registry."""
+    parser = argparse.ArgumentParser(description="Train PPO on a wheelleg task (CPU).")
+    add_run_arguments(parser, "runs/<task>_s<seed>")
     parser.add_argument("--trust-pickle", action="store_true",
                         help="allow --resume from SB3 .zip/.pkl checkpoints (unpickling runs code they carry)")
     parser.add_argument("--no-progress-bar", action="store_true")

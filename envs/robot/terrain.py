@@ -25,7 +25,7 @@ import numpy as np
 
 from wheelleg.envs.robot.params import POSITIVE, check_fields, check_real, check_type
 from wheelleg.envs.robot.terrain_map import (BOX_COLUMNS, TerrainMap, TerrainMapParams, add_box_pool, add_heightfield,
-                                             apply_map, ground_scan, _ground_heights)
+                                             apply_map, _ground_heights)
 
 MAX_BLOCKS = 6
 """Box geoms reserved in the model for terrain blocks."""
@@ -130,14 +130,6 @@ class Terrain:
     def start_height(self, x: float = 0.0, y: float = 0.0) -> float:
         """Ground height under the robot's start (default x = y = 0), m."""
         return float(self.height_at(x, y))
-
-    def scan(self, x: float, y: float, yaw: float, points: np.ndarray) -> np.ndarray:
-        """Ground heights (m, world z) at ``points`` (n, 2), m, given in a heading frame (x forward
-        along ``yaw``, y left) whose origin is world (x, y): :func:`ground_scan`."""
-        pts = np.ascontiguousarray(points, dtype=float)
-        out = np.empty(pts.shape[0])
-        ground_scan(self.box_array, *self.surface_arrays, float(x), float(y), float(yaw), pts, out)
-        return out
 
 
 def add_terrain_geoms(spec: mujoco.MjSpec, friction: float = 1.0, terrain_map: TerrainMapParams | None = None) -> None:

@@ -604,7 +604,8 @@ class TerrainMap:
 
     def tile_boxes(self, level: int, type_name: str) -> np.ndarray:
         """(k, 8) read-only rows of :attr:`boxes` of one tile (world coordinates)."""
-        t = self.tiles.index(self.tile(level, type_name))
+        level = check_int("level", level, 0, self.params.levels - 1)
+        t = level * len(self.params.types) + self._type_index(type_name)  # the order of tiles and box_offsets
         return self.boxes[self.box_offsets[t]:self.box_offsets[t + 1]]
 
     def start_height(self, level: int, type_name: str) -> float:

@@ -91,7 +91,7 @@ class TraverseEnv(WheelLegEnv):
     """
 
     task_observation = MappingProxyType({"command": 2, "height_scan": SCAN_SIZE})
-    command_size = 2 + SCAN_SIZE
+    command_size = sum(task_observation.values())
     terrain_ahead_along_heading = True
 
     reset_options = ("command", "level", "terrain_type", "heading", "map_seed")
@@ -144,8 +144,7 @@ class TraverseEnv(WheelLegEnv):
         if self.map_params.pool_radius < SCAN_REACH + 0.2:
             raise ValueError(f"terrain_map.pool_radius must reach past the height scan ({SCAN_REACH} m) by 0.2 m, "
                              f"got {self.map_params.pool_radius!r}")
-        self._map = generate(self.map_params, np.random.default_rng(self.map_seed))
-        super().__init__(**kwargs)
+        super().__init__(**kwargs)  # draws the map when it builds the robot (_build_robot)
         self._pool = BoxPool(self.model, self._map)
         # the trunk on a step's edge, a box or a stair is a fall here: "terrain contact" (the map's
         # boxes are obstacles to drive over, not a top to rest on as StepClimb's step is)
@@ -153,7 +152,7 @@ class TraverseEnv(WheelLegEnv):
         self._tile = self._map.tile(self.terrain_level or 0, self.terrain_types[0])
         self._episode = None  # (distance, commanded distance) of the episode that ran, for the curriculum
         self._command_now = np.zeros(2)
-        self._ideal = np.zeros(3)
+        self._ideal = None
         self._crossed = False
         self._fixed_command = None
         self._scan = np.empty(SCAN_SIZE)
@@ -165,12 +164,17 @@ class TraverseEnv(WheelLegEnv):
         """The drawn map the physics uses."""
         return self._map
 
+    def _draw_map(self) -> None:
+        """The map of ``map_seed`` and the terrain holding it (one per map: every reset applies it)."""
+        self._map = generate(self.map_params, np.random.default_rng(self.map_seed))
+        self._map_terrain = Terrain(friction=self.params.wheel.friction, surface=self._map)
+
     def _build_robot(self) -> RobotModel:
-        return RobotModel.build(self.params, Terrain(friction=self.params.wheel.friction, surface=self._map),
-                                terrain_map=self.map_params)
+        self._draw_map()  # its terrain's friction is the robot's (self.params, set by now)
+        return RobotModel.build(self.params, self._map_terrain, terrain_map=self.map_params)
 
     def _initial_terrain(self) -> Terrain:
-        return Terrain(friction=self.params.wheel.friction, surface=self._map)
+        return self._map_terrain
 
     def set_terrain_level(self, level: int) -> None:
         """Put the curriculum at ``level`` (0 .. levels - 1) from the next reset on (also through
@@ -210,7 +214,7 @@ class TraverseEnv(WheelLegEnv):
         rng = self.np_random
         if "map_seed" in options and options["map_seed"] != self.map_seed:
             self.map_seed = options["map_seed"]
-            self._map = generate(self.map_params, np.random.default_rng(self.map_seed))
+            self._draw_map()
             self._pool = BoxPool(self.model, self._map)
             self._upload = True  # after the reset writes the field: the renderer draws what it uploaded last
         if self.terrain_level is None:
@@ -232,7 +236,7 @@ class TraverseEnv(WheelLegEnv):
         self._crossed = False
         self._forward_speed = self._yaw_rate_now = 0.0
         self._draw_command(0)
-        return Terrain(friction=self.params.wheel.friction, surface=self._map)
+        return self._map_terrain
 
     def _start_pose(self) -> tuple[float, float, float]:
         x, y = self._tile.center
@@ -276,13 +280,12 @@ class TraverseEnv(WheelLegEnv):
 
     def _update_task_state(self) -> None:
         now = self._steps_taken * self.dt
-        if self._ideal is None:
-            self._ideal = np.array([*self._start_xy, self._start_yaw])
-        ix, iy, iyaw = self._ideal
+        x0, y0 = float(self._start_xy[0]), float(self._start_xy[1])
+        ix, iy, iyaw = (x0, y0, self._start_yaw) if self._ideal is None else self._ideal
         v, w = float(self._command_now[0]), float(self._command_now[1])
         iyaw += w * self.dt
-        self._ideal = np.array([ix + v * math.cos(iyaw) * self.dt, iy + v * math.sin(iyaw) * self.dt, iyaw])
-        commanded = math.hypot(self._ideal[0] - self._start_xy[0], self._ideal[1] - self._start_xy[1])
+        self._ideal = (ix + v * math.cos(iyaw) * self.dt, iy + v * math.sin(iyaw) * self.dt, iyaw)
+        commanded = math.hypot(self._ideal[0] - x0, self._ideal[1] - y0)
         q, v = self.data.qpos, self.data.qvel
         yaw = self._yaw_unwrapped
         self._forward_speed = float(v[0] * math.cos(yaw) + v[1] * math.sin(yaw))

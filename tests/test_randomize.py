@@ -166,6 +166,16 @@ def test_action_bound_charges_the_raw_action_past_the_bound():
     assert info["action_clipped"] > 0  # the robot got the clipped action: the charge is on the raw one
 
 
+def test_roll_pitch_excess_charges_only_the_speed_above_the_limit():
+    env = gym.make("WheelLeg/StepClimb-v0", reward_weights={"roll_pitch_excess": -1.0},
+                   roll_pitch_rate_limit=1.0).unwrapped
+    env.reset(seed=0)
+    for wx, wy, expected in ((0.6, 0.8, 0.0), (1.2, 1.6, 1.0), (-3.0, 0.0, 4.0)):  # |w| 1, 2, 3 rad/s
+        env.data.qvel[3:6] = (wx, wy, 5.0)  # the yaw rate is not the bar's, nor the charge's
+        assert env._reward_roll_pitch_excess() == pytest.approx(expected, rel=1e-12, abs=1e-15)
+    assert "roll_pitch_excess" in env.regularisation_terms
+
+
 def test_yaw_rate_excess_charges_only_above_the_cap():
     env = gym.make("WheelLeg/Turn-v0", reward_weights={"yaw_rate_excess": -1.0}, max_yaw_rate=1.5).unwrapped
     env.reset(seed=0, options={"turn_angle": 3.0})

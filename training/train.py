@@ -21,7 +21,8 @@ saved per env in each checkpoint's ``state.json`` (``curriculum_state``) and set
 ``--resume``. Ctrl-C saves a checkpoint and exits with status 130. A run folder written by SB3's own
 checkpoints (``rl_model_<steps>_steps.zip``) resumes only with ``--trust-pickle``. Every config key
 and flag is checked first (:mod:`wheelleg.training.validation`). The tasks and their config files
-come from :data:`wheelleg.envs.tasks.registry.TASKS`.
+come from :data:`wheelleg.envs.tasks.registry.TASKS`. A config's ``warm_start`` section clones a
+scripted baseline into the fresh policy before PPO (:mod:`wheelleg.training.warm_start`).
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ from wheelleg.training.policy_io import (PolicyFormatError, architecture, atomic
                                          load_stats, normalization_stats, normalized, pickle_refused, write_policy)
 from wheelleg.training.validation import SEED_MAX, ConfigError, check_int, policy_kwargs, seed_flag, \
     validate_config
+from wheelleg.training.warm_start import hold_actor, warm_start
 
 PPO_KEYS = ("n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "learning_rate", "clip_range",
             "ent_coef", "vf_coef", "max_grad_norm", "policy_kwargs")
@@ -293,6 +295,22 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
         def _on_step(self) -> bool:
             return True
 
+    class ActorHold(BaseCallback):
+        """The warm start's critic warm-up (:mod:`wheelleg.training.warm_start`): the actor held at
+        its clone until ``steps`` environment steps, checked at each rollout's start (so a resumed
+        run holds it exactly as long)."""
+
+        def __init__(self, steps: int):
+            super().__init__()
+            self.steps = steps
+
+        def _on_rollout_start(self) -> None:
+            if self.steps:
+                hold_actor(self.model, self.model.num_timesteps < self.steps)
+
+        def _on_step(self) -> bool:
+            return True
+
     class FixedSeedEval(EvalCallback):
         """SB3's EvalCallback (logs ``eval/mean_reward``, ``eval/success_rate``) on the same episodes each time."""
 
@@ -307,7 +325,8 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
     evaluate = FixedSeedEval(eval_env_fn(), n_eval_episodes=config["eval_episodes"],
                              eval_freq=max(freq // config["n_envs"], 1) if freq else 0, verbose=0)
     ramp = RegularisationRamp(config.get("regularisation_ramp"), (config.get("caps") or {}).get("after", 0))
-    return Checkpoint(config["checkpoint_freq"]), curriculum, env_state, ramp, evaluate
+    hold = ActorHold((config.get("warm_start") or {}).get("critic_steps", 0))
+    return Checkpoint(config["checkpoint_freq"]), curriculum, env_state, ramp, evaluate, hold
 
 
 # ------------------------------------------------------------------------------ outputs
@@ -501,20 +520,27 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
         env = eval_vec_env(make_env_fn(env_id, env_kwargs, 0, seed + EVAL_SEED))
         return VecNormalize(env, training=False, norm_reward=False) if model.get_vec_normalize_env() else env
 
-    checkpoint, curriculum, env_state, ramp, evaluate = _callbacks(config, run_dir, model, eval_env_fn)
+    checkpoint, curriculum, env_state, ramp, evaluate, hold = _callbacks(config, run_dir, model, eval_env_fn)
     if state and (state.get("curriculum") or {}).get("step_height_range"):
         curriculum.range = state["curriculum"]["step_height_range"]
     if state and state.get("curriculum_state"):
         # before learn(): its first reset of the envs already starts from the restored state
         env_state.restore(state["curriculum_state"])
     t0 = time.time()
+    if config.get("warm_start") and not resume:
+        try:
+            config["training"] = {"warm_start": warm_start(model, config["warm_start"], seed, progress_bar)}
+        except KeyboardInterrupt:
+            raise SystemExit(f"\ninterrupted in the warm start, before the first checkpoint: nothing to resume; "
+                             f"start the run again (--overwrite)") from None
+        _write_config(run_dir, config)
     remaining = config["n_timesteps"] - model.num_timesteps
     if remaining <= 0:
         print(f"the checkpoint has {model.num_timesteps} steps, n_timesteps is {config['n_timesteps']}: "
               f"nothing left to train, writing the final policy", flush=True)
     try:
         if remaining > 0:
-            model.learn(remaining, callback=[checkpoint, curriculum, env_state, ramp, evaluate],
+            model.learn(remaining, callback=[checkpoint, curriculum, env_state, ramp, evaluate, hold],
                         progress_bar=progress_bar, reset_num_timesteps=not resume, tb_log_name="tb")
     except KeyboardInterrupt:
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the save short
@@ -527,7 +553,9 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
     minutes = (time.time() - t0) / 60
     norm = model.get_vec_normalize_env()
     write_policy(run_dir, model.policy, normalization_stats(norm) if norm is not None else None)
-    config["training"] = {"env_steps": int(model.num_timesteps), "wall_minutes_this_session": round(minutes, 2),
+    warm = (config.get("training") or {}).get("warm_start")
+    config["training"] = {**({"warm_start": warm} if warm else {}),
+                          "env_steps": int(model.num_timesteps), "wall_minutes_this_session": round(minutes, 2),
                           "final_step_height_range": curriculum.range,
                           "final_curriculum_state": env_state.state(),
                           "success_window_episodes": model.ep_success_buffer.maxlen}

@@ -213,6 +213,12 @@ def _checked(config: Mapping, checks: dict, required: set, prefix: str = "") -> 
     return {k: checks[k](prefix + k, v) for k, v in config.items()}
 
 
+def _warm_start(name, value):
+    from wheelleg.training.warm_start import check_section
+
+    return check_section(name, value)
+
+
 def _recorded(name, value):
     return value  # written by train itself (spaces, version, training summary): not an input
 
@@ -238,6 +244,7 @@ _CHECKS: dict[str, Callable[[str, Any], Any]] = {
     "curriculum": _curriculum,
     "caps": _caps,
     "regularisation_ramp": _ramp,
+    "warm_start": _warm_start,
     "eval_freq": lambda n, v: check_int(n, v, 0),
     "eval_episodes": lambda n, v: check_int(n, v, 1, 100_000),
     "checkpoint_freq": lambda n, v: check_int(n, v, 1),

@@ -20,6 +20,9 @@ the signed weight carries the sign (penalties have negative weights). The terms 
 * ``wheel_impact`` (default 0): wheel normal forces above ``wheel_impact_threshold`` robot weights,
   summed over the wheels (in weights), per second;
 * ``roll_pitch_rate`` (default 0): squared trunk roll and pitch rate (rad²/s²), per second;
+* ``roll_pitch_excess`` (default 0): squared excess of the trunk's roll-pitch angular speed over
+  ``roll_pitch_rate_limit`` (rad²/s²), per second: a charge on the peaks the bar counts, which
+  the squared rate barely sees (a 0.1 s peak is 0.5 % of an episode);
 * ``motor_saturation`` (default 0): the share of the leg motors at their envelope, per second;
 * ``action_bound`` (default 0): mean squared excess of the raw action over ``action_bound``, per second;
 * ``early_end`` (default 0): on a fall, the seconds of the episode's time limit it cuts off. With
@@ -27,7 +30,7 @@ the signed weight carries the sign (penalties have negative weights). The terms 
   weight at least the charges' rate keeps falling from being the cheap way out (a training
   without it learned to fall within 8 steps).
 
-The six regularisation terms and ``early_end`` are off by default (so the tasks' rewards are what they were); the
+The regularisation terms and ``early_end`` are off by default (so the tasks' rewards are what they were); the
 training configs turn them on. ``action_filter_hz`` puts a first-order low-pass filter between the
 policy and the robot, and ``randomize`` draws the robot and its world per episode
 (:mod:`wheelleg.envs.tasks.randomize`); both are off by default.
@@ -219,6 +222,8 @@ class WheelLegEnv(gym.Env):
             metrics see the policy's own. [None or (0, control rate / 2]]
         wheel_impact_threshold: wheel normal force, in robot weights, above which the
             ``wheel_impact`` term charges (standing, each wheel carries a quarter). [> 0]
+        roll_pitch_rate_limit: trunk roll-pitch angular speed above which the ``roll_pitch_excess``
+            term charges, rad/s (the StepClimb bar on its peak is 2). [> 0]
         action_bound: |action| beyond which the ``action_bound`` term charges, action units (the
             policy's raw action, before the clip to [-1, 1]). [(0, 1]]
         end_on_success: end the episode when the task succeeds (True), or run it to its time limit
@@ -255,14 +260,14 @@ class WheelLegEnv(gym.Env):
     default_reward_weights: Mapping[str, float] = MappingProxyType(
         {"success": 20.0, "fall": -10.0, "effort": -0.1, "action_rate": -0.05,
          "action_smoothness": 0.0, "motor_power": 0.0, "wheel_impact": 0.0, "roll_pitch_rate": 0.0,
-         "motor_saturation": 0.0, "action_bound": 0.0, "early_end": 0.0})
+         "roll_pitch_excess": 0.0, "motor_saturation": 0.0, "action_bound": 0.0, "early_end": 0.0})
     """Term name -> default weight. A task puts its own terms first: the reward is summed in this
     order. The regularisation terms (``action_smoothness``, ``motor_power``, ``wheel_impact``,
-    ``roll_pitch_rate``, ``motor_saturation``, ``action_bound``) are off by default; the training configs set them."""
+    ``roll_pitch_rate``, ``roll_pitch_excess``, ``motor_saturation``, ``action_bound``) are off by default; the training configs set them."""
 
     regularisation_terms: frozenset[str] = frozenset(
         {"effort", "action_rate", "action_smoothness", "motor_power", "wheel_impact", "roll_pitch_rate",
-         "motor_saturation", "action_bound"})
+         "roll_pitch_excess", "motor_saturation", "action_bound"})
     """The terms that :meth:`set_regularisation_scale` scales: the charges on how the robot moves,
     not on what the task asks (success, fall, early_end and the task's own terms stay whole)."""
 
@@ -280,6 +285,7 @@ class WheelLegEnv(gym.Env):
         reward_weights: Mapping[str, float] | None = None,
         action_filter_hz: float | None = None,
         wheel_impact_threshold: float = 1.0,
+        roll_pitch_rate_limit: float = 1.5,
         action_bound: float = 0.95,
         end_on_success: bool = False,
         randomize: bool | Mapping[str, Any] | None = None,
@@ -330,6 +336,8 @@ class WheelLegEnv(gym.Env):
             1.0 - math.exp(-2.0 * math.pi * self.action_filter_hz * self.dt)
         self.wheel_impact_threshold = check_real("wheel_impact_threshold", wheel_impact_threshold, 0.0,
                                                  low_open=True, unit="robot weights")
+        self.roll_pitch_rate_limit = check_real("roll_pitch_rate_limit", roll_pitch_rate_limit, 0.0,
+                                                low_open=True, unit="rad/s")
         self.action_bound = check_real("action_bound", action_bound, 0.0, 1.0, low_open=True, unit="action units")
         self.end_on_success = check_bool("end_on_success", end_on_success)
         self.randomization = Randomization.from_option(randomize)
@@ -543,6 +551,14 @@ class WheelLegEnv(gym.Env):
         """Squared trunk roll and pitch rate, rad²/s² (trunk frame)."""
         w = self.data.qvel
         return float(w[3] * w[3] + w[4] * w[4])
+
+    @per_second
+    def _reward_roll_pitch_excess(self) -> float:
+        """Squared excess of sqrt(wx² + wy²) (trunk frame, what ``peak_roll_pitch_rate`` measures)
+        over ``roll_pitch_rate_limit``, rad²/s²."""
+        w = self.data.qvel
+        excess = max(math.hypot(w[3], w[4]) - self.roll_pitch_rate_limit, 0.0)
+        return excess * excess
 
     @per_second
     def _reward_motor_saturation(self) -> float:

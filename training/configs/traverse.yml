@@ -26,6 +26,13 @@ env_kwargs:
   # a 4 Hz low-pass between policy and robot (it also low-passes the exploration noise; see turn.yml)
   action_filter_hz: 4.0
   randomize: true
+# PPO from a clone of the scripted baseline (training/warm_start.py): from a random policy, PPO
+# was still on level 0 after 1.9 M steps (0.6.0, runs/traverse_s0_scratch), its return at -30 to
+# -70 dominated by the costs of its jerky early legs, while the baseline (legs at the stance,
+# wheels and steering on the command) earns a positive return on level 0 and crosses most of
+# the map. 100 k recorded steps, the actor held while the critic learns the clone's returns for
+# 200 k, the clone's noise at std 0.2
+warm_start: {policy: command_drive, steps: 100000, epochs: 10, log_std: -1.6, critic_steps: 200000}
 # plain PPO (CAPS, training/caps.py, may polish the motion later, as for Turn)
 caps: null
 # the cost curriculum: the regularisation terms at 10 % of their weights at the start, rising

@@ -1,0 +1,98 @@
+"""The warm start (training/warm_start.py): the clone acts like its baseline on states it never
+saw, the critic warm-up leaves the actor alone and only it, and a bad section is a clear error."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import wheelleg  # noqa: F401  (registers the ids)
+from wheelleg.policies.scripted import CommandDrive
+from wheelleg.training import train
+from wheelleg.training.evaluate import policy_callable
+from wheelleg.training.validation import ConfigError, validate_config
+from wheelleg.training.warm_start import actor_parameters, hold_actor
+
+TINY = ["n_envs=2", "n_steps=64", "batch_size=64", "n_epochs=1", "eval_freq=0", "eval_episodes=1",
+        "checkpoint_freq=128", "env_kwargs.randomize=false"]
+
+
+def _disagreement(act, seeds=(900, 901), steps=60) -> float:
+    """Mean squared difference between ``act`` and CommandDrive on the states CommandDrive visits
+    in fresh Traverse episodes (seeds the warm start did not record)."""
+    env = gym.make("WheelLeg/Traverse-v0", randomize=False)
+    baseline, errors = CommandDrive(), []
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed, options={"command": (0.8, 0.6)})
+        for t in range(steps):
+            target = baseline.action_for(obs, 0, t == 0)
+            errors.append(np.mean((np.clip(act(obs), -1, 1) - target) ** 2))
+            obs, *_ = env.step(target)
+    env.close()
+    return float(np.mean(errors))
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """Two 256-step Traverse runs from seed 1, with and without the warm start; the actor held
+    throughout the warm-started one (critic_steps > n_timesteps), so its final policy is the clone."""
+    root = tmp_path_factory.mktemp("warm")
+    section = "warm_start={policy: command_drive, steps: 3000, epochs: 30, log_std: -2.0, critic_steps: 100000}"
+    for name, extra in (("cloned", [section]), ("plain", [])):
+        train.main(["--task", "traverse", "--seed", "1", "--run-dir", str(root / name), "--no-progress-bar",
+                    "--set", "n_timesteps=256", *TINY, *extra])
+    return root
+
+
+def test_the_clone_acts_like_its_baseline_on_unseen_states(runs):
+    cloned = _disagreement(policy_callable(str(runs / "cloned"))[0])
+    plain = _disagreement(policy_callable(str(runs / "plain"))[0])
+    zero = _disagreement(lambda obs: np.zeros(10))
+    assert plain > 0.5 * zero  # a fresh policy is about the zero action: far from the baseline
+    assert cloned < 0.25 * zero, (cloned, zero)  # 0.17 from 3,000 steps (0.7.0)
+
+
+def test_the_run_records_the_warm_start(runs):
+    import yaml
+
+    recorded = yaml.safe_load((runs / "cloned" / "config.yml").read_text())["training"]["warm_start"]
+    assert recorded["policy"] == "command_drive" and recorded["env_steps"] == 3000
+    assert 0 <= recorded["clone_mse"] < 0.05
+    assert "warm_start" not in yaml.safe_load((runs / "plain" / "config.yml").read_text())["training"]
+    # the clone's exploration noise is the section's log_std (held, so not moved by PPO)
+    weights = torch.load(runs / "cloned" / "policy.pt", weights_only=True)
+    assert torch.allclose(weights["log_std"], torch.full((10,), -2.0))
+
+
+def test_holding_the_actor_freezes_it_and_only_it():
+    from stable_baselines3 import PPO
+
+    model = PPO("MlpPolicy", gym.make("WheelLeg/Turn-v0"), n_steps=64, batch_size=64, n_epochs=2, seed=0,
+                device="cpu")
+    actor = [p.detach().clone() for p in actor_parameters(model.policy)]
+    critic = [p.detach().clone() for p in model.policy.value_net.parameters()]
+    hold_actor(model, True)
+    model.learn(64)
+    assert all(torch.equal(a, p) for a, p in zip(actor, actor_parameters(model.policy)))
+    assert not all(torch.equal(c, p) for c, p in zip(critic, model.policy.value_net.parameters()))
+    hold_actor(model, False)
+    model.learn(64)
+    assert not all(torch.equal(a, p) for a, p in zip(actor, actor_parameters(model.policy)))
+
+
+@pytest.mark.parametrize("section, names", [
+    ({"steps": 10}, "warm_start.policy"),
+    ({"policy": "nope"}, "warm_start.policy"),
+    ({"policy": "command_drive", "steps": 0}, "warm_start.steps"),
+    ({"policy": "command_drive", "epochs": 1.5}, "warm_start.epochs"),
+    ({"policy": "command_drive", "log_std": "low"}, "warm_start.log_std"),
+    ({"policy": "command_drive", "critic_steps": -1}, "warm_start.critic_steps"),
+    ({"policy": "command_drive", "sample": 3}, "warm_start.sample"),
+    ("command_drive", "warm_start"),
+])
+def test_a_bad_section_names_its_key(section, names):
+    config = train.load_config("traverse")
+    with pytest.raises(ConfigError, match=names.replace(".", r"\.")):
+        validate_config({**config, "warm_start": section})

@@ -1,0 +1,151 @@
+"""Warm start: clone a scripted baseline into a fresh PPO policy, then let PPO improve on it.
+
+A training config's ``warm_start`` section (null or absent: PPO from a random policy)::
+
+    warm_start:
+      policy: command_drive   # a name in wheelleg.policies.scripted.SCRIPTED_POLICIES
+      steps: 100000           # environment steps of the baseline recorded, all envs together
+      epochs: 10              # passes of behaviour cloning over them
+      log_std: -1.6           # the clone's exploration noise, log of the action std (None: keep)
+      critic_steps: 100000    # PPO steps with the actor held at the clone while the critic learns
+
+Why: on Traverse-v0 PPO from a random policy was still on the easiest terrain level after 1.9 M
+steps, its return dominated by the costs of its jerky early legs, while the scripted
+:class:`~wheelleg.policies.scripted.CommandDrive` (legs at the stance, wheels and steering on the
+command) crosses most of the map. A clone starts PPO where the baseline is. The critic starts
+untrained, so its first advantages are noise; with the actor held for ``critic_steps`` the value
+function learns the clone's returns before the policy gradient may move the clone.
+
+The baseline runs through the training ``VecEnv`` itself, so ``VecNormalize``'s observation and
+reward statistics start from the baseline's states, and the clone is fitted on observations
+normalised by those statistics, as PPO will feed them. The steps are recorded in the run's
+``config.yml`` (``training.warm_start``); they are not counted in the model's ``num_timesteps``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from wheelleg.training.validation import ConfigError
+
+DEFAULTS = {"steps": 100_000, "epochs": 10, "log_std": None, "critic_steps": 0, "batch_size": 256,
+            "learning_rate": 1e-3}
+"""The section's defaults; ``policy`` has none."""
+
+
+def actor_parameters(policy) -> list:
+    """The parameters of an SB3 ``ActorCriticPolicy`` that set its action distribution: the actor's
+    hidden layers, its output layer and ``log_std``. (``MlpPolicy``'s feature extractor is a flatten
+    with no parameters; a shared one would belong to the critic as well.)"""
+    return [*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters(), policy.log_std]
+
+
+def record(venv, scripted, steps: int, progress: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """(raw observations (N, obs), baseline actions (N, 10)) from ``steps`` environment steps of
+    ``scripted`` (a :mod:`wheelleg.policies.scripted` policy) in ``venv``, N = ``steps`` rounded up
+    to whole steps of all its envs. A ``VecNormalize`` ``venv`` updates its statistics as it goes
+    (the baseline reads the raw observation, ``get_original_obs``)."""
+    from tqdm.auto import tqdm
+
+    n = venv.num_envs
+    rounds = -(-steps // n)
+    get_raw = getattr(venv, "get_original_obs", None)
+    obs = venv.reset()
+    starts = np.ones(n, dtype=bool)
+    observations, actions = [], []
+    for _ in tqdm(range(rounds), desc=f"warm start: recording {type(scripted).__name__}", unit_scale=n,
+                  unit="step", disable=not progress):
+        raw = get_raw() if get_raw is not None else obs
+        action, _ = scripted.predict(raw, episode_start=starts)
+        observations.append(np.array(raw, dtype=np.float32))
+        actions.append(np.clip(action, -1.0, 1.0).astype(np.float32))
+        obs, _, dones, _ = venv.step(action)
+        starts = np.asarray(dones, dtype=bool)
+    return np.concatenate(observations), np.concatenate(actions)
+
+
+def clone(policy, observations: np.ndarray, actions: np.ndarray, epochs: int, batch_size: int = 256,
+          learning_rate: float = 1e-3, seed: int = 0) -> float:
+    """Fit the mean action of ``policy`` to ``actions`` on ``observations`` (both as the policy
+    gets them: normalised), by mean squared error; returns the last epoch's mean loss."""
+    import torch
+
+    obs = torch.as_tensor(observations, dtype=torch.float32)
+    target = torch.as_tensor(actions, dtype=torch.float32)
+    params = [p for p in actor_parameters(policy) if p is not policy.log_std]
+    optimizer = torch.optim.Adam(params, lr=learning_rate)
+    generator = torch.Generator().manual_seed(seed)
+    loss_sum = 0.0
+    for _ in range(epochs):
+        order = torch.randperm(len(obs), generator=generator)
+        loss_sum = 0.0
+        for start in range(0, len(obs), batch_size):
+            idx = order[start:start + batch_size]
+            latent = policy.mlp_extractor.forward_actor(policy.extract_features(obs[idx]))
+            loss = torch.nn.functional.mse_loss(policy.action_net(latent), target[idx])
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            loss_sum += loss.item() * len(idx)
+        loss_sum /= len(obs)
+    return loss_sum
+
+
+def check_section(name: str, value) -> dict[str, Any] | None:
+    """The checked ``warm_start`` section (defaults filled in), or None; ``ConfigError`` naming the bad key."""
+    from collections.abc import Mapping
+
+    from wheelleg.policies.scripted import SCRIPTED_POLICIES
+    from wheelleg.training.validation import check_float, check_int
+
+    if value is None:
+        return None
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{name} must be a mapping (policy, steps, epochs, log_std, critic_steps) or null, "
+                          f"got {value!r}")
+    unknown = sorted(set(value) - set(DEFAULTS) - {"policy"})
+    if unknown:
+        raise ConfigError(f"config: unknown keys {[f'{name}.{k}' for k in unknown]}; "
+                          f"known: {sorted([*DEFAULTS, 'policy'])}")
+    if value.get("policy") not in SCRIPTED_POLICIES:
+        raise ConfigError(f"{name}.policy must be one of {sorted(SCRIPTED_POLICIES)}, got {value.get('policy')!r}")
+    out = {**DEFAULTS, **value}
+    out["steps"] = check_int(f"{name}.steps", out["steps"], 1)
+    out["epochs"] = check_int(f"{name}.epochs", out["epochs"], 1, 10_000)
+    out["critic_steps"] = check_int(f"{name}.critic_steps", out["critic_steps"], 0)
+    out["batch_size"] = check_int(f"{name}.batch_size", out["batch_size"], 1)
+    out["learning_rate"] = check_float(f"{name}.learning_rate", out["learning_rate"], 0, 1, lo_open=True)
+    if out["log_std"] is not None:
+        out["log_std"] = check_float(f"{name}.log_std", out["log_std"], -10, 2)
+    return out
+
+
+def warm_start(model, spec: dict[str, Any], seed: int, progress: bool = True) -> dict[str, Any]:
+    """Record the baseline of ``spec`` in ``model``'s env, clone it into ``model.policy``, set its
+    ``log_std``; returns what to record in the run's config (steps, loss)."""
+    import torch
+
+    from wheelleg.policies.scripted import SCRIPTED_POLICIES
+
+    venv = model.get_env()
+    scripted = SCRIPTED_POLICIES[spec["policy"]]()
+    raw, actions = record(venv, scripted, spec["steps"], progress)
+    norm = model.get_vec_normalize_env()
+    observations = norm.normalize_obs(raw) if norm is not None else raw
+    loss = clone(model.policy, observations, actions, spec["epochs"], spec["batch_size"], spec["learning_rate"],
+                 seed)
+    if spec["log_std"] is not None:
+        with torch.no_grad():
+            model.policy.log_std.fill_(spec["log_std"])
+    model._last_obs = None  # learn() resets the envs: the recording's last episodes are not PPO's
+    print(f"warm start: cloned {spec['policy']} from {len(raw)} steps, action MSE {loss:.4f}", flush=True)
+    return {"policy": spec["policy"], "env_steps": int(len(raw)), "clone_mse": round(loss, 6)}
+
+
+def hold_actor(model, held: bool) -> None:
+    """Freeze (``held``) or free the actor's parameters: frozen ones get no gradient, so PPO's
+    optimiser leaves them as they are while the critic learns."""
+    for p in actor_parameters(model.policy):
+        p.requires_grad_(not held)

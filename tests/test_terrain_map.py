@@ -81,6 +81,7 @@ def ray_down(model, data, x, y, top=5.0, exclude=-1, groups=None):
 def ground_only():
     g = np.ones(6, np.uint8)
     g[ROBOT_GEOM_GROUP] = 0
+    g[tm.PLANE_GEOM_GROUP] = 0  # the plane standing in for a flat field runs on over pits
     return g
 
 

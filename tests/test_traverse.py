@@ -12,7 +12,7 @@ import pytest
 
 import wheelleg  # noqa: F401
 from wheelleg.envs.robot.model import ROBOT_GEOM_GROUP
-from wheelleg.envs.robot.terrain_map import SCAN_POINTS, TerrainMapParams
+from wheelleg.envs.robot.terrain_map import PLANE_GEOM_GROUP, SCAN_POINTS, TerrainMapParams
 
 ID = "WheelLeg/Traverse-v0"
 TILE, BORDER = 4.0, 0.1  # the documented map defaults
@@ -25,6 +25,7 @@ def make(**kwargs):
 def ground_groups():
     g = np.ones(6, np.uint8)
     g[ROBOT_GEOM_GROUP] = 0
+    g[PLANE_GEOM_GROUP] = 0  # the plane standing in for a flat field runs on over pits
     return g
 
 
@@ -211,6 +212,54 @@ def test_the_trunk_on_a_box_is_a_fall():
         if term:
             break
     assert fell and term
+
+
+def test_the_plane_stands_in_exactly_where_the_field_is_flat_round_the_robot():
+    """GroundSwitch's lookup against a direct reading of the field: every node within reach
+    (and of the cells the reach touches) at 0, on 4,000 random points over the whole map."""
+    env = make()
+    u = env.unwrapped
+    switch, tmap = u.ground_switch, u.terrain_map
+    p = tmap.params
+    (w, dep), (nrow, ncol) = p.extent, p.grid_shape
+    xs, ys = np.linspace(-w / 2, w / 2, ncol), np.linspace(-dep / 2, dep / 2, nrow)  # node coordinates
+    r, eps = switch.reach, 1e-9
+    rng = np.random.default_rng(0)
+    answers = []
+    for x, y in rng.uniform([-w / 2, -dep / 2], [w / 2, dep / 2], size=(4000, 2)):
+        # the nodes of every cell the square [x +- r] x [y +- r] touches
+        cols = (xs >= xs[xs <= x - r + eps].max(initial=xs[0]) - eps) & (xs <= xs[xs >= x + r - eps].min(initial=xs[-1]) + eps)
+        rows = (ys >= ys[ys <= y - r + eps].max(initial=ys[0]) - eps) & (ys <= ys[ys >= y + r - eps].min(initial=ys[-1]) + eps)
+        flat = not np.any(tmap.heights[np.ix_(rows, cols)])
+        assert switch.flat_around(x, y) == flat, (x, y)
+        answers.append(flat)
+    assert 0.2 < np.mean(answers) < 0.9  # both answers are tried
+
+
+@pytest.mark.parametrize("type_name", ["flat", "boxes"])
+def test_the_robot_drives_alike_on_the_plane_and_on_the_flat_field(type_name):
+    """The plane is the same surface as the flat field: the same drive over 3 s on a tile of
+    level 5, once with the switch (wheels touch the plane) and once on the field everywhere,
+    keeps the trunk's paths within 3 cm of each other over about 2 m."""
+    paths, touched = [], []
+    for field_only in (False, True):
+        env = make(randomize=False)
+        u = env.unwrapped
+        u.ground_switch.enabled = not field_only
+        env.reset(seed=3, options={"level": 5, "terrain_type": type_name, "command": (0.8, 0.3), "heading": 0.3})
+        action = np.array([0, 0.2, 0, -0.2, 0, -0.2, 0, 0.2, 0.4, 0.4], np.float32)
+        path, geoms = [], set()
+        for _ in range(150):
+            _, _, term, trunc, _ = env.step(action)
+            assert not (term or trunc)
+            path.append(u.data.qpos[:3].copy())
+            geoms |= {int(g) for c in u.data.contact[:u.data.ncon] for g in (c.geom1, c.geom2)}
+        paths.append(np.array(path))
+        touched.append((u.ground_switch.plane in geoms, u.ground_switch.field in geoms))
+        env.close()
+    assert touched[0][0] and touched[1] == (False, True)
+    assert np.linalg.norm(paths[0][-1, :2] - paths[0][0, :2]) > 1.5
+    assert np.abs(paths[0] - paths[1]).max() < 0.03
 
 
 def test_no_box_appears_inside_the_robot_as_it_drives_across_tiles():

@@ -24,7 +24,8 @@ import mujoco
 import numpy as np
 
 from wheelleg.envs.robot.params import POSITIVE, check_fields, check_real, check_type
-from wheelleg.envs.robot.terrain_map import (BOX_COLUMNS, TerrainMap, TerrainMapParams, add_box_pool, add_heightfield,
+from wheelleg.envs.robot.terrain_map import (BOX_COLUMNS, TerrainMap, TerrainMapParams, add_box_pool, add_flat_plane,
+                                             add_heightfield,
                                              apply_map, _ground_heights)
 
 MAX_BLOCKS = 6
@@ -137,7 +138,9 @@ def add_terrain_geoms(spec: mujoco.MjSpec, friction: float = 1.0, terrain_map: T
 
     The floor is a plane at z = 0, or with ``terrain_map`` a heightfield for maps of those
     parameters (asset and geom both named ``floor``, :func:`~wheelleg.envs.robot.terrain_map.add_heightfield`;
-    flat at its lowest height until a terrain with a ``surface`` is applied) and the map's box pool
+    flat at its lowest height until a terrain with a ``surface`` is applied), the plane that stands
+    in for it where it is flat (``floor_plane``, :func:`~wheelleg.envs.robot.terrain_map.add_flat_plane`,
+    switched by :class:`~wheelleg.envs.robot.terrain_map.GroundSwitch`) and the map's box pool
     (:func:`~wheelleg.envs.robot.terrain_map.add_box_pool`). Each block is its own
     body so that moving and resizing it after compilation only touches that body's one-node
     collision bounding tree (:func:`apply_terrain` updates it).
@@ -147,6 +150,7 @@ def add_terrain_geoms(spec: mujoco.MjSpec, friction: float = 1.0, terrain_map: T
                                 friction=[friction, 0.005, 0.0001], material="grid")
     else:
         add_heightfield(spec, terrain_map, name="floor", friction=friction)
+        add_flat_plane(spec, name="floor_plane", friction=friction)
         add_box_pool(spec, terrain_map.pool_capacity, friction=friction)
     for i in range(MAX_BLOCKS):
         body = spec.worldbody.add_body(name=f"block{i}", pos=_parked(i))
@@ -182,6 +186,9 @@ def apply_terrain(model: mujoco.MjModel, terrain: Terrain) -> None:
     elif is_field:
         raise ValueError("apply_terrain: the model's floor is a heightfield; give the terrain a surface map")
     model.geom_friction[floor, 0] = terrain.friction
+    plane = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor_plane")
+    if plane >= 0:
+        model.geom_friction[plane, 0] = terrain.friction
     for i in range(MAX_BLOCKS):
         g = model.geom(f"block{i}").id
         body = model.body(f"block{i}").id

@@ -776,6 +776,85 @@ def add_heightfield(spec: mujoco.MjSpec, params: TerrainMapParams, name: str = "
                             friction=[friction, 0.005, 0.0001], rgba=rgba)
 
 
+PLANE_GEOM_GROUP = 5
+"""Geom group of the flat plane (:func:`add_flat_plane`): one that MuJoCo's renderer hides by
+default (it draws groups 0-2) and that rays cast for the ground leave out, since the plane runs on
+through pits where it does not collide."""
+
+
+def add_flat_plane(spec: mujoco.MjSpec, name: str = "floor_plane", friction: float = 1.0) -> None:
+    """Add a world plane at z = 0, ``name``, invisible (alpha 0, :data:`PLANE_GEOM_GROUP`), that
+    :class:`GroundSwitch` makes the robot collide with instead of the heightfield wherever the
+    field is flat at 0 round the robot. Friction as :func:`add_heightfield`'s."""
+    check_type("spec", spec, mujoco.MjSpec)
+    friction = check_real("friction", friction, 0.0, low_open=True)
+    spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
+                            friction=[friction, 0.005, 0.0001], rgba=[0.5, 0.5, 0.5, 0.0], group=PLANE_GEOM_GROUP)
+
+
+class GroundSwitch:
+    """Collide with a plane where the heightfield is flat at 0 round the robot, else with the field.
+
+    MuJoCo's heightfield collider tests a wheel against the two triangular prisms of every cell
+    under it: 3.7 µs a wheel and call on the 0.1 m field against 0.2 µs on a plane (four wheels:
+    15 vs 0.7 µs a ``mj_collision``, five of them a control step; ``tests/benchmarks/bench_physics.py``).
+    Half the tile types (flat, stairs down, steps, curbs, boxes) and every platform, border and the
+    apron have a field of exactly 0, where a plane at 0 is the same surface. :meth:`update` (each
+    control step, with the trunk's x, y) turns the field's collisions off and the plane's on when
+    every field node within ``reach`` of the trunk along x and y is 0, and back otherwise; a summed
+    table of the nonzero nodes answers that in four lookups. ``reach`` must cover every colliding
+    robot geom (the tyres reach 0.55 m from the trunk centre) plus a control step's motion. The
+    boxes are untouched: they collide with the robot either way.
+    """
+
+    def __init__(self, model: mujoco.MjModel, terrain_map: TerrainMap, reach: float = 0.8, name: str = "floor"):
+        self.model = check_type("model", model, mujoco.MjModel)
+        self.reach = check_real("reach", reach, 0.0, low_open=True, unit="m")
+        _, self.field = _hfield_geom(model, name)
+        self.plane = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{name}_plane")
+        if self.plane < 0:
+            raise ValueError(f"model has no plane geom {name + '_plane'!r} (add_flat_plane adds one)")
+        self._bits = (int(model.geom_contype[self.field]), int(model.geom_conaffinity[self.field]))
+        self.enabled = True
+        """False: always the field (to time or compare the two)."""
+        self.set_map(terrain_map)
+
+    def set_map(self, terrain_map: TerrainMap) -> None:
+        """Read the map whose field the model holds (:func:`apply_map`); the next :meth:`update` decides anew."""
+        self.map = check_type("terrain_map", terrain_map, TerrainMap)
+        nonzero = terrain_map.heights != 0.0
+        self._table = np.zeros((nonzero.shape[0] + 1, nonzero.shape[1] + 1), dtype=np.int64)
+        self._table[1:, 1:] = nonzero.cumsum(0).cumsum(1)
+        p = terrain_map.params
+        (self._w, self._d), (nrow, ncol) = p.extent, p.grid_shape
+        self._dx, self._dy = self._w / (ncol - 1), self._d / (nrow - 1)
+        self.on_plane: bool | None = None
+
+    def flat_around(self, x: float, y: float) -> bool:
+        """Whether every field node within ``reach`` of (x, y) along x and y, and the nodes of the
+        cells that reach touches, is at 0 (a point off the field counts as flat)."""
+        nrow, ncol = self._table.shape[0] - 1, self._table.shape[1] - 1
+        r = self.reach
+        c0 = max(int(math.floor((x - r + self._w / 2) / self._dx)), 0)
+        c1 = min(int(math.ceil((x + r + self._w / 2) / self._dx)), ncol - 1)
+        r0 = max(int(math.floor((y - r + self._d / 2) / self._dy)), 0)
+        r1 = min(int(math.ceil((y + r + self._d / 2) / self._dy)), nrow - 1)
+        if c0 > c1 or r0 > r1:
+            return True
+        t = self._table
+        return int(t[r1 + 1, c1 + 1] - t[r0, c1 + 1] - t[r1 + 1, c0] + t[r0, c0]) == 0
+
+    def update(self, x: float, y: float) -> bool:
+        """Collide with the plane or the field for the robot at world (x, y), m; whether the plane."""
+        plane = self.enabled and self.flat_around(x, y)
+        if plane != self.on_plane:
+            m, on, off = self.model, self._bits, (0, 0)
+            m.geom_contype[self.plane], m.geom_conaffinity[self.plane] = on if plane else off
+            m.geom_contype[self.field], m.geom_conaffinity[self.field] = off if plane else on
+            self.on_plane = plane
+        return plane
+
+
 POOL_BODY = "terrain_pool"
 """Name of the static body whose box geoms ``pool0 .. pool{capacity-1}`` are the map's nearby boxes."""
 BOX_RGBA = (0.55, 0.45, 0.35, 1.0)
@@ -829,8 +908,11 @@ class BoxPool:
         # the compiler marks geoms compiled unturned as sharing their body's rotation, and MuJoCo
         # then never reads their geom_quat: a turned box would collide unturned
         model.geom_sameframe[self.geoms] = int(mujoco.mjtSameFrame.mjSAMEFRAME_NONE)
-        floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
-        self._contype = (1, 1) if floor < 0 else (int(model.geom_contype[floor]), int(model.geom_conaffinity[floor]))
+        # the ground's collision bits: the field's, or its plane's while GroundSwitch has the field off
+        grounds = [g for g in (mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in ("floor", "floor_plane"))
+                   if g >= 0]
+        self._contype = (1, 1) if not grounds else (int(np.bitwise_or.reduce(model.geom_contype[grounds])),
+                                                    int(np.bitwise_or.reduce(model.geom_conaffinity[grounds])))
         # the compiler ORs the (parked: 0) geoms' bits into the body's, which the broad phase reads
         model.body_contype[body], model.body_conaffinity[body] = self._contype
         self.active = np.zeros((0, len(BOX_COLUMNS)))

@@ -60,8 +60,8 @@ import numpy as np
 from wheelleg.envs.robot.model import RobotModel
 from wheelleg.envs.robot.params import check_bool, check_int, check_range, check_real, check_type, check_vector
 from wheelleg.envs.robot.terrain import Terrain
-from wheelleg.envs.robot.terrain_map import (SCAN_POINTS, SCAN_REACH, BoxPool, TerrainMap, TerrainMapParams, generate,
-                                             ground_scan, upload_to_renderer)
+from wheelleg.envs.robot.terrain_map import (SCAN_POINTS, SCAN_REACH, BoxPool, GroundSwitch, TerrainMap, TerrainMapParams,
+                                             generate, ground_scan, upload_to_renderer)
 from wheelleg.envs.tasks.base import WheelLegEnv
 from wheelleg.envs.tasks.rewards import per_second
 
@@ -146,9 +146,10 @@ class TraverseEnv(WheelLegEnv):
                              f"got {self.map_params.pool_radius!r}")
         super().__init__(**kwargs)  # draws the map when it builds the robot (_build_robot)
         self._pool = BoxPool(self.model, self._map)
+        self._switch = GroundSwitch(self.model, self._map)
         # the trunk on a step's edge, a box or a stair is a fall here: "terrain contact" (the map's
         # boxes are obstacles to drive over, not a top to rest on as StepClimb's step is)
-        self._fall_geoms = np.array([self._floor_geom, *self._pool.geoms], dtype=np.int64)
+        self._fall_geoms = np.array([self._floor_geom, self._switch.plane, *self._pool.geoms], dtype=np.int64)
         self._tile = self._map.tile(self.terrain_level or 0, self.terrain_types[0])
         self._episode = None  # (distance, commanded distance) of the episode that ran, for the curriculum
         self._command_now = np.zeros(2)
@@ -163,6 +164,11 @@ class TraverseEnv(WheelLegEnv):
     def terrain_map(self) -> TerrainMap:
         """The drawn map the physics uses."""
         return self._map
+
+    @property
+    def ground_switch(self) -> GroundSwitch:
+        """The plane-or-field collision switch (:class:`~wheelleg.envs.robot.terrain_map.GroundSwitch`)."""
+        return self._switch
 
     def _draw_map(self) -> None:
         """The map of ``map_seed`` and the terrain holding it (one per map: every reset applies it)."""
@@ -216,6 +222,7 @@ class TraverseEnv(WheelLegEnv):
             self.map_seed = options["map_seed"]
             self._draw_map()
             self._pool = BoxPool(self.model, self._map)
+            self._switch.set_map(self._map)
             self._upload = True  # after the reset writes the field: the renderer draws what it uploaded last
         if self.terrain_level is None:
             self.terrain_level = int(rng.integers(0, self.map_params.levels))
@@ -227,6 +234,7 @@ class TraverseEnv(WheelLegEnv):
         self._tile = self._map.tile(level, type_name)
         self._pool.reset()
         self._pool.update(*self._tile.center)  # before the reset's stance: its contacts see the boxes
+        self._switch.update(*self._tile.center)
         heading = float(rng.uniform(-math.pi, math.pi))  # drawn either way: the same draws follow
         self._start_heading = float(options.get("heading", heading))
         self._fixed_command = options.get("command")
@@ -270,6 +278,7 @@ class TraverseEnv(WheelLegEnv):
         robot comes within ``pool_radius`` of another tile."""
         q = self.data.qpos
         self._pool.update(float(q[0]), float(q[1]))
+        self._switch.update(float(q[0]), float(q[1]))  # for the next step's physics
         return (self._pool.active, *self.terrain.surface_arrays)
 
     def _command(self) -> np.ndarray:

@@ -9,7 +9,10 @@ OS allows) it steps each environment with random actions (seeded), resetting on 
 prints steps per second (best of the repeats), simulated seconds per wall second, and the split of
 one step into physics (``mj_step``: the ``frame_skip`` substeps; Ant-v5's ``do_simulation``) and
 the rest (for wheelleg: leg command pipeline, sensing, reward), and the physics per step over
-Ant-v5's physics and over Ant-v5's whole step.
+Ant-v5's physics and over Ant-v5's whole step. Two more Traverse rows drive the scripted baseline
+across tiles of every level and type (:func:`run_driving`): with the plane standing in for the
+flat field (:class:`~wheelleg.envs.robot.terrain_map.GroundSwitch`, the env's default) and with
+the heightfield everywhere.
 """
 
 from __future__ import annotations
@@ -68,6 +71,34 @@ def run(env_id: str, steps: int, seed: int = 0) -> tuple[float, gym.Env]:
     return steps / (time.perf_counter() - t0), env
 
 
+def run_driving(field_only: bool, steps: int, seed: int = 0) -> tuple[float, gym.Env]:
+    """Traverse-v0 driven by its scripted baseline (CommandDrive) on tiles of every level and type
+    (``start_level=None``, no curriculum), so the robot crosses the features instead of jittering
+    on its start platform; ``field_only``: the heightfield everywhere (its GroundSwitch off). The
+    policy's own time is left out: steps/s over the time inside ``step`` and ``reset``."""
+    from wheelleg.policies.scripted import CommandDrive
+
+    env = gym.make("WheelLeg/Traverse-v0", start_level=None, curriculum=False)
+    env.unwrapped.ground_switch.enabled = not field_only
+    policy = CommandDrive()
+    t0 = time.perf_counter()
+    obs, _ = env.reset(seed=seed)
+    spent, start = time.perf_counter() - t0, True
+    for _ in range(steps):
+        a = policy.action_for(obs, 0, start)
+        t0 = time.perf_counter()
+        obs, _, terminated, truncated, _ = env.step(a)
+        start = terminated or truncated
+        if start:
+            obs, _ = env.reset()
+        spent += time.perf_counter() - t0
+    return steps / spent, env
+
+
+DRIVING = {"Traverse-v0 driving": False, "  same, field only": True}
+"""Extra rows: label -> field_only of :func:`run_driving`."""
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=4000)
@@ -78,12 +109,12 @@ def main(argv=None) -> None:
     print(f"python {platform.python_version()}  mujoco {mujoco.__version__}  gymnasium {gym.__version__}  "
           f"numpy {np.__version__}")
     print(f"{args.steps} random-action steps per repeat, best of {args.repeats}\n")
-    ids = ["Ant-v5", "WheelLeg/StepClimb-v0", "WheelLeg/Turn-v0", "WheelLeg/Traverse-v0"]
+    ids = ["Ant-v5", "WheelLeg/StepClimb-v0", "WheelLeg/Turn-v0", "WheelLeg/Traverse-v0", *DRIVING]
     best = {i: 0.0 for i in ids}
     envs = {}
     for _ in range(args.repeats):  # interleaved, so load changes hit every row alike
         for i in ids:
-            sps, env = run(i, args.steps)
+            sps, env = run_driving(DRIVING[i], args.steps) if i in DRIVING else run(i, args.steps)
             if sps > best[i]:
                 best[i], envs[i] = sps, env
     print(f"{'environment':<24} {'control dt s':>12} {'steps/s':>9} {'sim-s/wall-s':>13} {'vs Ant':>7} "

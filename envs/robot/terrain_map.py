@@ -954,24 +954,24 @@ class BoxPool:
         m, k = self.model, len(self.active)
         if k > len(self.geoms):  # pool_capacity bounds any 2 x 2 block; a custom map may not
             raise RuntimeError(f"{k} boxes near ({x:.3g}, {y:.3g}) m, the pool holds {len(self.geoms)}")
-        for i, g in enumerate(self.geoms):
-            if i < k:
-                b = self.active[i]
-                half = np.array([b[BOX.half_x], b[BOX.half_y], (b[BOX.top] - b[BOX.bottom]) / 2])
-                m.geom_pos[g] = [b[BOX.cx], b[BOX.cy], (b[BOX.top] + b[BOX.bottom]) / 2]
-                yaw = math.atan2(b[BOX.sin], b[BOX.cos])
-                m.geom_quat[g] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
-                m.geom_contype[g], m.geom_conaffinity[g] = self._contype
-                m.geom_rgba[g, 3] = BOX_RGBA[3]
-            else:
-                half = np.full(3, 0.05)
-                m.geom_pos[g] = [0.0, 0.0, _PARK_Z]
-                m.geom_quat[g] = [1.0, 0.0, 0.0, 0.0]
-                m.geom_contype[g] = m.geom_conaffinity[g] = 0
-                m.geom_rgba[g, 3] = 0.0
-            m.geom_size[g] = half
-            m.geom_rbound[g] = float(np.linalg.norm(half))
-            m.geom_aabb[g] = [0.0, 0.0, 0.0, *half]
+        placed, parked, b = self.geoms[:k], self.geoms[k:], self.active
+        half = np.stack([b[:, BOX.half_x], b[:, BOX.half_y], (b[:, BOX.top] - b[:, BOX.bottom]) / 2], axis=1)
+        m.geom_pos[placed] = np.stack([b[:, BOX.cx], b[:, BOX.cy], (b[:, BOX.top] + b[:, BOX.bottom]) / 2], axis=1)
+        yaw = np.arctan2(b[:, BOX.sin], b[:, BOX.cos])
+        zeros = np.zeros(k)
+        m.geom_quat[placed] = np.stack([np.cos(yaw / 2), zeros, zeros, np.sin(yaw / 2)], axis=1)
+        m.geom_contype[placed], m.geom_conaffinity[placed] = self._contype
+        m.geom_rgba[placed, 3] = BOX_RGBA[3]
+        m.geom_size[placed] = half
+        m.geom_rbound[placed] = np.linalg.norm(half, axis=1)
+        m.geom_aabb[placed] = np.concatenate([np.zeros((k, 3)), half], axis=1)
+        m.geom_pos[parked] = [0.0, 0.0, _PARK_Z]
+        m.geom_quat[parked] = [1.0, 0.0, 0.0, 0.0]
+        m.geom_contype[parked] = m.geom_conaffinity[parked] = 0
+        m.geom_rgba[parked, 3] = 0.0
+        m.geom_size[parked] = 0.05
+        m.geom_rbound[parked] = math.sqrt(3 * 0.05 ** 2)
+        m.geom_aabb[parked] = [0.0, 0.0, 0.0, 0.05, 0.05, 0.05]
         return True
 
 

@@ -464,6 +464,10 @@ class WheelLegEnv(gym.Env):
         (:func:`~wheelleg.envs.robot.terrain_map.ground_height`): the episode's terrain's."""
         return (self.terrain.box_array, *self.terrain.surface_arrays)
 
+    def _apply_terrain(self, terrain: Terrain) -> None:
+        """Put the episode's terrain into the model (:func:`~wheelleg.envs.robot.terrain.apply_terrain`)."""
+        apply_terrain(self.model, terrain)
+
     def _start_pose(self) -> tuple[float, float, float]:
         """World (x, y) of the episode's start, m, and its heading, rad; after :meth:`_sample_task`."""
         return 0.0, 0.0, 0.0
@@ -608,7 +612,7 @@ class WheelLegEnv(gym.Env):
         options = self._check_options({} if options is None else check_type("options", options, Mapping))
         super().reset(seed=seed)
         self.terrain = self._sample_task(options)
-        apply_terrain(self.model, self.terrain)
+        self._apply_terrain(self.terrain)
         if self._randomizer is not None:
             self._randomizer.sample(self.np_random)
             mujoco.mj_setConst(self.model, self.data)  # the masses' derived quantities

@@ -144,6 +144,7 @@ class TraverseEnv(WheelLegEnv):
         if self.map_params.pool_radius < SCAN_REACH + 0.2:
             raise ValueError(f"terrain_map.pool_radius must reach past the height scan ({SCAN_REACH} m) by 0.2 m, "
                              f"got {self.map_params.pool_radius!r}")
+        self._applied_terrain = None  # the terrain the model holds (_apply_terrain)
         super().__init__(**kwargs)  # draws the map when it builds the robot (_build_robot)
         self._pool = BoxPool(self.model, self._map)
         self._switch = GroundSwitch(self.model, self._map)
@@ -181,6 +182,13 @@ class TraverseEnv(WheelLegEnv):
 
     def _initial_terrain(self) -> Terrain:
         return self._map_terrain
+
+    def _apply_terrain(self, terrain: Terrain) -> None:
+        # the map stays in the model until it is redrawn: writing its 160 k field nodes again
+        # took half a millisecond a reset (the randomiser draws the friction anew either way)
+        if terrain is not self._applied_terrain:
+            super()._apply_terrain(terrain)
+            self._applied_terrain = terrain
 
     def set_terrain_level(self, level: int) -> None:
         """Put the curriculum at ``level`` (0 .. levels - 1) from the next reset on (also through

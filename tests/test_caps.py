@@ -79,3 +79,40 @@ def test_caps_makes_the_policy_smoother_than_plain_ppo_on_the_same_seed():
     assert "step" not in vars(optimizer)  # the wrapper is gone after train()
     change_plain, change_smooth = _temporal_change(plain), _temporal_change(smooth)
     assert change_smooth < 0.5 * change_plain, (change_smooth, change_plain)
+
+
+def test_the_bound_loss_is_the_squared_excess_of_the_mean_past_the_bound():
+    model = _model(caps_temporal=0.0, caps_spatial=0.0, caps_bound=2.0, caps_bound_at=0.5)
+    mu = th.tensor([[0.2, -0.7], [1.5, 0.5], [-0.4, 0.0]])
+    # by hand: (0.7-0.5)² ; (1.5-0.5)² + 0 ; 0  -> the batch mean of the row sums
+    assert float(model.bound_loss(mu)) == pytest.approx((0.04 + 1.0 + 0.0) / 3, rel=1e-6)
+    rng = np.random.default_rng(1)
+    s = th.as_tensor(rng.normal(size=(40, 3)), dtype=th.float32)
+    a = model.predict(s.numpy(), deterministic=True)[0]  # SB3's own mean action (inside Pendulum's ±2)
+    expected = np.mean(np.sum(np.maximum(np.abs(a) - 0.5, 0.0) ** 2, axis=1))
+    loss, lt, ls = model.caps_loss(s, s)
+    assert float(loss) == pytest.approx(2.0 * expected, rel=1e-4, abs=1e-9) and lt == ls == 0.0
+
+
+def test_the_bound_loss_pulls_a_pinned_mean_inside_the_bound():
+    """A policy whose mean sits past the bound: a few bound-only gradient steps bring it inside,
+    and entries already inside are left where they were."""
+    model = _model(caps_temporal=0.0, caps_spatial=0.0, caps_bound=1.0, caps_bound_at=0.5)
+    with th.no_grad():
+        model.policy.action_net.bias.fill_(1.5)  # Pendulum's one action: mean about 1.5
+    s = th.as_tensor(np.random.default_rng(2).normal(size=(64, 3)), dtype=th.float32)
+    before = model.mean_action(s).detach()
+    optimizer = th.optim.SGD(model.policy.parameters(), lr=0.1)
+    for _ in range(200):
+        optimizer.zero_grad()
+        model.caps_loss(s, s)[0].backward()
+        optimizer.step()
+    after = model.mean_action(s).detach()
+    assert float(before.abs().min()) > 1.0 and float(after.abs().max()) < 0.6
+
+
+def test_bad_bound_settings_name_the_argument():
+    for kwargs, name in (({"caps_bound": -1.0}, "caps_bound"), ({"caps_bound_at": 0.0}, "caps_bound_at"),
+                         ({"caps_bound_at": 1.5}, "caps_bound_at")):
+        with pytest.raises(ValueError, match=name):
+            _model(**kwargs)

@@ -85,6 +85,10 @@ CLI_ROWS = [
     ("train", [*TRAIN_STEP, "caps.temporal=-1"], "caps.temporal"),
     ("train", [*TRAIN_STEP, "caps.sigma=0"], "caps.sigma"),
     ("train", [*TRAIN_STEP, "caps.lambda=1"], "caps.lambda"),
+    ("train", [*TRAIN_STEP, "caps.bound=-1"], "caps.bound"),
+    ("train", [*TRAIN_STEP, "caps.bound_at=1.5"], "caps.bound_at"),
+    ("train", [*TRAIN_STEP, "warm_start={policy: nope}"], "warm_start.policy"),
+    ("train", [*TRAIN_STEP, "warm_start.steps=0"], "warm_start"),
     # evaluate
     ("evaluate", ["{run}", "--episodes", "0"], "--episodes"),
     ("evaluate", ["{run}", "--episodes", "-3"], "--episodes"),

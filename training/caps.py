@@ -8,11 +8,21 @@ the policy objective, on the deterministic action μ(s) (the Gaussian's mean, be
 * spatial: ``λ_S · E ||μ(s) - μ(s̃)||₂`` with ``s̃ ~ N(s, σ_S²)``: nearby states should get nearby
   actions (here in the units the policy sees: VecNormalize's standardised observations).
 
+A third loss, not in the paper, keeps the mean inside the action bounds:
+
+* bound: ``λ_B · E Σ_i max(|μ_i(s)| - b, 0)²`` over the rollout's states, ``b`` = ``caps_bound_at``:
+  a mean at or past the clip is a pinned joint or wheel (``action_saturation_frac``), and the
+  clip hides from PPO how far past it the mean has gone. The env's ``action_bound`` reward term
+  charges the same excess on the *sampled* action, and so taxes the exploration noise of every
+  entry whose mean is merely large (E max(x - 0.9, 0)² = 0.028 for x ~ N(0.8, 0.31²): one such
+  entry cost 0.56 a second at weight -200 over 0.9, and StepClimb learned no step above 0.12 m in
+  0.7 M steps, runs/sc8, against 0.18 m for 0.6's config, whose action_bound was -20 over 0.95).
+
 Unlike an ``action_rate`` reward, these act on the mean directly: a reward on the sampled action
 also charges the exploration noise (2σ² per entry whatever the mean does), which mostly teaches
 PPO to stop exploring.
 
-:class:`CapsPPO` is SB3's PPO with both losses added to every minibatch's gradient. SB3's
+:class:`CapsPPO` is SB3's PPO with the losses added to every minibatch's gradient. SB3's
 ``PPO.train`` has no hook for an extra loss; every minibatch ends in ``policy.optimizer.step()``,
 so :meth:`CapsPPO.train` wraps that one call for its duration: the CAPS loss of a minibatch of
 state pairs drawn from the same rollout is back-propagated into the gradients PPO just computed,
@@ -45,17 +55,23 @@ class CapsPPO(PPO):
         caps_spatial: λ_S, weight of the spatial loss. [>= 0]
         caps_sigma: σ_S, standard deviation of the state perturbation of the spatial loss, in the
             policy's observation units (standardised when VecNormalize is on). [> 0]
+        caps_bound: λ_B, weight of the bound loss (summed over the action's entries). [>= 0]
+        caps_bound_at: b, the |mean action| from which the bound loss charges, action units. [(0, 1]]
         *args, **kwargs: :class:`stable_baselines3.PPO`'s.
     """
 
     def __init__(self, *args, caps_temporal: float = 0.3, caps_spatial: float = 0.3, caps_sigma: float = 0.05,
-                 **kwargs):
+                 caps_bound: float = 0.0, caps_bound_at: float = 0.9, **kwargs):
         for name, value, low_open in (("caps_temporal", caps_temporal, False), ("caps_spatial", caps_spatial, False),
-                                      ("caps_sigma", caps_sigma, True)):
+                                      ("caps_sigma", caps_sigma, True), ("caps_bound", caps_bound, False),
+                                      ("caps_bound_at", caps_bound_at, True)):
             if not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0 or (low_open and value == 0):
                 raise ValueError(f"{name} must be a finite number {'>' if low_open else '>='} 0, got {value!r}")
+        if caps_bound_at > 1:
+            raise ValueError(f"caps_bound_at must be at most 1 (the action's bound), got {caps_bound_at!r}")
         self.caps_temporal, self.caps_spatial, self.caps_sigma = float(caps_temporal), float(caps_spatial), \
             float(caps_sigma)
+        self.caps_bound, self.caps_bound_at = float(caps_bound), float(caps_bound_at)
         self.caps_scale = 1.0
         """A factor on both weights, for a curriculum (``train``'s ``regularisation_ramp`` and
         ``caps.after``); at 0 the update is plain PPO's."""
@@ -76,19 +92,27 @@ class CapsPPO(PPO):
                 th.as_tensor(obs[t + 1, e], dtype=th.float32, device=self.device))
 
     def caps_loss(self, s: th.Tensor, s_next: th.Tensor) -> tuple[th.Tensor, float, float]:
-        """(caps_scale (λ_T L_T + λ_S L_S), L_T, L_S) on a batch of state pairs, each (B, obs)."""
+        """(caps_scale (λ_T L_T + λ_S L_S + λ_B L_B), L_T, L_S) on a batch of state pairs, each (B, obs)."""
         mu = self.mean_action(s)
         temporal = _norm(mu - self.mean_action(s_next)).mean() if self.caps_temporal else mu.new_zeros(())
         if self.caps_spatial:
             spatial = _norm(mu - self.mean_action(s + self.caps_sigma * th.randn_like(s))).mean()
         else:
             spatial = mu.new_zeros(())
-        loss = self.caps_scale * (self.caps_temporal * temporal + self.caps_spatial * spatial)
+        bound = self.bound_loss(mu) if self.caps_bound else mu.new_zeros(())
+        self._bound_value = bound.item()
+        loss = self.caps_scale * (self.caps_temporal * temporal + self.caps_spatial * spatial + self.caps_bound * bound)
         return loss, temporal.item(), spatial.item()
+
+    def bound_loss(self, mu: th.Tensor) -> th.Tensor:
+        """L_B: the batch mean of Σ_i max(|μ_i| - b, 0)², (B, actions) -> ()."""
+        excess = th.relu(mu.abs() - self.caps_bound_at)
+        return (excess * excess).sum(dim=-1).mean()
 
     def train(self) -> None:
         # off (a zero weight or scale) is plain PPO exactly: not even the random draws of the losses
-        if not (self.caps_temporal or self.caps_spatial) or not self.caps_scale or self.rollout_buffer.generator_ready:
+        if not (self.caps_temporal or self.caps_spatial or self.caps_bound) or not self.caps_scale \
+                or self.rollout_buffer.generator_ready:
             return super().train()
         s, s_next = self._pairs()
         optimizer = self.policy.optimizer
@@ -102,7 +126,7 @@ class CapsPPO(PPO):
                 loss, lt, ls = self.caps_loss(s[pick], s_next[pick])
                 loss.backward()  # onto the gradients of PPO's loss for this minibatch
                 th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
-                self._caps_log.append((lt, ls))
+                self._caps_log.append((lt, ls, self._bound_value))
             return real_step(closure)
 
         optimizer.step = step
@@ -111,6 +135,7 @@ class CapsPPO(PPO):
         finally:
             del optimizer.step  # back to the class's method
         if self._caps_log:
-            lt, ls = np.mean(self._caps_log, axis=0)
+            lt, ls, lb = np.mean(self._caps_log, axis=0)
             self.logger.record("train/caps_temporal", float(lt))
             self.logger.record("train/caps_spatial", float(ls))
+            self.logger.record("train/caps_bound", float(lb))

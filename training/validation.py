@@ -188,9 +188,11 @@ def _caps(name, value):
     if value is None:
         return None
     if not isinstance(value, Mapping):
-        raise ConfigError(f"{name} must be a mapping (temporal, spatial, sigma) or null, got {value!r}")
+        raise ConfigError(f"{name} must be a mapping (temporal, spatial, sigma, after, bound, bound_at) or null, "
+                          f"got {value!r}")
     keys = {"temporal": lambda n, v: check_float(n, v, 0), "spatial": lambda n, v: check_float(n, v, 0),
-            "sigma": lambda n, v: check_float(n, v, 0, lo_open=True), "after": lambda n, v: check_int(n, v, 0)}
+            "sigma": lambda n, v: check_float(n, v, 0, lo_open=True), "after": lambda n, v: check_int(n, v, 0),
+            "bound": lambda n, v: check_float(n, v, 0), "bound_at": lambda n, v: check_float(n, v, 0, 1, lo_open=True)}
     return _checked(value, keys, set(), name + ".")
 
 

@@ -8,7 +8,6 @@ batch_size: 256
 n_epochs: 5
 gamma: 0.99
 gae_lambda: 0.95
-learning_rate: 3.0e-4
 clip_range: 0.2
 ent_coef: 0.0
 vf_coef: 0.5
@@ -33,8 +32,13 @@ env_kwargs:
 # the map. 100 k recorded steps, the actor held while the critic learns the clone's returns for
 # 200 k, the clone's noise at std 0.2
 warm_start: {policy: command_drive, steps: 100000, epochs: 10, log_std: -1.6, critic_steps: 200000}
-# plain PPO (CAPS, training/caps.py, may polish the motion later, as for Turn)
-caps: null
+# PPO from the clone drifted off it once the actor was free (0.7, runs/traverse_ws1, lr 3e-4, no
+# CAPS): the workers' mean level fell from about 5 at 0.25 M steps to 0.25 at 0.6 M, its swings
+# grew from the baseline's mean |a| 0.45 to 0.8, and a RUPU drive was at its envelope in 27 % of
+# the steps (the baseline: 9 % at most). So a third of the learning rate, and CAPS's bound loss
+# (training/caps.py) on the mean action's excess over 0.9; CAPS's smoothness losses stay off
+learning_rate: 1.0e-4
+caps: {temporal: 0.0, spatial: 0.0, sigma: 0.05, bound: 5.0, bound_at: 0.9}
 # the cost curriculum: the regularisation terms at 10 % of their weights at the start, rising
 # linearly to the full weights at 2.0 M steps
 regularisation_ramp: {start: 0.1, steps: 2000000}

@@ -1,6 +1,7 @@
 # Set-up and the two commands of the README. Each target creates .venv on first use.
 #   make run    the main job: train PPO on StepClimb on the CPU, then evaluate the policy
-#   make test   the whole test suite
+#   make test   the whole test suite (the newest gymnasium wheelleg allows)
+#   make test-lowest   the suite again on the lowest gymnasium wheelleg claims, with RLlib (".[ray]")
 PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
@@ -8,7 +9,7 @@ PY := $(VENV)/bin/python
 TORCH_SPEC ?= torch==2.13.0
 export MUJOCO_GL ?= egl
 
-.PHONY: run test paper bench setup clean
+.PHONY: run test test-lowest paper bench setup clean
 
 $(VENV)/.installed: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -35,5 +36,16 @@ bench: $(VENV)/.installed
 test: $(VENV)/.installed
 	$(PY) -m pytest -q
 
+# ray[rllib] pins gymnasium to the lower end of wheelleg's range, so this install is that end
+LOWEST_VENV ?= .venv-lowest
+$(LOWEST_VENV)/.installed: pyproject.toml
+	test -x $(LOWEST_VENV)/bin/python || $(PYTHON) -m venv $(LOWEST_VENV)
+	$(LOWEST_VENV)/bin/python -m pip install --quiet "$(TORCH_SPEC)" -e ".[test,ray]"
+	$(LOWEST_VENV)/bin/python -c "import gymnasium; assert gymnasium.__version__ == '1.2.2', gymnasium.__version__"
+	touch $@
+
+test-lowest: $(LOWEST_VENV)/.installed
+	$(LOWEST_VENV)/bin/python -m pytest -q
+
 clean:
-	rm -rf $(VENV) *.egg-info .pytest_cache
+	rm -rf $(VENV) $(LOWEST_VENV) *.egg-info .pytest_cache

@@ -66,11 +66,15 @@ def test_the_run_records_the_warm_start(runs):
     assert torch.allclose(weights["log_std"], torch.full((10,), -2.0))
 
 
-def test_holding_the_actor_freezes_it_and_only_it():
+@pytest.mark.parametrize("caps", [False, True])
+def test_holding_the_actor_freezes_it_and_only_it(caps):
     from stable_baselines3 import PPO
 
-    model = PPO("MlpPolicy", gym.make("WheelLeg/Turn-v0"), n_steps=64, batch_size=64, n_epochs=2, seed=0,
-                device="cpu")
+    from wheelleg.training.caps import CapsPPO
+
+    algo, kwargs = (CapsPPO, {"caps_temporal": 0.1, "caps_bound": 1.0}) if caps else (PPO, {})
+    model = algo("MlpPolicy", gym.make("WheelLeg/Turn-v0"), n_steps=64, batch_size=64, n_epochs=2, seed=0,
+                 device="cpu", **kwargs)
     actor = [p.detach().clone() for p in actor_parameters(model.policy)]
     critic = [p.detach().clone() for p in model.policy.value_net.parameters()]
     hold_actor(model, True)

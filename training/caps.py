@@ -124,7 +124,8 @@ class CapsPPO(PPO):
             if batch:
                 pick = th.randint(len(s), (batch,), device=self.device)
                 loss, lt, ls = self.caps_loss(s[pick], s_next[pick])
-                loss.backward()  # onto the gradients of PPO's loss for this minibatch
+                if loss.requires_grad:  # not while the actor is held (training/warm_start.py)
+                    loss.backward()  # onto the gradients of PPO's loss for this minibatch
                 th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
                 self._caps_log.append((lt, ls, self._bound_value))
             return real_step(closure)

@@ -22,20 +22,21 @@ env_kwargs:
   # and a randomised robot and world every episode; CAPS (below) smooths the policy's mean action.
   # The bars on wheel impacts and trunk rates are peaks, which per-second charges barely see; ten
   # times the impact charge, four times the rate's and twice the saturation's (-30, -2, -10) made
-  # no success in 0.5 M steps, its return falling with the cost ramp (runs/sc7, 0.6.0). 0.7 charges
-  # the peaks alone: roll_pitch_excess on the trunk rate above 1.5 rad/s (the bar is 2). 0.6's
-  # policy held its front differential and a swing at +-1 (17 % of its action entries saturated);
-  # CAPS's bound loss (below) pulls the mean inside 0.9. The same excess charged on the sampled
-  # action (action_bound -200 over 0.9) taxed the exploration noise of every large action, and
-  # the policy learned no step above 0.12 m in 0.7 M steps (runs/sc8)
+  # no success in 0.5 M steps, its return falling with the cost ramp (runs/sc7, 0.6.0). Here the
+  # peaks alone are charged, gently: roll_pitch_excess on the trunk rate above 1.8 rad/s (the bar
+  # is 2) at -2; at -10 above 1.5 (a 1 s climb at 2.5 rad/s cost what success pays) no step above
+  # 0.10-0.12 m was learned in 0.57-0.7 M steps, twice (runs/sc8, sc9; 0.6's config: 0.15 m). 0.6's
+  # policy held its front differential and a swing at +-1 (17 % of its action entries
+  # saturated): CAPS's bound loss (below) pulls the mean inside 0.9. The same excess charged on the
+  # sampled action (action_bound -200 over 0.9, runs/sc8) taxes every large action's noise.
   reward_weights: {success: 10.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
-                   motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.5, roll_pitch_excess: -10.0,
+                   motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.5, roll_pitch_excess: -2.0,
                    motor_saturation: -5.0, action_bound: -20.0, early_end: -6.0}
-  roll_pitch_rate_limit: 1.5
+  roll_pitch_rate_limit: 1.8
   randomize: true
 # CAPS temporal and spatial losses on the mean action, and the bound loss on its excess over 0.9
 # (training/caps.py); null: plain PPO
-caps: {temporal: 0.05, spatial: 0.02, sigma: 0.05, bound: 5.0, bound_at: 0.9}
+caps: {temporal: 0.05, spatial: 0.02, sigma: 0.05, bound: 0.5, bound_at: 0.9}
 # the cost curriculum: the regularisation terms and CAPS at 10 % of their weights at the start,
 # rising linearly to the full weights at 1.2 M steps (charged in full from the start, the policy
 # learned to stand still: 0 successes in 450 k steps)

@@ -32,7 +32,7 @@ env_kwargs:
 # the map. 100 k recorded steps, the actor held while the critic learns the clone's returns for
 # 200 k, the clone's noise at std 0.2
 warm_start: {policy: command_drive, steps: 100000, epochs: 10, log_std: -1.6, critic_steps: 200000}
-# PPO from the clone drifted off it once the actor was free (0.7, runs/traverse_ws1, lr 3e-4, no
+# PPO from the clone drifted off it once the actor was free (runs/traverse_ws1, lr 3e-4, no
 # CAPS): the workers' mean level fell from about 5 at 0.25 M steps to 0.25 at 0.6 M, its swings
 # grew from the baseline's mean |a| 0.45 to 0.8, and a RUPU drive was at its envelope in 27 % of
 # the steps (the baseline: 9 % at most). So a third of the learning rate, and CAPS's bound loss

@@ -1,7 +1,7 @@
 """Look at what a policy does: a filmstrip of one episode and its actions and motor efforts against the limits.
 
     python docs/episode_figures.py POLICY_DIR [--env-kwargs JSON] [--seed 7] [--frames 10]
-        [--seconds S] [--out docs/figures] [--name step_climb] [--trust-pickle]
+        [--seconds S] [--reset-options JSON] [--out docs/figures] [--name step_climb] [--trust-pickle]
     python docs/episode_figures.py scripted:stance_drive --task step_climb ...
 
 Writes ``<name>_filmstrip.png`` (``--frames`` frames spread over the episode, rendered headless)
@@ -25,10 +25,10 @@ import numpy as np
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
-def record(env, policy, seed: int, frames: int, seconds: float | None = None):
-    """Run one episode (or its first ``seconds``); return (frames (list of HxWx3), per-step dict of
-    arrays, success at the last step recorded)."""
-    obs, info = env.reset(seed=seed)
+def record(env, policy, seed: int, frames: int, seconds: float | None = None, options: dict | None = None):
+    """Run one episode (or its first ``seconds``) from ``reset(seed, options)``; return (frames
+    (list of HxWx3), per-step dict of arrays, success at the last step recorded)."""
+    obs, info = env.reset(seed=seed, options=options)
     steps: dict[str, list] = {"action": [], "motor_load": [], "wheel_normal_force": [], "motor_temperature": []}
     images = []
     done = False
@@ -108,6 +108,8 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--frames", type=int, default=10)
     parser.add_argument("--seconds", type=float, help="only the episode's first seconds")
+    parser.add_argument("--reset-options", default="{}",
+                        help='JSON reset options, e.g. \'{"terrain_type": "ditch", "level": 5, "command": [1, 0]}\'')
     parser.add_argument("--out", default="docs/figures")
     parser.add_argument("--name")
     parser.add_argument("--trust-pickle", action="store_true")
@@ -116,12 +118,14 @@ def main(argv=None) -> None:
     policy, env_id, kwargs = evaluate.policy_callable(args.policy, task=args.task, env_kwargs=env_kwargs,
                                                       trust_pickle=args.trust_pickle)
     env = gym.make(env_id, render_mode="rgb_array", width=480, height=360, **kwargs)
-    images, steps, success = record(env, policy, args.seed, args.frames, args.seconds)
+    options = json.loads(args.reset_options)
+    images, steps, success = record(env, policy, args.seed, args.frames, args.seconds, options or None)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     name = args.name or Path(args.policy).name.replace(":", "_")
     span = f", first {args.seconds:g} s" if args.seconds else ""
-    title = f"{env_id} {json.dumps(env_kwargs)} seed {args.seed}{span}: {'success' if success else 'no success'}"
+    title = (f"{env_id} {json.dumps(env_kwargs)} {json.dumps(options) if options else ''} seed {args.seed}{span}: "
+             f"{'success' if success else 'no success'}")
     save_filmstrip(images, out / f"{name}_filmstrip.png", title)
     u = env.unwrapped
     save_efforts(steps, u.dt, u.robot_weight_n, u.params.actuators.screw_motor.max_temperature,

@@ -248,6 +248,23 @@ def test_caps_before_its_start_is_plain_ppo_bit_for_bit(tmp_path):
     assert any((runs["now"][k] != v).any() for k, v in runs["plain"].items())  # and on, it changes the update
 
 
+def test_the_bound_loss_starts_at_bound_after(tmp_path):
+    import csv
+
+    tiny = ["n_timesteps=768", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=1", "eval_freq=0",
+            "eval_episodes=1", "checkpoint_freq=128", "regularisation_ramp=null",
+            "caps={temporal: 0.0, spatial: 0.0, sigma: 0.1, bound: 1.0, bound_at: 0.01, bound_after: 384}"]
+    run = tmp_path / "bound"
+    train.main(["--task", "turn", "--run-dir", str(run), "--no-progress-bar", "--set", *tiny])
+    rows = [r for r in csv.DictReader((run / "progress.csv").open()) if r.get("train/caps_bound")]
+    # a row at T holds the update after the rollout that started at T - 256 (SB3 logs an
+    # iteration's rollout before its update, and the update's losses at the next iteration)
+    logged = {int(r["time/total_timesteps"]) - 256: float(r["train/caps_bound"]) for r in rows}
+    assert sorted(logged) == [0, 128, 256, 384, 512]
+    assert logged[0] == logged[128] == logged[256] == 0.0  # off before 384 (at 0.01 nearly every mean exceeds it)
+    assert logged[384] > 0.0 and logged[512] > 0.0, logged
+
+
 def test_same_seed_same_run(tmp_path):
     import torch
     tiny = ["n_timesteps=256", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=2", "eval_freq=0",

@@ -72,6 +72,8 @@ class CapsPPO(PPO):
         self.caps_temporal, self.caps_spatial, self.caps_sigma = float(caps_temporal), float(caps_spatial), \
             float(caps_sigma)
         self.caps_bound, self.caps_bound_at = float(caps_bound), float(caps_bound_at)
+        self.caps_bound_on = True
+        """Whether the bound loss counts (``train``'s ``caps.bound_after`` turns it on late)."""
         self.caps_scale = 1.0
         """A factor on both weights, for a curriculum (``train``'s ``regularisation_ramp`` and
         ``caps.after``); at 0 the update is plain PPO's."""
@@ -99,7 +101,7 @@ class CapsPPO(PPO):
             spatial = _norm(mu - self.mean_action(s + self.caps_sigma * th.randn_like(s))).mean()
         else:
             spatial = mu.new_zeros(())
-        bound = self.bound_loss(mu) if self.caps_bound else mu.new_zeros(())
+        bound = self.bound_loss(mu) if self.caps_bound and self.caps_bound_on else mu.new_zeros(())
         self._bound_value = bound.item()
         loss = self.caps_scale * (self.caps_temporal * temporal + self.caps_spatial * spatial + self.caps_bound * bound)
         return loss, temporal.item(), spatial.item()

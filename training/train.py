@@ -273,12 +273,13 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
     class RegularisationRamp(BaseCallback):
         """The cost curriculum: at each rollout's start, the regularisation terms of the training
         envs (``set_regularisation_scale``) and the CAPS losses get the factor ``start`` rising
-        linearly to 1 at ``steps`` environment steps. A function of the step count alone, so a
+        linearly to 1 at ``steps`` environment steps (the CAPS losses only from ``caps.after``
+        steps on, its bound loss from ``caps.bound_after``). A function of the step count alone, so a
         resumed run picks it up where it was."""
 
-        def __init__(self, spec: dict | None, caps_after: int = 0):
+        def __init__(self, spec: dict | None, caps_after: int = 0, bound_after: int = 0):
             super().__init__()
-            self.spec, self.caps_after = spec, caps_after
+            self.spec, self.caps_after, self.bound_after = spec, caps_after, bound_after
 
         def scale(self) -> float:
             start, steps = self.spec["start"], self.spec["steps"]
@@ -291,6 +292,7 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
                 self.logger.record("train/regularisation_scale", scale)
             if hasattr(self.model, "caps_scale"):
                 self.model.caps_scale = scale if self.model.num_timesteps >= self.caps_after else 0.0
+                self.model.caps_bound_on = self.model.num_timesteps >= self.bound_after
 
         def _on_step(self) -> bool:
             return True
@@ -324,7 +326,8 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
     freq = config["eval_freq"]
     evaluate = FixedSeedEval(eval_env_fn(), n_eval_episodes=config["eval_episodes"],
                              eval_freq=max(freq // config["n_envs"], 1) if freq else 0, verbose=0)
-    ramp = RegularisationRamp(config.get("regularisation_ramp"), (config.get("caps") or {}).get("after", 0))
+    caps = config.get("caps") or {}
+    ramp = RegularisationRamp(config.get("regularisation_ramp"), caps.get("after", 0), caps.get("bound_after", 0))
     hold = ActorHold((config.get("warm_start") or {}).get("critic_steps", 0))
     return Checkpoint(config["checkpoint_freq"]), curriculum, env_state, ramp, evaluate, hold
 
@@ -434,7 +437,7 @@ def algorithm(config: dict[str, Any]):
         return PPO, {}
     from wheelleg.training.caps import CapsPPO
 
-    return CapsPPO, {f"caps_{k}": v for k, v in caps.items() if k != "after"}
+    return CapsPPO, {f"caps_{k}": v for k, v in caps.items() if k not in ("after", "bound_after")}
 
 
 def _build_model(config, venv, seed: int, start, trust_pickle: bool):

@@ -22,21 +22,20 @@ env_kwargs:
   # and a randomised robot and world every episode; CAPS (below) smooths the policy's mean action.
   # The bars on wheel impacts and trunk rates are peaks, which per-second charges barely see; ten
   # times the impact charge, four times the rate's and twice the saturation's (-30, -2, -10) made
-  # no success in 0.5 M steps, its return falling with the cost ramp (runs/sc7, 0.6.0). Here the
-  # peaks alone are charged, gently: roll_pitch_excess on the trunk rate above 1.8 rad/s (the bar
-  # is 2) at -2; at -10 above 1.5 (a 1 s climb at 2.5 rad/s cost what success pays) no step above
-  # 0.10-0.12 m was learned in 0.57-0.7 M steps, twice (runs/sc8, sc9; 0.6's config: 0.15 m). 0.6's
-  # policy held its front differential and a swing at +-1 (17 % of its action entries
-  # saturated): CAPS's bound loss (below) pulls the mean inside 0.9. The same excess charged on the
-  # sampled action (action_bound -200 over 0.9, runs/sc8) taxes every large action's noise.
+  # no success in 0.5 M steps, its return falling with the cost ramp (runs/sc7, 0.6.0). Charges on
+  # the peaks from the start fared no better: roll_pitch_excess (the trunk rate's excess over a
+  # limit) at -10 over 1.5 rad/s, with CAPS's bound loss (below) at 5 or the env's action_bound at
+  # -200 over 0.9, and at -2 over 1.8 with the bound loss at 0.5: no step above 0.10-0.12 m in
+  # 0.5-0.7 M steps, three times (runs/sc8, sc9, sc10; these weights: 0.15 m at 0.55 M)
   reward_weights: {success: 10.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
-                   motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.5, roll_pitch_excess: -2.0,
-                   motor_saturation: -5.0, action_bound: -20.0, early_end: -6.0}
-  roll_pitch_rate_limit: 1.8
+                   motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.5, motor_saturation: -5.0,
+                   action_bound: -20.0, early_end: -6.0}
   randomize: true
-# CAPS temporal and spatial losses on the mean action, and the bound loss on its excess over 0.9
-# (training/caps.py); null: plain PPO
-caps: {temporal: 0.05, spatial: 0.02, sigma: 0.05, bound: 0.5, bound_at: 0.9}
+# CAPS temporal and spatial losses on the mean action (training/caps.py); null: plain PPO. Its
+# bound loss on the mean's excess over 0.9 only from 1.5 M steps on, once the climb is learned:
+# 0.6's policy held its front differential and a swing at +-1 (17 % of its action entries
+# saturated), and from the start the loss held the learning back (runs/sc9, sc10, above)
+caps: {temporal: 0.05, spatial: 0.02, sigma: 0.05, bound: 0.5, bound_at: 0.9, bound_after: 1500000}
 # the cost curriculum: the regularisation terms and CAPS at 10 % of their weights at the start,
 # rising linearly to the full weights at 1.2 M steps (charged in full from the start, the policy
 # learned to stand still: 0 successes in 450 k steps)

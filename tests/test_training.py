@@ -307,7 +307,7 @@ def test_traverse_logs_saves_and_restores_the_terrain_level(tmp_path, capsys):
     run = tmp_path / "traverse"
     tiny = ["n_timesteps=256", "n_envs=2", "n_steps=64", "batch_size=64", "n_epochs=1", "eval_freq=0",
             "eval_episodes=1", "checkpoint_freq=128", "env_kwargs.start_level=2", "env_kwargs.curriculum=false",
-            "env_kwargs.randomize=false"]
+            "env_kwargs.randomize=false", "warm_start=null"]
     train.main(["--task", "traverse", "--seed", "1", "--run-dir", str(run), "--no-progress-bar", "--set", *tiny])
     logged = _progress_column(run, "curriculum/terrain_level_mean")
     assert [steps for steps, _ in logged] == [128, 256] and all(level == 2.0 for _, level in logged)
@@ -336,7 +336,8 @@ def test_traverse_logs_saves_and_restores_the_terrain_level(tmp_path, capsys):
 
 
 # ------------------------------------------------------------------------------ kill -9 and Ctrl-C
-RUNAWAY = ["n_timesteps=1000000", "n_steps=64", "batch_size=64", "n_epochs=1", "eval_freq=0", "eval_episodes=1"]
+RUNAWAY = ["n_timesteps=1000000", "n_steps=64", "batch_size=64", "n_epochs=1", "eval_freq=0", "eval_episodes=1",
+           "warm_start=null"]
 """A run that would go on for long: the tests stop it."""
 
 

@@ -40,7 +40,7 @@ def runs(tmp_path_factory):
     throughout the warm-started one (critic_steps > n_timesteps), so its final policy is the clone."""
     root = tmp_path_factory.mktemp("warm")
     section = "warm_start={policy: command_drive, steps: 3000, epochs: 30, log_std: -2.0, critic_steps: 100000}"
-    for name, extra in (("cloned", [section]), ("plain", [])):
+    for name, extra in (("cloned", [section]), ("plain", ["warm_start=null"])):
         train.main(["--task", "traverse", "--seed", "1", "--run-dir", str(root / name), "--no-progress-bar",
                     "--set", "n_timesteps=256", *TINY, *extra])
     return root

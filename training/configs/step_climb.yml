@@ -32,10 +32,11 @@ env_kwargs:
                    action_bound: -20.0, early_end: -6.0}
   randomize: true
 # CAPS temporal and spatial losses on the mean action (training/caps.py); null: plain PPO. Its
-# bound loss on the mean's excess over 0.9 only from 1.5 M steps on, once the climb is learned:
-# 0.6's policy held its front differential and a swing at +-1 (17 % of its action entries
-# saturated), and from the start the loss held the learning back (runs/sc9, sc10, above)
-caps: {temporal: 0.05, spatial: 0.02, sigma: 0.05, bound: 0.5, bound_at: 0.9, bound_after: 1500000}
+# bound loss (on the mean's excess over 0.9) is off: from 1.5 M steps on (bound 0.5) it took the
+# climb of 0.20 m from 100 % of 20 episodes at 1.5 M to 0 % of 100 at 3 M (runs/sc11). That run
+# saturated at most 0.6 % of its action entries at any checkpoint, bound or not, where 0.6's shipped
+# policy (runs/sc6, these settings) held two entries at +-1 (17 %): the held posture is one run's
+caps: {temporal: 0.05, spatial: 0.02, sigma: 0.05}
 # the cost curriculum: the regularisation terms and CAPS at 10 % of their weights at the start,
 # rising linearly to the full weights at 1.2 M steps (charged in full from the start, the policy
 # learned to stand still: 0 successes in 450 k steps)

@@ -366,7 +366,9 @@ def sb3_policy(algo, config: dict[str, Any], observation_space, action_space, sa
     n = action_space.shape[0]
     errors = (np.abs(dist.mean.numpy() - rllib_out[:, :n]).max(),
               np.abs(np.log(dist.stddev.numpy()) - rllib_out[:, n:]).max())
-    if not max(errors) <= 1e-5:
+    # float32 through two implementations of the same layers: 1e-4 is far above their rounding and
+    # far below a wrong mapping (a swapped or transposed layer moves the mean by O(0.1))
+    if not max(errors) <= 1e-4:
         raise PolicyFormatError(f"the SB3 policy converted from RLlib's module does not reproduce its actions "
                                 f"(largest difference of the mean {errors[0]:.3g}, of the log std {errors[1]:.3g})")
     return policy

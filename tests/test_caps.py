@@ -25,8 +25,8 @@ def test_the_losses_are_the_mean_l2_distances_of_the_mean_actions():
     a, a_next = model.predict(s, deterministic=True)[0], model.predict(s_next, deterministic=True)[0]
     assert np.all(np.abs(a) < 2) and np.all(np.abs(a_next) < 2)  # Pendulum's bound: no clip
     expected = np.mean(np.linalg.norm(a - a_next, axis=1))
-    loss, lt, ls = model.caps_loss(th.as_tensor(s, dtype=th.float32), th.as_tensor(s_next, dtype=th.float32))
-    assert lt == pytest.approx(expected, rel=1e-3) and ls == 0.0
+    loss, lt, ls, lb = model.caps_loss(th.as_tensor(s, dtype=th.float32), th.as_tensor(s_next, dtype=th.float32))
+    assert lt == pytest.approx(expected, rel=1e-3) and ls == 0.0 and lb == 0.0
     assert float(loss) == pytest.approx(expected, rel=1e-3)
     # the spatial loss of a zero perturbation is zero, and it grows with sigma
     model.caps_temporal, model.caps_spatial = 0.0, 1.0
@@ -90,8 +90,9 @@ def test_the_bound_loss_is_the_squared_excess_of_the_mean_past_the_bound():
     s = th.as_tensor(rng.normal(size=(40, 3)), dtype=th.float32)
     a = model.predict(s.numpy(), deterministic=True)[0]  # SB3's own mean action (inside Pendulum's ±2)
     expected = np.mean(np.sum(np.maximum(np.abs(a) - 0.5, 0.0) ** 2, axis=1))
-    loss, lt, ls = model.caps_loss(s, s)
+    loss, lt, ls, lb = model.caps_loss(s, s)
     assert float(loss) == pytest.approx(2.0 * expected, rel=1e-4, abs=1e-9) and lt == ls == 0.0
+    assert lb == pytest.approx(expected, rel=1e-4, abs=1e-9)
 
 
 def test_the_bound_loss_pulls_a_pinned_mean_inside_the_bound():

@@ -262,6 +262,23 @@ def test_the_robot_drives_alike_on_the_plane_and_on_the_flat_field(type_name):
     assert np.abs(paths[0] - paths[1]).max() < 0.03
 
 
+def test_a_redrawn_map_puts_its_own_boxes_in_the_pool():
+    from wheelleg.envs.robot.terrain_map import BOX, TerrainMapParams, generate
+
+    env = make(randomize=False)
+    u = env.unwrapped
+    env.reset(seed=0, options={"terrain_type": "boxes", "level": 4})
+    before = u._pool.active.copy()
+    env.reset(seed=0, options={"terrain_type": "boxes", "level": 4, "map_seed": 9})
+    mine = u.terrain_map.tile_boxes(4, "boxes")
+    placed = {tuple(np.round(b[[BOX.cx, BOX.cy, BOX.top]], 9)) for b in u._pool.active}
+    assert {tuple(np.round(b[[BOX.cx, BOX.cy, BOX.top]], 9)) for b in mine} <= placed
+    assert not np.array_equal(before, u._pool.active)  # the boxes tiles are drawn from the seed
+    other = generate(TerrainMapParams(levels=5), np.random.default_rng(0))
+    with pytest.raises(ValueError, match="parameters"):
+        u._pool.set_map(other)
+
+
 def test_no_box_appears_inside_the_robot_as_it_drives_across_tiles():
     """Driving straight across a row of tiles (the heading pinned along +x), the pool changes as
     the robot nears each tile; no pool box ever penetrates a wheel by more than a settled contact."""

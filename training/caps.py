@@ -93,8 +93,8 @@ class CapsPPO(PPO):
         return (th.as_tensor(obs[t, e], dtype=th.float32, device=self.device),
                 th.as_tensor(obs[t + 1, e], dtype=th.float32, device=self.device))
 
-    def caps_loss(self, s: th.Tensor, s_next: th.Tensor) -> tuple[th.Tensor, float, float]:
-        """(caps_scale (λ_T L_T + λ_S L_S + λ_B L_B), L_T, L_S) on a batch of state pairs, each (B, obs)."""
+    def caps_loss(self, s: th.Tensor, s_next: th.Tensor) -> tuple[th.Tensor, float, float, float]:
+        """(caps_scale (λ_T L_T + λ_S L_S + λ_B L_B), L_T, L_S, L_B) on a batch of state pairs, each (B, obs)."""
         mu = self.mean_action(s)
         temporal = _norm(mu - self.mean_action(s_next)).mean() if self.caps_temporal else mu.new_zeros(())
         if self.caps_spatial:
@@ -102,9 +102,8 @@ class CapsPPO(PPO):
         else:
             spatial = mu.new_zeros(())
         bound = self.bound_loss(mu) if self.caps_bound and self.caps_bound_on else mu.new_zeros(())
-        self._bound_value = bound.item()
         loss = self.caps_scale * (self.caps_temporal * temporal + self.caps_spatial * spatial + self.caps_bound * bound)
-        return loss, temporal.item(), spatial.item()
+        return loss, temporal.item(), spatial.item(), bound.item()
 
     def bound_loss(self, mu: th.Tensor) -> th.Tensor:
         """L_B: the batch mean of Σ_i max(|μ_i| - b, 0)², (B, actions) -> ()."""
@@ -125,11 +124,11 @@ class CapsPPO(PPO):
         def step(closure=None):
             if batch:
                 pick = th.randint(len(s), (batch,), device=self.device)
-                loss, lt, ls = self.caps_loss(s[pick], s_next[pick])
+                loss, *parts = self.caps_loss(s[pick], s_next[pick])
                 if loss.requires_grad:  # not while the actor is held (training/warm_start.py)
                     loss.backward()  # onto the gradients of PPO's loss for this minibatch
                 th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
-                self._caps_log.append((lt, ls, self._bound_value))
+                self._caps_log.append(parts)
             return real_step(closure)
 
         optimizer.step = step

@@ -8,6 +8,8 @@ A training config's ``warm_start`` section (null or absent: PPO from a random po
       epochs: 10              # passes of behaviour cloning over them
       log_std: -1.6           # the clone's exploration noise, log of the action std (None: keep)
       critic_steps: 100000    # PPO steps with the actor held at the clone while the critic learns
+      batch_size: 256         # the cloning's minibatch, and its Adam learning rate:
+      learning_rate: 1.0e-3
 
 Why: on Traverse-v0 PPO from a random policy was still on the easiest terrain level after 1.9 M
 steps, its return dominated by the costs of its jerky early legs, while the scripted

@@ -25,8 +25,7 @@ import numpy as np
 
 from wheelleg.envs.robot.params import POSITIVE, check_fields, check_real, check_type
 from wheelleg.envs.robot.terrain_map import (BOX_COLUMNS, TerrainMap, TerrainMapParams, add_box_pool, add_flat_plane,
-                                             add_heightfield,
-                                             apply_map, _ground_heights)
+                                             add_heightfield, apply_map, _ground_heights)
 
 MAX_BLOCKS = 6
 """Box geoms reserved in the model for terrain blocks."""

@@ -923,6 +923,16 @@ class BoxPool:
         """Forget the placement: the next :meth:`update` places the boxes anew (after a map change)."""
         self._tiles = None
 
+    def set_map(self, terrain_map: TerrainMap) -> None:
+        """Hold the boxes of another map of the same parameters (a redrawn ``map_seed``) from the
+        next :meth:`update` on; the model's pool, as set up by the constructor, serves it as it is."""
+        check_type("terrain_map", terrain_map, TerrainMap)
+        if terrain_map.params != self.map.params:
+            raise ValueError("terrain_map must have the parameters of the pool's map (its capacity and the "
+                             "bounding tree over the map's extent were set for them); build a new BoxPool")
+        self.map = terrain_map
+        self.reset()
+
     def _span(self, x: float, y: float) -> tuple[int, int, int, int]:
         """(first col, last col, first row, last row) of the tiles within ``pool_radius`` of (x, y)."""
         p = self.map.params

@@ -229,7 +229,7 @@ class TraverseEnv(WheelLegEnv):
         if "map_seed" in options and options["map_seed"] != self.map_seed:
             self.map_seed = options["map_seed"]
             self._draw_map()
-            self._pool = BoxPool(self.model, self._map)
+            self._pool.set_map(self._map)
             self._switch.set_map(self._map)
             self._upload = True  # after the reset writes the field: the renderer draws what it uploaded last
         if self.terrain_level is None:
@@ -241,8 +241,7 @@ class TraverseEnv(WheelLegEnv):
             self.terrain_types[int(rng.integers(0, len(self.terrain_types)))]
         self._tile = self._map.tile(level, type_name)
         self._pool.reset()
-        self._pool.update(*self._tile.center)  # before the reset's stance: its contacts see the boxes
-        self._switch.update(*self._tile.center)
+        self._follow(*self._tile.center)  # before the reset's stance: its contacts see the boxes
         heading = float(rng.uniform(-math.pi, math.pi))  # drawn either way: the same draws follow
         self._start_heading = float(options.get("heading", heading))
         self._fixed_command = options.get("command")
@@ -285,9 +284,14 @@ class TraverseEnv(WheelLegEnv):
         physics' boxes and the observation's are the same set), which only changes when the
         robot comes within ``pool_radius`` of another tile."""
         q = self.data.qpos
-        self._pool.update(float(q[0]), float(q[1]))
-        self._switch.update(float(q[0]), float(q[1]))  # for the next step's physics
+        self._follow(float(q[0]), float(q[1]))
         return (self._pool.active, *self.terrain.surface_arrays)
+
+    def _follow(self, x: float, y: float) -> None:
+        """Fit the physics' ground to the robot at world (x, y), m, for the steps to come: the
+        boxes of the tiles near it, and the plane or the field under it."""
+        self._pool.update(x, y)
+        self._switch.update(x, y)
 
     def _command(self) -> np.ndarray:
         q = self.data.qpos

@@ -87,6 +87,9 @@ CLI_ROWS = [
     ("train", [*TRAIN_STEP, "caps.lambda=1"], "caps.lambda"),
     ("train", [*TRAIN_STEP, "caps.bound=-1"], "caps.bound"),
     ("train", [*TRAIN_STEP, "caps.bound_at=1.5"], "caps.bound_at"),
+    ("train", [*TRAIN_STEP, "regularisation_ramp.after={progress: 10}"], "regularisation_ramp.after"),
+    ("train", [*TRAIN_STEP, "regularisation_ramp.after={roll_pitch_excess: -1}"], "regularisation_ramp.after.roll_pitch_excess"),
+    ("train", [*TRAIN_STEP, "regularisation_ramp.after=[1]"], "regularisation_ramp.after"),
     ("train", [*TRAIN_STEP, "warm_start={policy: nope}"], "warm_start.policy"),
     ("train", [*TRAIN_STEP, "warm_start.steps=0"], "warm_start"),
     # evaluate

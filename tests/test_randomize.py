@@ -237,6 +237,28 @@ def test_regularisation_scale_scales_only_the_costs_of_motion():
         envs[0].set_regularisation_scale(1.5)
 
 
+def test_held_terms_are_paid_nothing_until_released():
+    weights = {"effort": -1.0, "action_rate": -1.0, "roll_pitch_rate": -1.0, "early_end": -1.0}
+    env = gym.make("WheelLeg/StepClimb-v0", reward_weights=weights).unwrapped
+    rng = np.random.default_rng(1)
+    actions = [rng.uniform(-1.2, 1.2, 10).astype(np.float32) for _ in range(5)]
+
+    def run(*args):
+        env.set_regularisation_scale(*args)
+        env.reset(seed=5)
+        return [env.step(a)[4] for a in actions]
+
+    full, held, released = run(0.5), run(0.5, ["action_rate"]), run(0.5, [])
+    for a, b, c in zip(full, held, released):
+        assert b["reward_action_rate"] == 0.0 != a["reward_action_rate"]  # held: nothing paid
+        assert b["reward_effort"] == a["reward_effort"] and b["reward_roll_pitch_rate"] == a["reward_roll_pitch_rate"]
+        assert c["reward_action_rate"] == a["reward_action_rate"]  # released: at the ramp's scale again
+    with pytest.raises(ValueError, match="held.*progress"):
+        env.set_regularisation_scale(1.0, ["progress"])  # what the task asks is never held
+    with pytest.raises(TypeError, match="held"):
+        env.set_regularisation_scale(1.0, "effort")
+
+
 def test_latency_shifts_the_set_point_ramp_by_whole_substeps():
     """A command with ``latency`` substeps of delay leaves the servo set-points, at the end of its
     period, where the undelayed ramp stood ``latency`` substeps before its end: (5 - latency) / 5 of

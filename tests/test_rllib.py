@@ -81,6 +81,8 @@ def test_two_nodes_train_checkpoint_and_resume(cluster, tmp_path):
         rows = list(csv.DictReader(fh))
     # 8-step episodes ended: their unnormalised return and outcome were reported
     assert any(r.get("rollout/ep_rew_mean") for r in rows) and any(r.get("rollout/success_rate") for r in rows)
+    # the config's CAPS losses ran in the learner (training/rllib_caps.py), at the cost ramp's factor
+    assert all(float(r["train/caps_temporal"]) > 0.0 < float(r["train/caps_spatial"]) for r in rows)
     assert list(run.glob("events.out.tfevents.*"))
     config = yaml.safe_load((run / "config.yml").read_text())
     assert config["rllib"]["env_runners"] == 2 and config["rllib"]["address"] == cluster.address
@@ -175,3 +177,77 @@ def test_the_episode_window_spans_iterations():
     assert window.add(None, 0) == 1.0  # an iteration without episodes keeps the last ones
     assert window.add(0.0, 3) == 0.25  # the 3 newest and 1 of the 2 before
     assert window.add(0.5, 4) == 0.5 and len(window.parts) == 1
+
+
+def test_the_step_height_curriculum_reaches_the_envs_and_resumes(cluster, tmp_path, monkeypatch):
+    """Every episode reported a success and a window of one episode: each iteration promotes. The
+    sampling runs in this process (no env runners), so the envs' own setter can be watched."""
+    from wheelleg.envs.tasks.step_climb import StepClimbEnv
+
+    sent = []
+    original = StepClimbEnv.set_step_height_range
+
+    def watch(self, step_height_range):
+        sent.append((id(self), tuple(step_height_range)))
+        original(self, step_height_range)
+
+    def always_success(*, metrics_logger, **_):
+        metrics_logger.log_value(rllib.SUCCESS_KEY, 1.0, reduce="mean", window=rllib.SUCCESS_WINDOW)
+
+    monkeypatch.setattr(StepClimbEnv, "set_step_height_range", watch)
+    monkeypatch.setattr(rllib, "on_episode_end", always_success)
+    run = tmp_path / "run"
+    flags = ["--task", "step_climb", "--address", cluster.address, "--env-runners", "0", "--envs-per-runner", "1",
+             "--run-dir", str(run),
+             "--set", *TINY, "curriculum.window=1", "curriculum.increment=0.01"]
+    rllib.main(flags)
+    with (run / "progress.csv").open() as fh:
+        heights = [float(r["curriculum/step_height_max_m"]) for r in csv.DictReader(fh)]
+    assert heights == [0.11, 0.12]  # from the config's (0.05, 0.10)
+    assert [r for _, r in sent][-2:] == [(0.05, 0.11), (0.05, 0.12)]
+    newest = rllib.checkpoints_newest_first(run / "checkpoints")[0]
+    assert __import__("json").loads((newest / rllib.STATE).read_text())["curriculum"] == {
+        "step_height_range": [0.05, 0.12]}
+
+    sent.clear()
+    rllib.main(["--resume", str(run), "--set", f"n_timesteps={3 * ITERATION}"])
+    # the sampling env gets the saved range back before sampling, then the next promotion (other
+    # envs, built to read the spaces, keep the config's)
+    (env,) = {e for e, r in sent if r == (0.05, 0.12)}
+    assert [r for e, r in sent if e == env] == [(0.05, 0.10), (0.05, 0.12), (0.05, 0.13)]
+    config = yaml.safe_load((run / "config.yml").read_text())
+    assert config["training"]["final_step_height_range"] == [0.05, 0.13]
+
+
+def test_caps_pairs_each_step_with_its_next_observation(cluster):
+    """The CAPS learner's state pairs: in the train batch, each step's NEXT_OBS is the next row's
+    observation of the same episode; the row RLlib adds to bootstrap an episode (the last of each)
+    is masked out of the loss, which is where the pairs would cross into the next episode."""
+    import logging
+
+    import numpy as np
+
+    config = load_config("step_climb")
+    config.update(n_envs=1, n_steps=40, batch_size=40)
+    config["env_kwargs"]["max_episode_steps"] = 15
+    ray.init(address=cluster.address, logging_level=logging.WARNING)
+    try:
+        rllib.register_envs()
+        algo = rllib.algorithm_config(config, 0, 0, 1).build_algo()
+        try:
+            episodes = algo.env_runner.sample(num_timesteps=40)
+            lengths = [len(e) for e in episodes]  # before the pipeline adds each its bootstrap row
+            learner = algo.learner_group._learner
+            assert type(learner).__name__ == "CapsPPOTorchLearner"  # the config's caps section is set
+            batch = learner._learner_connector(rl_module=learner.module, batch={}, episodes=episodes,
+                                               shared_data={})["default_policy"]
+        finally:
+            algo.stop()
+    finally:
+        ray.shutdown()
+    obs, nxt, mask = (batch[k].numpy() for k in ("obs", "new_obs", "loss_mask"))
+    rows = np.cumsum([n + 1 for n in lengths])  # each episode's steps and its bootstrap row
+    assert len(obs) == rows[-1] and not mask[rows - 1].any() and mask.sum() == sum(lengths)
+    for i in np.flatnonzero(mask):
+        np.testing.assert_array_equal(nxt[i], obs[i + 1])
+    assert not np.array_equal(nxt[rows[0] - 1], obs[rows[0]])  # across episodes: no pair, and masked

@@ -341,11 +341,13 @@ RUNAWAY = ["n_timesteps=1000000", "n_steps=64", "batch_size=64", "n_epochs=1", "
 """A run that would go on for long: the tests stop it."""
 
 
-def _start(args: list[str], out: Path) -> subprocess.Popen:
-    # a session of its own: the signals go to the process group, workers included, as a terminal's would
+def _start(args: list[str], out: Path, nohup: bool = False) -> subprocess.Popen:
+    """The trainer in a session of its own: the signals go to the process group, workers included,
+    as a terminal's would. ``nohup``: started with SIGINT ignored, as ``nohup ... &`` in a script is."""
     cmd = [sys.executable, "-m", "wheelleg.training.train", "--no-progress-bar", *args]
+    ignore = (lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if nohup else None
     return subprocess.Popen(cmd, stdout=(out.with_suffix(".out")).open("w"), stderr=(out.with_suffix(".err")).open("w"),
-                            start_new_session=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                            start_new_session=True, env={**os.environ, "PYTHONUNBUFFERED": "1"}, preexec_fn=ignore)
 
 
 def _newest_complete_steps(run: Path) -> int:
@@ -419,3 +421,25 @@ def test_ctrl_c_to_the_process_group_saves_and_exits_130(tmp_path, task):
 
         levels = json.loads((checkpoint / "state.json").read_text())["curriculum_state"].get("terrain_level", [])
         assert all(isinstance(v, int) for v in levels)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_a_background_run_stopped_by_kill_saves_and_exits_130(tmp_path, signum):
+    """A run started as ``nohup ... &`` (SIGINT ignored) and stopped by ``kill`` (SIGTERM) or
+    ``kill -INT`` on its main process, as a scheduler or a user would: it saves and says how to resume."""
+    run = tmp_path / "background"
+    proc = _start(["--task", "step_climb", "--seed", "7", "--run-dir", str(run), "--set", *RUNAWAY, "n_envs=2",
+                   "checkpoint_freq=128"], tmp_path / "session", nohup=True)
+    _wait_for_checkpoint_after(run, 0, proc)
+    before = _newest_complete_steps(run)
+    time.sleep(0.3)
+    os.kill(proc.pid, signum)
+    try:
+        rc = proc.wait(timeout=60)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        pytest.fail(f"training went on after {signum.name}")
+    err = (tmp_path / "session.err").read_text()
+    assert rc == 130 and "Traceback" not in err, err
+    assert f"continue with --resume {run}" in (tmp_path / "session.out").read_text()
+    assert _newest_complete_steps(run) > before  # the signal's own checkpoint, not only the periodic one

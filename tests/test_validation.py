@@ -160,6 +160,9 @@ RESET_ROWS = [
     *((f"{cls}.reset", {"seed": "0"}, T, "seed") for cls in ENV_CLASSES),
     ("StepClimbEnv.set_step_height_range", {"step_height_range": (5, 5)}, V, "step_height_range"),
     ("StepClimbEnv.set_step_height_range", {"step_height_range": "0.1"}, T, "step_height_range"),
+    *((f"{cls}.set_regularisation_scale", {"scale": 1.0, "held": v}, V, "held")
+      for cls in ENV_CLASSES for v in (["progress"], ["effrot"])),
+    *((f"{cls}.set_regularisation_scale", {"scale": 1.0, "held": "effort"}, T, "held") for cls in ENV_CLASSES),
 ]
 
 # ------------------------------------------------------------------ the robot's parameters
@@ -381,7 +384,7 @@ def test_headless_render_picks_egl_or_says_what_to_set():
         assert line.startswith("ERROR") and "MUJOCO_GL" in line and "egl" in line
 
 
-INPUTS_TRIED = 619
+INPUTS_TRIED = 628
 """The number of bad inputs in :data:`ROWS` (the README cites it); test_inputs_tried keeps it true."""
 
 

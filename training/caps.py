@@ -37,6 +37,8 @@ import numpy as np
 import torch as th
 from stable_baselines3 import PPO
 
+DEFAULTS = {"temporal": 0.3, "spatial": 0.3, "sigma": 0.05, "bound": 0.0, "bound_at": 0.9}
+"""The weights of a config's ``caps`` section where it leaves a key out (λ_T, λ_S, σ_S, λ_B, b)."""
 NORM_EPS = 1e-12
 """Added under the square root of the L2 norms: ``||0||`` has no gradient."""
 
@@ -44,6 +46,34 @@ NORM_EPS = 1e-12
 def _norm(x: th.Tensor) -> th.Tensor:
     """Per row L2 norm, (B, n) -> (B,), smooth at 0."""
     return th.sqrt((x * x).sum(dim=-1) + NORM_EPS)
+
+
+def bound_loss(mu: th.Tensor, bound_at: float) -> th.Tensor:
+    """L_B: the batch mean of Σ_i max(|μ_i| - b, 0)², (B, actions) -> ()."""
+    excess = th.relu(mu.abs() - bound_at)
+    return (excess * excess).sum(dim=-1).mean()
+
+
+def caps_terms(mean_action, s: th.Tensor, s_next: th.Tensor, temporal: float, spatial: float, sigma: float,
+               bound: float, bound_at: float, scale: float = 1.0) -> tuple[th.Tensor, float, float, float]:
+    """(scale (λ_T L_T + λ_S L_S + λ_B L_B), L_T, L_S, L_B) on a batch of state pairs (s_t, s_{t+1}),
+    each (B, obs), with ``mean_action`` the differentiable μ, (B, obs) -> (B, actions). A zero
+    weight skips its loss (and its random draws). What both trainers add: :class:`CapsPPO` and
+    RLlib's learner (:mod:`wheelleg.training.rllib`)."""
+    mu = mean_action(s)
+    zero = mu.new_zeros(())
+    l_t = _norm(mu - mean_action(s_next)).mean() if temporal else zero
+    l_s = _norm(mu - mean_action(s + sigma * th.randn_like(s))).mean() if spatial else zero
+    l_b = bound_loss(mu, bound_at) if bound else zero
+    return scale * (temporal * l_t + spatial * l_s + bound * l_b), l_t.item(), l_s.item(), l_b.item()
+
+
+def caps_factors(caps: dict | None, ramp_scale: float, steps: int) -> tuple[float, bool]:
+    """(factor on the CAPS weights, whether the bound loss counts) at ``steps`` environment steps:
+    the cost curriculum's factor from ``caps.after`` steps on (0 before), the bound loss from
+    ``caps.bound_after`` on."""
+    caps = caps or {}
+    return (ramp_scale if steps >= caps.get("after", 0) else 0.0), steps >= caps.get("bound_after", 0)
 
 
 class CapsPPO(PPO):
@@ -60,8 +90,9 @@ class CapsPPO(PPO):
         *args, **kwargs: :class:`stable_baselines3.PPO`'s.
     """
 
-    def __init__(self, *args, caps_temporal: float = 0.3, caps_spatial: float = 0.3, caps_sigma: float = 0.05,
-                 caps_bound: float = 0.0, caps_bound_at: float = 0.9, **kwargs):
+    def __init__(self, *args, caps_temporal: float = DEFAULTS["temporal"], caps_spatial: float = DEFAULTS["spatial"],
+                 caps_sigma: float = DEFAULTS["sigma"], caps_bound: float = DEFAULTS["bound"],
+                 caps_bound_at: float = DEFAULTS["bound_at"], **kwargs):
         for name, value, low_open in (("caps_temporal", caps_temporal, False), ("caps_spatial", caps_spatial, False),
                                       ("caps_sigma", caps_sigma, True), ("caps_bound", caps_bound, False),
                                       ("caps_bound_at", caps_bound_at, True)):
@@ -95,20 +126,12 @@ class CapsPPO(PPO):
 
     def caps_loss(self, s: th.Tensor, s_next: th.Tensor) -> tuple[th.Tensor, float, float, float]:
         """(caps_scale (λ_T L_T + λ_S L_S + λ_B L_B), L_T, L_S, L_B) on a batch of state pairs, each (B, obs)."""
-        mu = self.mean_action(s)
-        temporal = _norm(mu - self.mean_action(s_next)).mean() if self.caps_temporal else mu.new_zeros(())
-        if self.caps_spatial:
-            spatial = _norm(mu - self.mean_action(s + self.caps_sigma * th.randn_like(s))).mean()
-        else:
-            spatial = mu.new_zeros(())
-        bound = self.bound_loss(mu) if self.caps_bound and self.caps_bound_on else mu.new_zeros(())
-        loss = self.caps_scale * (self.caps_temporal * temporal + self.caps_spatial * spatial + self.caps_bound * bound)
-        return loss, temporal.item(), spatial.item(), bound.item()
+        return caps_terms(self.mean_action, s, s_next, self.caps_temporal, self.caps_spatial, self.caps_sigma,
+                          self.caps_bound if self.caps_bound_on else 0.0, self.caps_bound_at, self.caps_scale)
 
     def bound_loss(self, mu: th.Tensor) -> th.Tensor:
-        """L_B: the batch mean of Σ_i max(|μ_i| - b, 0)², (B, actions) -> ()."""
-        excess = th.relu(mu.abs() - self.caps_bound_at)
-        return (excess * excess).sum(dim=-1).mean()
+        """L_B of the mean actions ``mu`` (:func:`bound_loss`)."""
+        return bound_loss(mu, self.caps_bound_at)
 
     def train(self) -> None:
         # off (a zero weight or scale) is plain PPO exactly: not even the random draws of the losses

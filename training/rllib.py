@@ -13,7 +13,8 @@ env runners import it to build the environments, which are registered for Ray wi
 ``ray.tune.register_env`` under their Gymnasium ids (Gymnasium's own registry lives in one process
 and does not reach the remote workers). ``--env-runners N`` (default: ``n_envs`` of the config,
 at most the cluster's CPUs; 0 samples in this process) Ray actors of one CPU each step
-``--envs-per-runner M`` (default 1) environments each.
+``--envs-per-runner M`` (default: the config's ``n_envs`` divided among the runners, rounded up,
+so that the run steps as many environments as the SB3 trainer) environments each.
 
 PPO runs on RLlib's current API stack (RLModule, Learner, EnvRunner, ConnectorV2), with the
 hyperparameters of the same YAML files as :mod:`wheelleg.training.train`
@@ -27,11 +28,14 @@ for the value function, and a state-independent log standard deviation starting 
 VecNormalize; its statistics are merged over the runners and saved in the checkpoints) and
 rewards with Gymnasium's ``NormalizeReward`` in each environment (its statistics start afresh on
 resume); returns are reported unnormalised. ``regularisation_ramp`` is applied at each
-iteration's start, as in the SB3 trainer. Not supported yet, and named in a note at the start:
-``caps`` (CAPS needs a custom Learner loss), ``curriculum`` (StepClimb's step-height curriculum:
-its envs keep the configured range), the periodic evaluations (``eval_freq``) and SB3's
-orthogonal initialisation; an env-side curriculum (Traverse's ``terrain_level``) runs inside the
-environments but is not saved in the checkpoints.
+iteration's start, and StepClimb's step-height ``curriculum`` after each iteration, by the rule
+of :mod:`wheelleg.training.curriculum` (the SB3 trainer's), judged on the episodes ended since its
+last promotion; an env-side curriculum (Traverse's ``terrain_level``) runs inside the environments.
+Both are logged (``curriculum/...``, in the progress line too) and saved in the checkpoints, and
+``--resume`` sets them back. ``caps`` adds the SB3 trainer's CAPS losses to the learner's
+(:mod:`wheelleg.training.rllib_caps`), under the same schedule. A new policy starts from SB3's
+orthogonal initialisation (:func:`initialise`). Not supported yet, and named in a note at the
+start: ``warm_start`` and the periodic evaluations (``eval_freq``).
 
 A run writes one folder (default ``runs/<task>_rllib_s<seed>``): ``config.yml`` (the resolved
 config, the environment's id, version and spaces, the ``policy_architecture``, and an ``rllib``
@@ -64,7 +68,6 @@ import logging
 import math
 import os
 import re
-import signal
 import socket
 import sys
 import time
@@ -72,8 +75,9 @@ from collections import deque
 from pathlib import Path
 from typing import Any
 
-from wheelleg.envs.tasks.registry import TASKS
+from wheelleg.envs.tasks.registry import TASKS, by_env_id
 from wheelleg.training import run_folder, train as sb3_train
+from wheelleg.training.curriculum import StepHeightCurriculum, cost_ramp
 from wheelleg.training.policy_io import WEIGHTS, PolicyFormatError, atomic_write, fsync_dir, sha256
 from wheelleg.training.validation import ConfigError, check_int, int_flag, policy_kwargs, validate_config
 
@@ -84,7 +88,7 @@ COMPLETE = run_folder.COMPLETE
 STATE = "wheelleg_state.json"
 SECTION = "rllib"
 """The key of config.yml under which a run records its RLlib settings (and that marks an RLlib run)."""
-NOT_SUPPORTED = {"caps": "CAPS needs a custom Learner loss", "curriculum": "the step-height curriculum"}
+NOT_SUPPORTED = {"warm_start": "the scripted baseline's clone is written for SB3's policy"}
 """Config sections the RLlib trainer ignores (named in a note when they are set)."""
 OBS_CLIP = 10.0
 """Standardised observations are clipped to +-this, as VecNormalize's ``clip_obs``."""
@@ -260,7 +264,7 @@ def algorithm_config(config: dict[str, Any], seed: int, env_runners: int, envs_p
     env_config = {"env_kwargs": dict(config.get("env_kwargs") or {}), "normalize_reward": normalize,
                   "gamma": config["gamma"]}
     model, _ = model_config(config)
-    return (PPOConfig()
+    algo = (PPOConfig()
             .environment(config["env_id"], env_config=env_config)
             .env_runners(num_env_runners=env_runners, num_envs_per_env_runner=envs_per_runner,
                          env_to_module_connector=observation_filter if normalize else None)
@@ -268,6 +272,22 @@ def algorithm_config(config: dict[str, Any], seed: int, env_runners: int, envs_p
             .rl_module(model_config=DefaultModelConfig(**model))
             .callbacks(on_episode_end=on_episode_end)
             .debugging(seed=seed))
+    if config.get("caps"):  # the CAPS losses in the learner, on (s_t, s_{t+1}) pairs of the train batch
+        from wheelleg.training.rllib_caps import CapsPPOTorchLearner, learner_connector
+
+        algo = algo.training(learner_class=CapsPPOTorchLearner).learners(learner_connector=learner_connector)
+    return algo
+
+
+def set_caps(algo, caps: dict[str, Any] | None, scale: float, bound_on: bool) -> None:
+    """The CAPS section and this iteration's factors on the learner (a no-op without CAPS)."""
+    if not caps:
+        return
+
+    def put(learner):
+        learner.caps, learner.caps_scale, learner.caps_bound_on = dict(caps), scale, bound_on
+
+    on_learner(algo, put)
 
 
 def on_learner(algo, func):
@@ -276,14 +296,22 @@ def on_learner(algo, func):
     return call.get()
 
 
-def set_log_std(algo, value: float) -> None:
-    """Start the policy's free log std at ``value`` (SB3's ``log_std_init``; RLlib starts at 0)."""
+def initialise(algo, log_std: float) -> None:
+    """SB3's initialisation of a new policy: orthogonal weights (gain sqrt 2 in the hidden layers,
+    0.01 for the action head, 1 for the value head), zero biases, and the free log std at
+    ``log_std`` (SB3's ``log_std_init``). RLlib's defaults (Xavier-style layers, log std 0) start
+    from a far noisier policy."""
     import torch
 
     def fill(learner):
         with torch.no_grad():
             for module in learner.module.values():
-                module.pi.log_std.fill_(value)
+                for name, layer in module.named_modules():
+                    if isinstance(layer, torch.nn.Linear):
+                        gain = 0.01 if name.startswith("pi.") else 1.0 if name.startswith("vf.") else math.sqrt(2)
+                        torch.nn.init.orthogonal_(layer.weight, gain=gain)
+                        torch.nn.init.zeros_(layer.bias)
+                module.pi.log_std.fill_(log_std)
 
     on_learner(algo, fill)
     algo.env_runner_group.sync_weights(from_worker_or_learner_group=algo.learner_group, inference_only=True)
@@ -296,21 +324,54 @@ def env_steps(algo) -> int:
     return int(algo.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0))
 
 
-def regularisation_scale(spec: dict | None, steps: int) -> float | None:
-    """The cost curriculum's factor at ``steps`` (as the SB3 trainer's), None without one."""
-    if not spec:
-        return None
-    return spec["start"] + (1.0 - spec["start"]) * min(steps / spec["steps"], 1.0)
-
-
-def set_regularisation_scale(algo, scale: float) -> None:
-    """``set_regularisation_scale`` on every environment of every env runner."""
+def call_envs(algo, method: str, *args) -> list[list[Any]]:
+    """``method(*args)`` on every environment of every env runner (a plain attribute's value when
+    ``method`` is not callable and no args are given); per runner, in runner order, the results of
+    its environments."""
 
     def call(runner):
-        if getattr(runner, "env", None) is not None:  # the driver's runner has none when others sample
-            runner.env.unwrapped.call("set_regularisation_scale", scale)  # the SyncVectorEnv under RLlib's wrapper
+        if getattr(runner, "env", None) is None:  # the driver's runner has none when others sample
+            return None
+        return list(runner.env.unwrapped.call(method, *args))  # the SyncVectorEnv under RLlib's wrapper
 
-    algo.env_runner_group.foreach_env_runner(call, local_env_runner=True)
+    return [r for r in algo.env_runner_group.foreach_env_runner(call, local_env_runner=True) if r is not None]
+
+
+def set_regularisation_scale(algo, scale: float, held: tuple[str, ...] = ()) -> None:
+    """``set_regularisation_scale`` on every environment of every env runner."""
+    call_envs(algo, "set_regularisation_scale", scale, held)
+
+
+def env_curriculum_state(algo, names: tuple[str, ...]) -> dict[str, list]:
+    """The env-side curriculum (:attr:`TaskSpec.curriculum_state`, e.g. Traverse's ``terrain_level``)
+    of every environment, runner by runner: ``{name: [value, ...]}``, as the SB3 trainer saves it."""
+    def plain(v):
+        return v.item() if hasattr(v, "item") else v
+
+    return {name: [plain(v) for values in call_envs(algo, name) for v in values] for name in names}
+
+
+def restore_env_curriculum(algo, saved: dict[str, list] | None) -> None:
+    """Set each environment's curriculum attributes back (``set_<name>``): environment k, counted
+    runner by runner, takes entry k of the saved list, modulo its length when the resumed run has
+    more environments."""
+    for name, values in (saved or {}).items():
+        values = list(values or [])
+        if not values:
+            continue
+
+        def set_(runner, name=name, values=values):
+            if getattr(runner, "env", None) is None:
+                return
+            envs = runner.env.unwrapped.envs
+            first = max(runner.worker_index - 1, 0) * len(envs)
+            for j, env in enumerate(envs):
+                value = values[(first + j) % len(values)]
+                if value is not None:
+                    getattr(env.unwrapped, f"set_{name}")(value)
+
+        algo.env_runner_group.foreach_env_runner(set_, local_env_runner=True)
+        print(f"curriculum: {name} restored to {values}", flush=True)
 
 
 # ------------------------------------------------------------------------------ policy folders
@@ -444,7 +505,7 @@ def _files(folder: Path) -> list[Path]:
 
 
 def write_checkpoint(algo, run_dir: Path, identity: dict[str, Any], iteration: int,
-                     writer: PolicyWriter) -> Path:
+                     writer: PolicyWriter, curricula: dict[str, Any] | None = None) -> Path:
     """``checkpoints/rllib_<steps>_steps/``: RLlib's files, the policy in the policy-folder format
     (``policy.pt``, ``normalization.npz``: what ``evaluate`` reads), then ``complete.json`` last."""
     steps = env_steps(algo)
@@ -454,7 +515,9 @@ def write_checkpoint(algo, run_dir: Path, identity: dict[str, Any], iteration: i
         (folder / stale).unlink(missing_ok=True)
     algo.save_to_path(str(folder.resolve()))  # RLlib takes a URI: a relative path has no scheme
     writer.write(algo, folder, warn_only=True)
-    atomic_write(folder / STATE, json.dumps({"num_timesteps": steps, "iteration": iteration}).encode())
+    # the curricula under the SB3 trainer's keys ("curriculum", "curriculum_state")
+    atomic_write(folder / STATE, json.dumps({"num_timesteps": steps, "iteration": iteration,
+                                             **(curricula or {})}).encode())
     hashes = {}
     for path in _files(folder):  # RLlib writes in place: make its files durable before the marker
         with open(path, "rb") as fh:
@@ -496,6 +559,16 @@ class EpisodeWindow:
             self.parts.append((mean, count))
         while self.parts and sum(n for _, n in self.parts) - self.parts[0][1] >= self.size:
             self.parts.popleft()  # the newer iterations alone hold the window
+        return self.mean
+
+    @property
+    def count(self) -> int:
+        """Episodes in the window (at most ``size``)."""
+        return int(min(sum(n for _, n in self.parts), self.size))
+
+    @property
+    def mean(self) -> float | None:
+        """The mean over the last ``size`` episodes, or None before any."""
         total = weight = 0.0
         for part_mean, n in reversed(self.parts):  # newest first; the oldest may count in part
             take = min(n, self.size - weight)
@@ -504,12 +577,15 @@ class EpisodeWindow:
 
 
 def log_iteration(logger, result: dict, steps: int, iteration: int, scale: float | None,
-                  windows: dict[str, EpisodeWindow]) -> dict[str, Any]:
-    """Record one iteration under SB3's key names (progress.csv, TensorBoard); what was recorded."""
+                  windows: dict[str, EpisodeWindow], curriculum: dict[str, float] | None = None,
+                  elapsed_s: float | None = None) -> dict[str, Any]:
+    """Record one iteration under SB3's key names (progress.csv, TensorBoard), with ``curriculum``'s
+    ``curriculum/...`` values and the session's seconds so far (``time/time_elapsed``, as SB3's);
+    what was recorded."""
     learner = result.get("learners", {}).get("default_policy", {})
     seconds = float(result.get("time_this_iter_s") or 0.0)
     episodes = int(result.get("env_runners", {}).get("num_episodes", 0) or 0)
-    row = {"time/iterations": iteration, "time/total_timesteps": steps,
+    row = {"time/iterations": iteration, "time/total_timesteps": steps, "time/time_elapsed": elapsed_s,
            "time/fps": result.get("env_runners", {}).get("num_env_steps_sampled", 0) / max(seconds, 1e-9),
            **{name: windows.setdefault(name, EpisodeWindow()).add(_mean(result, key), episodes)
               for name, key in (("rollout/ep_rew_mean", RETURN_KEY), ("rollout/success_rate", SUCCESS_KEY),
@@ -518,7 +594,9 @@ def log_iteration(logger, result: dict, steps: int, iteration: int, scale: float
            "train/entropy_loss": None if learner.get("entropy") is None else -float(learner["entropy"]),
            "train/explained_variance": learner.get("vf_explained_var"),
            "train/learning_rate": learner.get("default_optimizer_learning_rate"),
-           "train/regularisation_scale": scale}
+           "train/regularisation_scale": scale,
+           **{f"train/{k}": learner.get(k) for k in ("caps_temporal", "caps_spatial", "caps_bound")},
+           **(curriculum or {})}
     row = {k: float(v) for k, v in row.items() if v is not None}
     for key, value in row.items():
         logger.record(key, value)
@@ -528,14 +606,16 @@ def log_iteration(logger, result: dict, steps: int, iteration: int, scale: float
 
 def progress_line(row: dict[str, Any], minutes: float) -> str:
     ret, success = row.get("rollout/ep_rew_mean"), row.get("rollout/success_rate")
+    levels = "".join(f"  {key.removeprefix('curriculum/')} {value:.3g}"
+                     for key, value in row.items() if key.startswith("curriculum/"))
     return (f"iteration {int(row['time/iterations']):5d}  env steps {int(row['time/total_timesteps']):>11,d}  "
             f"{row['time/fps']:7.0f} steps/s  mean return {'n/a' if ret is None else f'{ret:9.2f}'}  "
-            f"success {'n/a' if success is None else f'{100 * success:5.1f} %'}  ({minutes:.1f} min)")
+            f"success {'n/a' if success is None else f'{100 * success:5.1f} %'}{levels}  ({minutes:.1f} min)")
 
 
 # ------------------------------------------------------------------------------ main
 def train(config: dict[str, Any], run_dir: str | os.PathLike, seed: int, *, address: str = "local",
-          env_runners: int | None = None, envs_per_runner: int = 1, checkpoint_every: int | None = None,
+          env_runners: int | None = None, envs_per_runner: int | None = None, checkpoint_every: int | None = None,
           resume: bool = False, overwrite: bool = False) -> dict[str, Any]:
     """Train (or with ``resume`` continue) the RLlib run in ``run_dir``; see the module docstring.
 
@@ -544,7 +624,8 @@ def train(config: dict[str, Any], run_dir: str | os.PathLike, seed: int, *, addr
     :class:`RayMissing` without Ray, ``SystemExit(130)`` after saving a checkpoint on Ctrl-C."""
     ray = require_ray()
     seed = check_int("seed", seed, 0, sb3_train.SEED_MAX)
-    envs_per_runner = check_int("--envs-per-runner", envs_per_runner, 1, 1024)
+    if envs_per_runner is not None:
+        envs_per_runner = check_int("--envs-per-runner", envs_per_runner, 1, 1024)
     config = validate_config({k: v for k, v in config.items() if k != SECTION})
     if config.get("seed", seed) != seed:
         raise ConfigError(f"config seed = {config['seed']} differs from the seed argument {seed}; use --seed")
@@ -565,6 +646,8 @@ def train(config: dict[str, Any], run_dir: str | os.PathLike, seed: int, *, addr
     try:
         env_runners = min(config["n_envs"], cpus) if env_runners is None else env_runners
         check_env_runners(env_runners, cpus, address)
+        if envs_per_runner is None:  # the config's n_envs environments in all, as the SB3 trainer steps
+            envs_per_runner = max(1, math.ceil(config["n_envs"] / max(env_runners, 1)))
         # everything is checked before prepare(): --overwrite empties the folder
         run_folder.prepare(run_dir, resume, overwrite)
         for note in ignored_sections(config):
@@ -583,14 +666,23 @@ def _run(config, run_dir: Path, algo, start, address, env_runners, envs_per_runn
          checkpoint_every) -> dict[str, Any]:
     from stable_baselines3.common.logger import configure
 
+    from wheelleg.training.caps import caps_factors
+
     ray_version = __import__("ray").__version__
     hyper = ppo_hyperparameters(config)
     model, log_std_init = model_config(config)
+    rule = StepHeightCurriculum(config.get("curriculum"), (config.get("env_kwargs") or {}).get("step_height_range"))
+    names = by_env_id(config["env_id"]).curriculum_state
     if start is None:
-        set_log_std(algo, log_std_init)
+        initialise(algo, log_std_init)
     else:
         algo.restore_from_path(str(start.resolve()))
         print(f"resuming from {start} at {env_steps(algo)} steps", flush=True)
+        saved = json.loads((start / STATE).read_text())
+        rule.restore(saved.get("curriculum"))
+        restore_env_curriculum(algo, {k: v for k, v in (saved.get("curriculum_state") or {}).items() if k in names})
+    if rule.active:
+        call_envs(algo, "set_step_height_range", tuple(rule.range))
     iteration = int(algo.iteration or 0)
     every = checkpoint_every or max(1, config["checkpoint_freq"] // hyper["train_batch_size_per_learner"])
     nodes = env_runner_nodes(algo)
@@ -614,35 +706,53 @@ def _run(config, run_dir: Path, algo, start, address, env_runners, envs_per_runn
     logger.output_formats.append(run_folder.appending_csv(run_dir / "progress.csv"))
     t0, saved_at = time.time(), (env_steps(algo) if start else None)
     windows: dict[str, EpisodeWindow] = {}  # over the episodes of this session
+    judged = EpisodeWindow(rule.window or SUCCESS_WINDOW)  # the outcomes since the last promotion
     checkpoint = start
+
+    def curricula() -> dict[str, Any]:
+        return {"curriculum": rule.state(), "curriculum_state": env_curriculum_state(algo, names)}
+
     try:
-        while env_steps(algo) < config["n_timesteps"]:
-            scale = regularisation_scale(config.get("regularisation_ramp"), env_steps(algo))
-            if scale is not None:
-                set_regularisation_scale(algo, scale)
-            result = algo.train()
-            iteration += 1
-            row = log_iteration(logger, result, env_steps(algo), iteration, scale, windows)
-            print(progress_line(row, (time.time() - t0) / 60), flush=True)
-            if iteration % every == 0:
-                checkpoint = write_checkpoint(algo, run_dir, identity, iteration, writer)
-                saved_at = env_steps(algo)
+        with run_folder.stop_signals():
+            while env_steps(algo) < config["n_timesteps"]:
+                ramp = cost_ramp(config.get("regularisation_ramp"), env_steps(algo))
+                scale = None if ramp is None else ramp[0]
+                if ramp is not None:
+                    set_regularisation_scale(algo, *ramp)
+                set_caps(algo, config.get("caps"), *caps_factors(config.get("caps"), 1.0 if scale is None else scale,
+                                                                  env_steps(algo)))
+                result = algo.train()
+                iteration += 1
+                levels = {}
+                if rule.active:
+                    judged.add(_mean(result, SUCCESS_KEY), int(result.get("env_runners", {}).get("num_episodes", 0) or 0))
+                    if rule.promote(judged.mean, judged.count):
+                        call_envs(algo, "set_step_height_range", tuple(rule.range))
+                        judged = EpisodeWindow(rule.window)
+                    levels["curriculum/step_height_max_m"] = rule.range[1]
+                for name, values in env_curriculum_state(algo, names).items():
+                    known = [v for v in values if v is not None]
+                    if known:
+                        levels[f"curriculum/{name}_mean"] = sum(known) / len(known)
+                row = log_iteration(logger, result, env_steps(algo), iteration, scale, windows, levels,
+                                    time.time() - t0)
+                print(progress_line(row, (time.time() - t0) / 60), flush=True)
+                if iteration % every == 0:
+                    checkpoint = write_checkpoint(algo, run_dir, identity, iteration, writer, curricula())
+                    saved_at = env_steps(algo)
     except KeyboardInterrupt:
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the save short
-        try:
-            path = write_checkpoint(algo, run_dir, identity, iteration, writer)
-            print(f"\ninterrupted: checkpoint saved to {path}; continue with --resume {run_dir}", flush=True)
-        finally:
-            signal.signal(signal.SIGINT, previous)
-        raise SystemExit(130) from None
+        run_folder.save_interrupted(lambda: write_checkpoint(algo, run_dir, identity, iteration, writer, curricula()),
+                                    run_dir)
     finally:
         logger.close()
     if saved_at != env_steps(algo):  # the final state, unless the last iteration saved it already
-        checkpoint = write_checkpoint(algo, run_dir, identity, iteration, writer)
+        checkpoint = write_checkpoint(algo, run_dir, identity, iteration, writer, curricula())
     writer.write(algo, run_dir)  # the final policy: a run folder that evaluate and export read
     config["training"] = {"env_steps": env_steps(algo), "iterations": iteration,
                           "wall_minutes_this_session": round((time.time() - t0) / 60, 2),
-                          "env_runner_nodes": sorted(set(nodes))}
+                          "env_runner_nodes": sorted(set(nodes)),
+                          "final_step_height_range": rule.range,
+                          "final_curriculum_state": env_curriculum_state(algo, names)}
     sb3_train._write_config(run_dir, config)
     sb3_train.plot_learning_curve(run_dir)
     return {"run_dir": run_dir, "env_steps": env_steps(algo), "iterations": iteration, "checkpoint": checkpoint,
@@ -655,7 +765,8 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--address", help="local (default; --resume: the run's), auto or HOST:PORT of a Ray cluster")
     parser.add_argument("--env-runners", type=int_flag(0, 100_000),
                         help="Ray actors that sample, one CPU each (default: n_envs, at most the cluster's CPUs)")
-    parser.add_argument("--envs-per-runner", type=int_flag(1, 1024), help="environments per env runner (default 1)")
+    parser.add_argument("--envs-per-runner", type=int_flag(1, 1024),
+                        help="environments per env runner (default: n_envs / env runners, rounded up)")
     parser.add_argument("--checkpoint-every", type=int_flag(1), metavar="N",
                         help="iterations between checkpoints (default: checkpoint_freq env steps)")
     return parser
@@ -668,7 +779,7 @@ def _flags(args, recorded: dict[str, Any]) -> dict[str, Any]:
 
     return {"address": pick(args.address, "address", "local"),
             "env_runners": pick(args.env_runners, "env_runners", None),
-            "envs_per_runner": pick(args.envs_per_runner, "envs_per_runner", 1),
+            "envs_per_runner": pick(args.envs_per_runner, "envs_per_runner", None),
             "checkpoint_every": args.checkpoint_every}
 
 

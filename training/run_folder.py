@@ -12,6 +12,7 @@ loss) and is skipped. Nothing in a checkpoint is read with pickle.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -20,7 +21,7 @@ import signal
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, NoReturn
 
 from wheelleg.training.policy_io import (NORMALIZATION, WEIGHTS, PickleNotTrusted, PolicyFormatError,
                                          atomic_write, fsync_dir, sha256, tensor_bytes, write_policy)
@@ -174,6 +175,42 @@ def appending_csv(path: Path):
             self.separator, self.quotechar = ",", '"'
 
     return AppendingCSV(path)
+
+
+# ------------------------------------------------------------------------------ stopping
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+"""What stops a training with a checkpoint: Ctrl-C, and ``kill`` or a cluster scheduler's preemption."""
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+@contextlib.contextmanager
+def stop_signals():
+    """SIGINT and SIGTERM raise ``KeyboardInterrupt`` inside the block, so that the trainer's
+    handler saves a checkpoint. SIGINT too because a run started as ``nohup ... &`` inherits it
+    ignored, and Python then never raises on Ctrl-C. Send it to the trainer's process, not its
+    group: SB3's worker processes must stay up to answer the checkpoint's queries."""
+    previous = {s: signal.signal(s, _raise_interrupt) for s in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def save_interrupted(save: Callable[[], Path], run_dir: Path) -> NoReturn:
+    """After a stop signal: ``save()`` a checkpoint with further stop signals ignored (a second
+    Ctrl-C must not cut the save short), say how to resume, and exit with status 130."""
+    previous = {s: signal.signal(s, signal.SIG_IGN) for s in STOP_SIGNALS}
+    try:
+        path = save()
+        print(f"\ninterrupted: checkpoint saved to {path}; continue with --resume {run_dir}", flush=True)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    raise SystemExit(130) from None
 
 
 # ------------------------------------------------------------------------------ workers

@@ -31,7 +31,6 @@ import argparse
 import json
 import os
 import re
-import signal
 import sys
 import time
 from importlib import resources
@@ -43,6 +42,7 @@ import yaml
 
 from wheelleg.envs.tasks.registry import TASKS, by_env_id
 from wheelleg.training import run_folder
+from wheelleg.training.curriculum import StepHeightCurriculum, cost_ramp
 from wheelleg.training.policy_io import (PolicyFormatError, architecture, atomic_write,
                                          load_stats, normalization_stats, normalized, pickle_refused, write_policy)
 from wheelleg.training.validation import SEED_MAX, ConfigError, check_int, policy_kwargs, seed_flag, \
@@ -162,6 +162,8 @@ def newest_checkpoint(folder: Path) -> Path:
 def _callbacks(config, run_dir: Path, model, eval_env_fn):
     from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
+    from wheelleg.training.caps import caps_factors
+
     class Checkpoint(BaseCallback):
         """A checkpoint (:func:`wheelleg.training.run_folder.write_checkpoint`) whenever the
         environment steps pass a multiple of ``freq``; :meth:`save` also saves on demand (Ctrl-C)."""
@@ -179,40 +181,34 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
             norm = model.get_vec_normalize_env()
             self._saved_at = model.num_timesteps
             state = {"num_timesteps": model.num_timesteps, "n_updates": model._n_updates,
-                     "curriculum": curriculum.state(), "curriculum_state": env_state.state(query=not interrupted)}
+                     "curriculum": curriculum.rule.state(), "curriculum_state": env_state.state(query=not interrupted)}
             return run_folder.write_checkpoint(
                 run_dir / "checkpoints", model.num_timesteps, model.policy,
                 normalization_stats(norm) if norm is not None else None, state,
                 {k: config[k] for k in (*run_folder.IDENTITY, "wheelleg_version")})
 
     class Curriculum(BaseCallback):
-        """Raise StepClimb's upper step height while the success rate of the last ``window`` episodes
-        (SB3's ``ep_success_buffer``, sized by ``stats_window_size``) is high."""
+        """StepClimb's step-height curriculum (:class:`~wheelleg.training.curriculum.StepHeightCurriculum`)
+        judged on SB3's ``ep_success_buffer`` (sized by ``stats_window_size``), at every step."""
 
         # kept: SB3 records the outcomes (ep_success_buffer), but nothing in SB3 changes the env from them
 
-        def __init__(self, spec: dict | None, start_range):
+        def __init__(self, rule: StepHeightCurriculum):
             super().__init__()
-            self.spec = spec
-            self.range = list(start_range) if start_range else None
-
-        def state(self):
-            return {"step_height_range": self.range}
+            self.rule = rule
 
         def _on_training_start(self) -> None:
-            if self.spec and self.range:
-                self.training_env.env_method("set_step_height_range", tuple(self.range))
+            if self.rule.active:
+                self.training_env.env_method("set_step_height_range", tuple(self.rule.range))
 
         def _on_step(self) -> bool:
-            if not (self.spec and self.range):
+            if not self.rule.active:
                 return True
-            s, outcomes = self.spec, self.model.ep_success_buffer
-            if len(outcomes) == outcomes.maxlen and np.mean(outcomes) >= s["success_threshold"] \
-                    and self.range[1] < s["max_height"]:
-                self.range[1] = round(min(self.range[1] + s["increment"], s["max_height"]), 4)
-                self.training_env.env_method("set_step_height_range", tuple(self.range))
-                outcomes.clear()  # the next promotion is judged at the new height only
-            self.logger.record("curriculum/step_height_max_m", self.range[1])
+            outcomes = self.model.ep_success_buffer
+            if outcomes and self.rule.promote(float(np.mean(outcomes)), len(outcomes)):
+                self.training_env.env_method("set_step_height_range", tuple(self.rule.range))
+                outcomes.clear()
+            self.logger.record("curriculum/step_height_max_m", self.rule.range[1])
             return True
 
     class CurriculumState(BaseCallback):
@@ -271,28 +267,24 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
             return True
 
     class RegularisationRamp(BaseCallback):
-        """The cost curriculum: at each rollout's start, the regularisation terms of the training
-        envs (``set_regularisation_scale``) and the CAPS losses get the factor ``start`` rising
-        linearly to 1 at ``steps`` environment steps (the CAPS losses only from ``caps.after``
-        steps on, its bound loss from ``caps.bound_after``). A function of the step count alone, so a
-        resumed run picks it up where it was."""
+        """The cost curriculum (:func:`~wheelleg.training.curriculum.cost_ramp`): at each rollout's
+        start, the regularisation terms of the training envs (``set_regularisation_scale``, the
+        ``after`` terms held at 0 until their step) and the CAPS losses get the ramp's factor (the
+        CAPS losses only from ``caps.after`` steps on, its bound loss from ``caps.bound_after``)."""
 
-        def __init__(self, spec: dict | None, caps_after: int = 0, bound_after: int = 0):
+        def __init__(self, spec: dict | None, caps: dict | None):
             super().__init__()
-            self.spec, self.caps_after, self.bound_after = spec, caps_after, bound_after
-
-        def scale(self) -> float:
-            start, steps = self.spec["start"], self.spec["steps"]
-            return start + (1.0 - start) * min(self.model.num_timesteps / steps, 1.0)
+            self.spec, self.caps = spec, caps
 
         def _on_rollout_start(self) -> None:
-            scale = self.scale() if self.spec else 1.0
-            if self.spec:
-                self.training_env.env_method("set_regularisation_scale", scale)
+            ramp = cost_ramp(self.spec, self.model.num_timesteps)
+            scale = 1.0 if ramp is None else ramp[0]
+            if ramp is not None:
+                self.training_env.env_method("set_regularisation_scale", *ramp)
                 self.logger.record("train/regularisation_scale", scale)
+                self.logger.record("train/regularisation_held", len(ramp[1]))
             if hasattr(self.model, "caps_scale"):
-                self.model.caps_scale = scale if self.model.num_timesteps >= self.caps_after else 0.0
-                self.model.caps_bound_on = self.model.num_timesteps >= self.bound_after
+                self.model.caps_scale, self.model.caps_bound_on = caps_factors(self.caps, scale, self.model.num_timesteps)
 
         def _on_step(self) -> bool:
             return True
@@ -320,14 +312,13 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
             self.eval_env.seed(EVAL_SEED)  # used by the next reset only: the one that starts an evaluation
             return super()._on_step()
 
-    start_range = (config.get("env_kwargs") or {}).get("step_height_range")
-    curriculum = Curriculum(config.get("curriculum"), start_range)
+    curriculum = Curriculum(StepHeightCurriculum(config.get("curriculum"),
+                                                 (config.get("env_kwargs") or {}).get("step_height_range")))
     env_state = CurriculumState(by_env_id(config["env_id"]).curriculum_state)
     freq = config["eval_freq"]
     evaluate = FixedSeedEval(eval_env_fn(), n_eval_episodes=config["eval_episodes"],
                              eval_freq=max(freq // config["n_envs"], 1) if freq else 0, verbose=0)
-    caps = config.get("caps") or {}
-    ramp = RegularisationRamp(config.get("regularisation_ramp"), caps.get("after", 0), caps.get("bound_after", 0))
+    ramp = RegularisationRamp(config.get("regularisation_ramp"), config.get("caps"))
     hold = ActorHold((config.get("warm_start") or {}).get("critic_steps", 0))
     return Checkpoint(config["checkpoint_freq"]), curriculum, env_state, ramp, evaluate, hold
 
@@ -524,8 +515,8 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
         return VecNormalize(env, training=False, norm_reward=False) if model.get_vec_normalize_env() else env
 
     checkpoint, curriculum, env_state, ramp, evaluate, hold = _callbacks(config, run_dir, model, eval_env_fn)
-    if state and (state.get("curriculum") or {}).get("step_height_range"):
-        curriculum.range = state["curriculum"]["step_height_range"]
+    if state:
+        curriculum.rule.restore(state.get("curriculum"))
     if state and state.get("curriculum_state"):
         # before learn(): its first reset of the envs already starts from the restored state
         env_state.restore(state["curriculum_state"])
@@ -542,24 +533,19 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
         print(f"the checkpoint has {model.num_timesteps} steps, n_timesteps is {config['n_timesteps']}: "
               f"nothing left to train, writing the final policy", flush=True)
     try:
-        if remaining > 0:
-            model.learn(remaining, callback=[checkpoint, curriculum, env_state, ramp, evaluate, hold],
-                        progress_bar=progress_bar, reset_num_timesteps=not resume, tb_log_name="tb")
+        with run_folder.stop_signals():
+            if remaining > 0:
+                model.learn(remaining, callback=[checkpoint, curriculum, env_state, ramp, evaluate, hold],
+                            progress_bar=progress_bar, reset_num_timesteps=not resume, tb_log_name="tb")
     except KeyboardInterrupt:
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the save short
-        try:
-            path = checkpoint.save(interrupted=True)
-            print(f"\ninterrupted: checkpoint saved to {path}; continue with --resume {run_dir}", flush=True)
-        finally:
-            signal.signal(signal.SIGINT, previous)
-        raise SystemExit(130) from None
+        run_folder.save_interrupted(lambda: checkpoint.save(interrupted=True), run_dir)
     minutes = (time.time() - t0) / 60
     norm = model.get_vec_normalize_env()
     write_policy(run_dir, model.policy, normalization_stats(norm) if norm is not None else None)
     warm = (config.get("training") or {}).get("warm_start")
     config["training"] = {**({"warm_start": warm} if warm else {}),
                           "env_steps": int(model.num_timesteps), "wall_minutes_this_session": round(minutes, 2),
-                          "final_step_height_range": curriculum.range,
+                          "final_step_height_range": curriculum.rule.range,
                           "final_curriculum_state": env_state.state(),
                           "success_window_episodes": model.ep_success_buffer.maxlen}
     _write_config(run_dir, config)

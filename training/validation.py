@@ -201,9 +201,25 @@ def _ramp(name, value):
     if value is None:
         return None
     if not isinstance(value, Mapping):
-        raise ConfigError(f"{name} must be a mapping (start, steps) or null, got {value!r}")
-    keys = {"start": lambda n, v: check_float(n, v, 0, 1), "steps": lambda n, v: check_int(n, v, 1)}
-    return _checked(value, keys, set(keys), name + ".")
+        raise ConfigError(f"{name} must be a mapping (start, steps, after) or null, got {value!r}")
+    keys = {"start": lambda n, v: check_float(n, v, 0, 1), "steps": lambda n, v: check_int(n, v, 1),
+            "after": _held_terms}
+    return _checked(value, keys, {"start", "steps"}, name + ".")
+
+
+def _held_terms(name, value):
+    """``{term: environment steps}``: regularisation terms held at 0 until then."""
+    from wheelleg.envs.tasks.base import WheelLegEnv
+
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{name} must be a mapping of regularisation term -> environment steps, got {value!r}")
+    unknown = sorted(set(value) - WheelLegEnv.regularisation_terms, key=str)
+    if unknown:
+        raise ConfigError(f"{name}: {unknown} are not regularisation terms; known: "
+                          f"{sorted(WheelLegEnv.regularisation_terms)}")
+    return {term: check_int(f"{name}.{term}", steps, 0) for term, steps in value.items()}
 
 
 def _checked(config: Mapping, checks: dict, required: set, prefix: str = "") -> dict:

@@ -593,14 +593,22 @@ class WheelLegEnv(gym.Env):
             reward += value
         return float(reward)
 
-    def set_regularisation_scale(self, scale: float) -> None:
+    def set_regularisation_scale(self, scale: float, held: tuple[str, ...] | list[str] = ()) -> None:
         """Pay the :attr:`regularisation_terms` at ``scale`` times their weights from the next step on
         (``info["reward_<name>"]`` is what is paid); the others stay as they are. For a curriculum
         on the costs (Hwangbo et al. 2019, Lee et al. 2020: a policy charged in full for its motion
         from the start learns to stand still before it learns the task), also through
-        ``VecEnv.env_method``. [0 <= scale <= 1]"""
-        self.regularisation_scale = check_real("regularisation scale", scale, 0.0, 1.0)
-        weights = {name: w * self.regularisation_scale if name in self.regularisation_terms else w
+        ``VecEnv.env_method``. ``held``: regularisation terms paid 0 for now, for a charge that
+        starts once the skill is learned. [0 <= scale <= 1]"""
+        scale = check_real("regularisation scale", scale, 0.0, 1.0)
+        if not isinstance(held, (tuple, list, set, frozenset)):
+            raise TypeError(f"held must be a list of term names, got {held!r} ({type(held).__name__})")
+        held = frozenset(held)
+        unknown = sorted(held - self.regularisation_terms, key=str)
+        if unknown:
+            raise ValueError(f"held: {unknown} are not regularisation terms; known: {sorted(self.regularisation_terms)}")
+        self.regularisation_scale = scale
+        weights = {name: (0.0 if name in held else w * scale) if name in self.regularisation_terms else w
                    for name, w in self.reward_weights.items()}
         self._reward_terms = term_table(type(self), weights)
 

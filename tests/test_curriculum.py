@@ -1,0 +1,62 @@
+"""StepClimb's step-height curriculum rule (training/curriculum.py), which both trainers apply:
+promotions worked out by hand from the rule's statement in the config's comments."""
+
+from __future__ import annotations
+
+import pytest
+
+from wheelleg.training.curriculum import StepHeightCurriculum
+
+SPEC = {"success_threshold": 0.7, "window": 100, "increment": 0.01, "max_height": 0.12}
+
+
+def test_it_promotes_only_on_a_full_window_at_the_threshold():
+    rule = StepHeightCurriculum(SPEC, (0.05, 0.10))
+    assert rule.active and rule.window == 100
+    assert not rule.promote(1.0, 99)  # one episode short of the window
+    assert not rule.promote(0.69, 100)  # below the threshold
+    assert not rule.promote(None, 100)  # no outcome recorded
+    assert rule.range == [0.05, 0.10]
+    assert rule.promote(0.7, 100)  # at the threshold
+    assert rule.range == [0.05, 0.11]
+    assert rule.promote(0.9, 250)
+    assert rule.range == [0.05, 0.12]
+    assert not rule.promote(1.0, 100)  # at max_height: it stays
+    assert rule.range == [0.05, 0.12]
+
+
+def test_the_last_increment_stops_at_max_height():
+    rule = StepHeightCurriculum({**SPEC, "increment": 0.015}, (0.05, 0.11))
+    assert rule.promote(1.0, 100) and rule.range == [0.05, 0.12]  # not 0.125
+
+
+def test_the_range_is_saved_and_restored():
+    rule = StepHeightCurriculum(SPEC, (0.05, 0.10))
+    rule.promote(1.0, 100)
+    saved = rule.state()
+    assert saved == {"step_height_range": [0.05, 0.11]}
+    fresh = StepHeightCurriculum(SPEC, (0.05, 0.10))
+    fresh.restore(saved)
+    assert fresh.range == [0.05, 0.11]
+    fresh.restore({})  # a checkpoint of a run without the curriculum leaves the range alone
+    assert fresh.range == [0.05, 0.11]
+
+
+@pytest.mark.parametrize("spec, start", [(None, (0.05, 0.10)), (SPEC, None), ({}, (0.05, 0.10))])
+def test_without_a_spec_or_a_range_it_never_promotes(spec, start):
+    rule = StepHeightCurriculum(spec, start)
+    assert not rule.active and rule.window == 0 and rule.range is None
+    assert not rule.promote(1.0, 10_000)
+    rule.restore({"step_height_range": [0.05, 0.2]})
+    assert rule.range is None
+
+
+def test_the_cost_ramp_rises_linearly_and_releases_held_terms_at_their_step():
+    from wheelleg.training.curriculum import cost_ramp
+
+    spec = {"start": 0.2, "steps": 1000, "after": {"roll_pitch_excess": 1500, "action_bound": 500}}
+    assert cost_ramp(None, 10) is None
+    assert cost_ramp(spec, 0) == (0.2, ("action_bound", "roll_pitch_excess"))
+    assert cost_ramp(spec, 500) == (pytest.approx(0.6), ("roll_pitch_excess",))  # released at its step
+    assert cost_ramp(spec, 2000) == (1.0, ())
+    assert cost_ramp({"start": 0.5, "steps": 10}, 5) == (0.75, ())

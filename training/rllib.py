@@ -275,7 +275,7 @@ def algorithm_config(config: dict[str, Any], seed: int, env_runners: int, envs_p
     if config.get("caps"):  # the CAPS losses in the learner, on (s_t, s_{t+1}) pairs of the train batch
         from wheelleg.training.rllib_caps import CapsPPOTorchLearner, learner_connector
 
-        algo = algo.training(learner_class=CapsPPOTorchLearner).learners(learner_connector=learner_connector)
+        algo = algo.learners(learner_class=CapsPPOTorchLearner, learner_connector=learner_connector)
     return algo
 
 

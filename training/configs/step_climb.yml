@@ -27,6 +27,9 @@ env_kwargs:
   # limit) at -10 over 1.5 rad/s, with CAPS's bound loss (below) at 5 or the env's action_bound at
   # -200 over 0.9, and at -2 over 1.8 with the bound loss at 0.5: no step above 0.10-0.12 m in
   # 0.5-0.7 M steps, three times (runs/sc8, sc9, sc10; these weights: 0.15 m at 0.55 M)
+  # Charged only once the skill is learned (roll_pitch_excess -20 over 1.6 rad/s, held at 0 until
+  # 1.5 M steps by regularisation_ramp.after; runs/sc12, 2.6 M steps) it met every other bar at 2.4 M
+  # (20 episodes), but the trunk's peak stayed at 2.3-2.55 rad/s from 2.2 M on
   reward_weights: {success: 10.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
                    motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.5, motor_saturation: -5.0,
                    action_bound: -20.0, early_end: -6.0}

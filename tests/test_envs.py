@@ -264,6 +264,54 @@ def test_step_climb_success_and_fall_are_detected():
     assert terminated and info["fell"] and not info["is_success"] and info["reward_fall"] < 0
 
 
+def _trunk_contacts_with_step(u):
+    """x of each contact MuJoCo reports between the trunk and the step's box, m past the edge."""
+    step = u.model.geom("block0").id
+    return [c.pos[0] - u.step_edge_x for c in u.data.contact[:u.data.ncon]
+            if {c.geom1, c.geom2} == {u.robot.trunk_geom, step}]
+
+
+def _pose_trunk(u, xyz, pitch):
+    """Trunk at ``xyz`` (m), pitched by ``pitch`` (rad, negative: nose up), legs at the stance; contacts computed."""
+    u.robot.set_stance(u.data, u.params.stance_alpha, trunk_xyz=xyz, trunk_quat=(np.cos(pitch / 2), 0, np.sin(pitch / 2), 0))
+    mujoco.mj_forward(u.model, u.data)
+
+
+def test_step_climb_trunk_on_the_step_top_is_a_fall_and_on_its_edge_is_not():
+    env = gym.make("WheelLeg/StepClimb-v0")
+    env.reset(seed=0, options={"step_height": 0.2, "step_distance": 0.2})
+    u = env.unwrapped
+    hx, _, hz = u.model.geom_size[u.robot.trunk_geom]
+    h, edge = u.step_height, u.step_edge_x
+    # nose up by 0.3 rad, the underside 1 mm into the step's corner: the climb's edge contact
+    pitch = -0.3
+    R = np.array([[np.cos(pitch), 0, np.sin(pitch)], [0, 1, 0], [-np.sin(pitch), 0, np.cos(pitch)]])
+    centre = np.array([edge, 0.0, h]) - R @ np.array([0.0, 0.0, -hz + 0.001])
+    _pose_trunk(u, centre, pitch)
+    on_edge = _trunk_contacts_with_step(u)
+    assert on_edge and max(abs(x) for x in on_edge) < 2e-3  # MuJoCo's contact is the corner line
+    assert not u._fallen()
+    # lying level on the top, 1 mm into it, its rear end 0.1 m past the edge (runs/sc12's parking)
+    _pose_trunk(u, (edge + 0.1 + hx, 0.0, h + hz - 0.001), 0.0)
+    on_top = _trunk_contacts_with_step(u)
+    assert on_top and min(on_top) > 0.05
+    assert u._fallen()
+
+
+def test_a_fall_on_the_step_that_would_be_a_success_is_a_fall():
+    # on top of the step (the success pose) with the trunk tilted past fall_tilt_rad
+    env = gym.make("WheelLeg/StepClimb-v0", fall_tilt_rad=0.02)
+    _force_success(env)
+    u = env.unwrapped
+    u._update_task_state()
+    assert u._is_success()  # up there: the task's own test passes
+    roll = 0.05
+    u.data.qpos[3:7] = [np.cos(roll / 2), np.sin(roll / 2), 0.0, 0.0]
+    _, reward, terminated, _, info = env.step(np.zeros(10, np.float32))
+    assert terminated and info["fell"]
+    assert not info["is_success"] and info["reward_success"] == 0.0 and info["reward_fall"] < 0
+
+
 def test_turn_info_and_radius():
     # the circle fit recovers a known radius and gives 0 for no motion
     t = np.linspace(0, 1.5, 50)

@@ -10,8 +10,8 @@ Reward: ``sum(weight[name] * _reward_<name>())`` over the task's terms, each wei
 the signed weight carries the sign (penalties have negative weights). The terms of every task
 (weights in :attr:`WheelLegEnv.default_reward_weights`):
 
-* ``success`` (default 20): 1 on the first step the task succeeds;
-* ``fall`` (default -10): 1 on the step the robot falls (and does not succeed);
+* ``success`` (default 20): 1 on the first step the task succeeds (a step that falls never succeeds);
+* ``fall`` (default -10): 1 on the step the robot falls;
 * ``effort`` (default -0.1): mean squared screw force and RUPU drive torque over their limits,
   per second;
 * ``action_rate`` (default -0.05): mean squared change of the (clipped) action, per second;
@@ -163,10 +163,13 @@ def _map_action(action, scale, side, clipped, alpha, beta, ctrl, diff_adr):
 
 
 @numba.njit(cache=True)
-def _touching(contact_geom, ncon, a, others):
-    """Whether any of the first ``ncon`` contacts is between geom ``a`` and one of ``others`` (ids)."""
+def _touching(contact_geom, contact_pos, ncon, a, others, x_past=-math.inf):
+    """Whether any of the first ``ncon`` contacts is between geom ``a`` and one of ``others`` (ids)
+    at a world x (``contact_pos[:, 0]``, m) beyond ``x_past``."""
     for c in range(ncon):
         g0, g1 = contact_geom[c, 0], contact_geom[c, 1]
+        if contact_pos[c, 0] <= x_past:
+            continue
         for b in others:
             if (g0 == a and g1 == b) or (g0 == b and g1 == a):
                 return True
@@ -509,7 +512,7 @@ class WheelLegEnv(gym.Env):
         return float(self._success and not self._succeeded_before)
 
     def _reward_fall(self) -> float:
-        return float(self._fell and not self._success)
+        return float(self._fell)
 
     def _reward_early_end(self) -> float:
         """Seconds left to the time limit when a fall ends the episode, s (0 on any other step)."""
@@ -703,7 +706,9 @@ class WheelLegEnv(gym.Env):
         obs = self._observation(applied)
         self._fell = fell = self._fallen()
         self._update_task_state()
-        self._success = success = bool(self._is_success())
+        # a fall is never a success: until 0.6 a robot that fell on top of the step (or tipped over
+        # at the turn's target) kept its success and paid no fall penalty
+        self._success = success = not fell and bool(self._is_success())
         terminated = fell or (success and self.end_on_success) or self._out_of_bounds()
         self._action = a
         info = self._info_base(report, clipped)
@@ -763,7 +768,7 @@ class WheelLegEnv(gym.Env):
             return True
         ncon = d.ncon
         if ncon:  # the trunk box touching the ground is a fall (resting on a step's edge is not)
-            return _touching(d.contact.geom, ncon, r.trunk_geom, self._fall_geoms)
+            return _touching(d.contact.geom, d.contact.pos, ncon, r.trunk_geom, self._fall_geoms)
         return False
 
     def _info_base(self, report: LegReport | None, clipped: int) -> dict[str, Any]:

@@ -3,8 +3,9 @@
 A step of height drawn from ``step_height_range`` (m; the default 0.05–0.20 m is 0.5–2 wheel
 radii) stands at a distance drawn from ``step_distance_range`` ahead of the robot. Success: the
 trunk and all four wheels on top of the step, past its edge. The episode ends on a
-fall (the trunk box touching the floor, or its up axis tilting past ``fall_tilt_rad``; the trunk
-resting on the step's edge is not a fall) and on a diverging simulation; the time limit
+fall (the trunk box touching the floor or the step's top, or its up axis tilting past
+``fall_tilt_rad``; the trunk resting on the step's edge, within :data:`EDGE_CONTACT_X` of it, is
+not a fall) and on a diverging simulation; the time limit
 (``max_episode_steps`` of the registration) truncates it. Since 0.5 success does not end it
 (``end_on_success`` of the base): the robot drives on along the top, and ``is_success`` says
 whether it is up there at that step.
@@ -47,13 +48,19 @@ import numpy as np
 
 from wheelleg.envs.robot.model import RobotModel
 from wheelleg.envs.robot.params import RobotParams, check_range, check_real
-from wheelleg.envs.robot.terrain import Terrain
-from wheelleg.envs.tasks.base import WheelLegEnv
+from wheelleg.envs.robot.terrain import MAX_BLOCKS, Terrain
+from wheelleg.envs.tasks.base import WheelLegEnv, _touching
 from wheelleg.envs.tasks.registry import TASKS
 from wheelleg.envs.tasks.rewards import per_second
 
 MIN_STEP_DISTANCE = 0.05
 """Least distance of the step's edge ahead of the front wheels, m (the robot must start off it)."""
+EDGE_CONTACT_X = 0.01
+"""A trunk contact with the step more than this past its edge (m, along x) is a fall. The trunk's
+underside sliding over the step's corner touches at the edge line (x = edge, within 1 mm); a
+trunk lying on the top touches beyond it. Until 0.6 only the floor counted, and a policy learned
+to lift two diagonal wheels after its success and park its belly on the step, 7 s of every
+episode (runs/sc12, 2.4 M steps), which cost less effort than standing."""
 
 
 def max_step_height(params: RobotParams) -> float:
@@ -137,6 +144,7 @@ class StepClimbEnv(WheelLegEnv):
         self.step_distance_range = self._distance("step_distance_range", step_distance_range, check_range)
         self.step_height = 0.0
         self.step_edge_x = 0.0
+        self._step_geoms = np.array([self.model.geom(f"block{i}").id for i in range(MAX_BLOCKS)], dtype=np.int64)
 
     def _height(self, name: str, value, check=check_real):
         return check(name, value, 0.0, self.max_step_height, low_open=True, unit="m (max_step_height)")
@@ -194,6 +202,11 @@ class StepClimbEnv(WheelLegEnv):
 
     def _is_success(self) -> bool:
         return self._on_top
+
+    def _fallen(self) -> bool:
+        d = self.data
+        return super()._fallen() or (d.ncon > 0 and _touching(d.contact.geom, d.contact.pos, d.ncon, self.robot.trunk_geom,
+                                                             self._step_geoms, self.step_edge_x + EDGE_CONTACT_X))
 
     @per_second
     def _reward_progress(self) -> float:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from wheelleg.training.curriculum import StepHeightCurriculum
+from wheelleg.training.curriculum import StepHeightCurriculum, level_means, saved_value
 
 SPEC = {"success_threshold": 0.7, "window": 100, "increment": 0.01, "max_height": 0.12}
 
@@ -60,3 +60,15 @@ def test_the_cost_ramp_rises_linearly_and_releases_held_terms_at_their_step():
     assert cost_ramp(spec, 500) == (pytest.approx(0.6), ("roll_pitch_excess",))  # released at its step
     assert cost_ramp(spec, 2000) == (1.0, ())
     assert cost_ramp({"start": 0.5, "steps": 10}, 5) == (0.75, ())
+
+
+def test_level_means_leave_out_envs_not_yet_placed():
+    state = {"terrain_level": [2, None, 4, 3], "other": [None, None]}
+    assert level_means(state) == {"curriculum/terrain_level_mean": pytest.approx(3.0)}
+    assert level_means({}) == {}
+
+
+def test_a_resumed_run_with_more_envs_takes_the_saved_values_in_turn():
+    saved = [5, None, 7]
+    assert [saved_value(saved, k) for k in range(5)] == [5, None, 7, 5, None]
+    assert saved_value([], 0) is None

@@ -1,4 +1,5 @@
-"""StepClimb's step-height curriculum: the one rule both trainers (SB3's and RLlib's) apply.
+"""The curricula both trainers (SB3's and RLlib's) apply, each once: StepClimb's step-height rule,
+the cost ramp, and what an env-side curriculum (Traverse's ``terrain_level``) logs and restores.
 
 The config's ``curriculum`` section (``success_threshold``, ``window`` episodes, ``increment`` m,
 ``max_height`` m) raises the upper bound of ``env_kwargs.step_height_range`` by ``increment``
@@ -63,3 +64,20 @@ def cost_ramp(spec: dict[str, Any] | None, steps: int) -> tuple[float, tuple[str
         return None
     scale = spec["start"] + (1.0 - spec["start"]) * min(steps / spec["steps"], 1.0)
     return scale, tuple(sorted(term for term, at in (spec.get("after") or {}).items() if steps < at))
+
+
+def level_means(state: dict[str, list]) -> dict[str, float]:
+    """What a trainer logs of an env-side curriculum: ``{"curriculum/<name>_mean": mean}`` over the
+    envs of ``state`` (``{name: [value of env 0, 1, ...]}``) whose value is known (not None)."""
+    means = {}
+    for name, values in state.items():
+        known = [float(v) for v in values if v is not None]
+        if known:
+            means[f"curriculum/{name}_mean"] = sum(known) / len(known)
+    return means
+
+
+def saved_value(values: list, k: int):
+    """The saved value env ``k`` of a resumed run takes: entry k, modulo the list's length when the
+    run has more envs than the one that saved it (None: leave that env as it is)."""
+    return values[k % len(values)] if values else None

@@ -77,7 +77,7 @@ from typing import Any
 
 from wheelleg.envs.tasks.registry import TASKS, by_env_id
 from wheelleg.training import run_folder, train as sb3_train
-from wheelleg.training.curriculum import StepHeightCurriculum, cost_ramp
+from wheelleg.training.curriculum import StepHeightCurriculum, cost_ramp, level_means, saved_value
 from wheelleg.training.policy_io import WEIGHTS, PolicyFormatError, atomic_write, fsync_dir, sha256
 from wheelleg.training.validation import ConfigError, check_int, int_flag, policy_kwargs, validate_config
 
@@ -366,7 +366,7 @@ def restore_env_curriculum(algo, saved: dict[str, list] | None) -> None:
             envs = runner.env.unwrapped.envs
             first = max(runner.worker_index - 1, 0) * len(envs)
             for j, env in enumerate(envs):
-                value = values[(first + j) % len(values)]
+                value = saved_value(values, first + j)
                 if value is not None:
                     getattr(env.unwrapped, f"set_{name}")(value)
 
@@ -709,8 +709,10 @@ def _run(config, run_dir: Path, algo, start, address, env_runners, envs_per_runn
     judged = EpisodeWindow(rule.window or SUCCESS_WINDOW)  # the outcomes since the last promotion
     checkpoint = start
 
-    def curricula() -> dict[str, Any]:
-        return {"curriculum": rule.state(), "curriculum_state": env_curriculum_state(algo, names)}
+    def curricula(env_state: dict[str, list] | None = None) -> dict[str, Any]:
+        """What a checkpoint saves of the curricula; ``env_state``: the envs' values already read."""
+        return {"curriculum": rule.state(),
+                "curriculum_state": env_curriculum_state(algo, names) if env_state is None else env_state}
 
     try:
         with run_folder.stop_signals():
@@ -730,15 +732,13 @@ def _run(config, run_dir: Path, algo, start, address, env_runners, envs_per_runn
                         call_envs(algo, "set_step_height_range", tuple(rule.range))
                         judged = EpisodeWindow(rule.window)
                     levels["curriculum/step_height_max_m"] = rule.range[1]
-                for name, values in env_curriculum_state(algo, names).items():
-                    known = [v for v in values if v is not None]
-                    if known:
-                        levels[f"curriculum/{name}_mean"] = sum(known) / len(known)
+                env_state = env_curriculum_state(algo, names)  # one query an iteration, logged and saved
+                levels.update(level_means(env_state))
                 row = log_iteration(logger, result, env_steps(algo), iteration, scale, windows, levels,
                                     time.time() - t0)
                 print(progress_line(row, (time.time() - t0) / 60), flush=True)
                 if iteration % every == 0:
-                    checkpoint = write_checkpoint(algo, run_dir, identity, iteration, writer, curricula())
+                    checkpoint = write_checkpoint(algo, run_dir, identity, iteration, writer, curricula(env_state))
                     saved_at = env_steps(algo)
     except KeyboardInterrupt:
         run_folder.save_interrupted(lambda: write_checkpoint(algo, run_dir, identity, iteration, writer, curricula()),

@@ -42,7 +42,7 @@ import yaml
 
 from wheelleg.envs.tasks.registry import TASKS, by_env_id
 from wheelleg.training import run_folder
-from wheelleg.training.curriculum import StepHeightCurriculum, cost_ramp
+from wheelleg.training.curriculum import StepHeightCurriculum, cost_ramp, level_means, saved_value
 from wheelleg.training.policy_io import (PolicyFormatError, architecture, atomic_write,
                                          load_stats, normalization_stats, normalized, pickle_refused, write_policy)
 from wheelleg.training.validation import SEED_MAX, ConfigError, check_int, policy_kwargs, seed_flag, \
@@ -252,16 +252,14 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
                 if not values:
                     continue
                 for i in range(venv.num_envs):
-                    value = values[i % len(values)]
+                    value = saved_value(values, i)
                     if value is not None:
                         venv.env_method(f"set_{name}", value, indices=[i])
                 print(f"curriculum: {name} restored to {values}", flush=True)
 
         def _on_rollout_end(self) -> None:
-            for name, values in self.state().items():
-                known = [v for v in values if v is not None]
-                if known:
-                    self.logger.record(f"curriculum/{name}_mean", float(np.mean(known)))
+            for key, mean in level_means(self.state()).items():
+                self.logger.record(key, mean)
 
         def _on_step(self) -> bool:
             return True

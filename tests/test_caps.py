@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 import torch as th
 
-from wheelleg.training.caps import CapsPPO
+import wheelleg  # noqa: F401
+from wheelleg.envs.robot.mirror import Mirror
+from wheelleg.training.caps import CapsPPO, TorchMirror, caps_terms, symmetry_loss
 
 
 def _model(**caps):
@@ -25,15 +27,15 @@ def test_the_losses_are_the_mean_l2_distances_of_the_mean_actions():
     a, a_next = model.predict(s, deterministic=True)[0], model.predict(s_next, deterministic=True)[0]
     assert np.all(np.abs(a) < 2) and np.all(np.abs(a_next) < 2)  # Pendulum's bound: no clip
     expected = np.mean(np.linalg.norm(a - a_next, axis=1))
-    loss, lt, ls, lb = model.caps_loss(th.as_tensor(s, dtype=th.float32), th.as_tensor(s_next, dtype=th.float32))
-    assert lt == pytest.approx(expected, rel=1e-3) and ls == 0.0 and lb == 0.0
-    assert float(loss) == pytest.approx(expected, rel=1e-3)
+    terms = model.caps_loss(th.as_tensor(s, dtype=th.float32), th.as_tensor(s_next, dtype=th.float32))
+    assert terms.temporal == pytest.approx(expected, rel=1e-3) and terms.spatial == terms.bound == terms.symmetry == 0.0
+    assert float(terms.total) == pytest.approx(expected, rel=1e-3)
     # the spatial loss of a zero perturbation is zero, and it grows with sigma
     model.caps_temporal, model.caps_spatial = 0.0, 1.0
     model.caps_sigma = 1e-12
-    assert model.caps_loss(th.as_tensor(s, dtype=th.float32), th.as_tensor(s, dtype=th.float32))[2] < 1e-3
+    assert model.caps_loss(th.as_tensor(s, dtype=th.float32), th.as_tensor(s, dtype=th.float32)).spatial < 1e-3
     model.caps_sigma = 1.0
-    assert model.caps_loss(th.as_tensor(s, dtype=th.float32), th.as_tensor(s, dtype=th.float32))[2] > 1e-3
+    assert model.caps_loss(th.as_tensor(s, dtype=th.float32), th.as_tensor(s, dtype=th.float32)).spatial > 1e-3
 
 
 def test_pairs_stay_inside_one_episode():
@@ -90,9 +92,10 @@ def test_the_bound_loss_is_the_squared_excess_of_the_mean_past_the_bound():
     s = th.as_tensor(rng.normal(size=(40, 3)), dtype=th.float32)
     a = model.predict(s.numpy(), deterministic=True)[0]  # SB3's own mean action (inside Pendulum's ±2)
     expected = np.mean(np.sum(np.maximum(np.abs(a) - 0.5, 0.0) ** 2, axis=1))
-    loss, lt, ls, lb = model.caps_loss(s, s)
-    assert float(loss) == pytest.approx(2.0 * expected, rel=1e-4, abs=1e-9) and lt == ls == 0.0
-    assert lb == pytest.approx(expected, rel=1e-4, abs=1e-9)
+    terms = model.caps_loss(s, s)
+    assert float(terms.total) == pytest.approx(2.0 * expected, rel=1e-4, abs=1e-9)
+    assert terms.temporal == terms.spatial == 0.0
+    assert terms.bound == pytest.approx(expected, rel=1e-4, abs=1e-9)
 
 
 def test_the_bound_loss_pulls_a_pinned_mean_inside_the_bound():
@@ -106,7 +109,7 @@ def test_the_bound_loss_pulls_a_pinned_mean_inside_the_bound():
     optimizer = th.optim.SGD(model.policy.parameters(), lr=0.1)
     for _ in range(200):
         optimizer.zero_grad()
-        model.caps_loss(s, s)[0].backward()
+        model.caps_loss(s, s).total.backward()
         optimizer.step()
     after = model.mean_action(s).detach()
     assert float(before.abs().min()) > 1.0 and float(after.abs().max()) < 0.6
@@ -117,3 +120,81 @@ def test_bad_bound_settings_name_the_argument():
                          ({"caps_bound_at": 1.5}, "caps_bound_at")):
         with pytest.raises(ValueError, match=name):
             _model(**kwargs)
+
+
+# ------------------------------------------------------------------------------ symmetry
+def _toy_mirror(rng, n_obs=6, n_act=4):
+    """A random signed permutation that is its own inverse, on observations and on actions."""
+    def involution(n):
+        index = np.arange(n)
+        pairs = rng.permutation(n)[: 2 * (n // 4)].reshape(-1, 2)
+        for i, j in pairs:
+            index[i], index[j] = j, i
+        sign = np.ones(n)
+        flip = rng.random(n) < 0.4
+        for i in range(n):  # a pair flips together, so that mirroring twice is the identity
+            sign[i] = sign[index[i]] = -1.0 if flip[min(i, index[i])] else 1.0
+        return index, sign
+    (oi, os), (ai, as_) = involution(n_obs), involution(n_act)
+    return Mirror(oi, os, ai, as_)
+
+
+def test_the_symmetry_loss_is_zero_for_a_mirror_symmetric_policy_and_not_otherwise():
+    rng = np.random.default_rng(0)
+    m = _toy_mirror(rng)
+    W = th.as_tensor(rng.normal(size=(6, 4)), dtype=th.float32)
+    tm = TorchMirror(m)
+
+    def f(s):
+        return th.tanh(s @ W)
+
+    def symmetric(s):  # f(s) + M_a f(M_s s): its own mirror image, since both maps are involutions
+        return f(s) + tm.action(f(tm.observation(s)))
+
+    s = th.as_tensor(rng.normal(size=(100, 6)), dtype=th.float32)
+    assert float(symmetry_loss(symmetric, s, tm)) < 1e-6
+    # the reference for the asymmetric one: the definition written out in numpy
+    a = np.tanh(s.numpy() @ W.numpy())
+    a_m = np.tanh(m.observation(s.numpy()) @ W.numpy())
+    expected = np.mean(np.linalg.norm(a - m.action(a_m), axis=1))
+    assert float(symmetry_loss(f, s, tm)) == pytest.approx(expected, rel=1e-5) and expected > 0.1
+    with pytest.raises(ValueError, match="symmetry"):
+        caps_terms(f, s, s, 0.0, 0.0, 0.05, 0.0, 0.9, symmetry=1.0, mirror=None)
+
+
+def test_the_mirror_of_standardised_observations_is_the_standardised_mirror():
+    rng = np.random.default_rng(1)
+    m = _toy_mirror(rng)
+    mean, var, eps, clip = rng.normal(size=6), rng.uniform(0.5, 2.0, 6), 1e-8, 10.0
+    raw = rng.normal(size=(20, 6))
+
+    def standardise(x):
+        return np.clip((x - mean) / np.sqrt(var + eps), -clip, clip)
+
+    tm = TorchMirror(m, (mean, var, eps, clip))
+    got = tm.observation(th.as_tensor(standardise(raw), dtype=th.float32)).numpy()
+    assert np.allclose(got, standardise(m.observation(raw)), atol=1e-5)
+
+
+def _asymmetry(model, states, tm):
+    with th.no_grad():
+        return float(symmetry_loss(model.mean_action, states, tm))
+
+
+def test_the_symmetry_loss_makes_the_turn_policy_its_own_mirror_image():
+    """CapsPPO on Turn-v0: with the symmetry weight its policy's left-right asymmetry falls far
+    below that of plain PPO on the same seed (raw observations, so that the mirror is exact)."""
+    def model(symmetry):
+        env = gym.make("WheelLeg/Turn-v0", randomize=False)
+        return CapsPPO("MlpPolicy", env, n_steps=128, batch_size=64, n_epochs=4, seed=0, device="cpu",
+                       caps_temporal=0.0, caps_spatial=0.0, caps_symmetry=symmetry, learning_rate=1e-3)
+
+    plain, sym = model(0.0).learn(384), model(5.0).learn(384)
+    tm = sym.torch_mirror()
+    env = gym.make("WheelLeg/Turn-v0", randomize=False)
+    obs = [env.reset(seed=k)[0] for k in range(32)]
+    states = th.as_tensor(np.array(obs), dtype=th.float32)
+    # (the fresh policy is near symmetric: SB3's last layer starts at gain 0.01; PPO's updates break it)
+    asym_plain, asym_sym = _asymmetry(plain, states, tm), _asymmetry(sym, states, tm)
+    assert asym_plain > 0.05 and asym_sym < 0.3 * asym_plain, (asym_sym, asym_plain)
+    assert sym._caps_log and all(t.symmetry > 0 for t in sym._caps_log)

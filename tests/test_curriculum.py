@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from wheelleg.training.curriculum import StepHeightCurriculum, level_means, saved_value
+from wheelleg.training.curriculum import StepHeightCurriculum, final_env_kwargs, level_means, saved_value, schedule_due
 
 SPEC = {"success_threshold": 0.7, "window": 100, "increment": 0.01, "max_height": 0.12}
 
@@ -72,3 +72,15 @@ def test_a_resumed_run_with_more_envs_takes_the_saved_values_in_turn():
     saved = [5, None, 7]
     assert [saved_value(saved, k) for k in range(5)] == [5, None, 7, 5, None]
     assert saved_value([], 0) is None
+
+
+def test_the_schedule_is_due_by_steps_and_the_final_kwargs_merge_every_stage():
+    schedule = {100: {"max_yaw_rate": 1.0}, 50: {"reward_weights": {"drift": -5.0}}, 300: {"max_yaw_rate": 0.5}}
+    assert schedule_due(schedule, 49, set()) == []
+    assert schedule_due(schedule, 120, set()) == [(50, schedule[50]), (100, schedule[100])]  # in order
+    assert schedule_due(schedule, 120, {50}) == [(100, schedule[100])]
+    assert schedule_due(None, 10**9, set()) == []
+    config = {"env_kwargs": {"max_yaw_rate": 1.5, "reward_weights": {"turn": 2.0, "drift": -20.0}},
+              "env_schedule": schedule}
+    assert final_env_kwargs(config) == {"max_yaw_rate": 0.5, "reward_weights": {"turn": 2.0, "drift": -5.0}}
+    assert final_env_kwargs({"env_kwargs": None}) == {}

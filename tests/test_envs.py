@@ -312,6 +312,30 @@ def test_a_fall_on_the_step_that_would_be_a_success_is_a_fall():
     assert not info["is_success"] and info["reward_success"] == 0.0 and info["reward_fall"] < 0
 
 
+def test_reward_weights_set_during_training_pay_as_if_given_at_construction():
+    # the setter path (a training's env_schedule, under the cost ramp) against the kwarg path
+    a = gym.make("WheelLeg/Turn-v0", randomize=False)
+    b = gym.make("WheelLeg/Turn-v0", randomize=False, reward_weights={"effort": -2.0, "drift": -3.0})
+    a.unwrapped.set_regularisation_scale(0.5)
+    a.unwrapped.set_reward_weights({"effort": -4.0, "drift": -3.0})  # effort ramped: -4 x 0.5; drift is not
+    rng = np.random.default_rng(0)
+    a.reset(seed=5, options={"turn_angle": 1.0})
+    b.reset(seed=5, options={"turn_angle": 1.0})
+    for _ in range(20):
+        action = rng.uniform(-1, 1, 10).astype(np.float32)
+        _, ra, *_, ia = a.step(action)
+        _, rb, *_, ib = b.step(action)
+        assert ia["reward_effort"] == pytest.approx(ib["reward_effort"], rel=1e-12)
+        assert ia["reward_drift"] == pytest.approx(ib["reward_drift"], rel=1e-12)
+    assert ib["reward_effort"] < 0 and ib["reward_drift"] <= 0
+    with pytest.raises(ValueError, match="nope"):
+        a.unwrapped.set_reward_weights({"nope": 1.0})
+    with pytest.raises(ValueError, match="max_yaw_rate"):
+        a.unwrapped.set_max_yaw_rate(-1.0)
+    a.unwrapped.set_max_yaw_rate(0.4)
+    assert a.unwrapped.max_yaw_rate == 0.4
+
+
 def test_turn_info_and_radius():
     # the circle fit recovers a known radius and gives 0 for no motion
     t = np.linspace(0, 1.5, 50)

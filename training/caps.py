@@ -18,6 +18,16 @@ A third loss, not in the paper, keeps the mean inside the action bounds:
   entry cost 0.56 a second at weight -200 over 0.9, and StepClimb learned no step above 0.12 m in
   0.7 M steps, runs/sc8, against 0.18 m for 0.6's config, whose action_bound was -20 over 0.95).
 
+And a fourth, a prior on the policy's structure rather than a smoothing (Yu, Turk and Liu,
+"Learning Symmetric and Low-Energy Locomotion", SIGGRAPH 2018):
+
+* symmetry: ``λ_M · E ||μ(s) - M_a μ(M_s s)||₂`` over the rollout's states, with ``M_s``, ``M_a``
+  the robot's left-right mirror of an observation and an action (``env.unwrapped.mirror``,
+  :mod:`wheelleg.envs.robot.mirror`): a left turn should be the mirror image of a right one.
+  Unlike the others it is neither ramped nor held by ``after`` (it does not charge a motion, and
+  it halves what PPO has to find); Turn's 0.6 policy, trained without it, turned at 1.1 rad/s one
+  way and 0.39 rad/s the other.
+
 Unlike an ``action_rate`` reward, these act on the mean directly: a reward on the sampled action
 also charges the exploration noise (2σ² per entry whatever the mean does), which mostly teaches
 PPO to stop exploring.
@@ -33,12 +43,14 @@ episode's end.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import torch as th
 from stable_baselines3 import PPO
 
-DEFAULTS = {"temporal": 0.3, "spatial": 0.3, "sigma": 0.05, "bound": 0.0, "bound_at": 0.9}
-"""The weights of a config's ``caps`` section where it leaves a key out (λ_T, λ_S, σ_S, λ_B, b)."""
+DEFAULTS = {"temporal": 0.3, "spatial": 0.3, "sigma": 0.05, "bound": 0.0, "bound_at": 0.9, "symmetry": 0.0}
+"""The weights of a config's ``caps`` section where it leaves a key out (λ_T, λ_S, σ_S, λ_B, b, λ_M)."""
 NORM_EPS = 1e-12
 """Added under the square root of the L2 norms: ``||0||`` has no gradient."""
 
@@ -54,18 +66,71 @@ def bound_loss(mu: th.Tensor, bound_at: float) -> th.Tensor:
     return (excess * excess).sum(dim=-1).mean()
 
 
+class CapsLoss(NamedTuple):
+    """What :func:`caps_terms` returns: the loss to add, and each term's unweighted value."""
+
+    total: th.Tensor
+    temporal: float
+    spatial: float
+    bound: float
+    symmetry: float
+
+
+class TorchMirror:
+    """The left-right mirror in the units the policy sees: ``observation(s)`` of standardised
+    observations (B, obs) (VecNormalize's ``(x - mean) / sqrt(var + eps)``, clipped; without
+    ``stats`` raw ones), ``action(mu)`` of actions (B, 10). ``mirror``: the env's
+    :class:`~wheelleg.envs.robot.mirror.Mirror`; ``stats``: (mean, var, eps, clip) or None."""
+
+    def __init__(self, mirror, stats=None, device="cpu"):
+        def t(x):
+            return th.as_tensor(np.asarray(x), dtype=th.float32, device=device)
+
+        self.obs_index = th.as_tensor(np.asarray(mirror.obs_index), dtype=th.long, device=device)
+        self.action_index = th.as_tensor(np.asarray(mirror.action_index), dtype=th.long, device=device)
+        self.obs_sign, self.action_sign = t(mirror.obs_sign), t(mirror.action_sign)
+        self.stats = None
+        if stats is not None:
+            mean, var, eps, clip = stats
+            self.stats = (t(mean), th.sqrt(t(var) + float(eps)), float(clip))
+
+    def observation(self, s: th.Tensor) -> th.Tensor:
+        if self.stats is None:
+            return s[:, self.obs_index] * self.obs_sign
+        mean, std, clip = self.stats
+        raw = s * std + mean
+        return th.clamp((raw[:, self.obs_index] * self.obs_sign - mean) / std, -clip, clip)
+
+    def action(self, mu: th.Tensor) -> th.Tensor:
+        return mu[:, self.action_index] * self.action_sign
+
+
+def symmetry_loss(mean_action, s: th.Tensor, mirror: TorchMirror, mu: th.Tensor | None = None) -> th.Tensor:
+    """L_M: the batch mean of ||μ(s) - M_a μ(M_s s)||₂, (B, obs) -> (); ``mu``: μ(s) if known."""
+    mu = mean_action(s) if mu is None else mu
+    return _norm(mu - mirror.action(mean_action(mirror.observation(s)))).mean()
+
+
 def caps_terms(mean_action, s: th.Tensor, s_next: th.Tensor, temporal: float, spatial: float, sigma: float,
-               bound: float, bound_at: float, scale: float = 1.0) -> tuple[th.Tensor, float, float, float]:
-    """(scale (λ_T L_T + λ_S L_S + λ_B L_B), L_T, L_S, L_B) on a batch of state pairs (s_t, s_{t+1}),
-    each (B, obs), with ``mean_action`` the differentiable μ, (B, obs) -> (B, actions). A zero
-    weight skips its loss (and its random draws). What both trainers add: :class:`CapsPPO` and
-    RLlib's learner (:mod:`wheelleg.training.rllib`)."""
+               bound: float, bound_at: float, scale: float = 1.0, symmetry: float = 0.0,
+               mirror: TorchMirror | None = None) -> CapsLoss:
+    """scale (λ_T L_T + λ_S L_S + λ_B L_B) + λ_M L_M, and each L, on a batch of state pairs (s_t,
+    s_{t+1}), each (B, obs), with ``mean_action`` the differentiable μ, (B, obs) -> (B, actions),
+    and ``mirror`` (needed for a symmetry weight). A zero weight skips its loss (and its random
+    draws). What both trainers add: :class:`CapsPPO` and RLlib's learner
+    (:mod:`wheelleg.training.rllib_caps`)."""
+    if symmetry and mirror is None:
+        raise ValueError("caps.symmetry needs the task's mirror (env.unwrapped.mirror); this task has none")
+    if not scale:  # the ramp or caps.after holds the smoothing losses: skip them (and their draws)
+        temporal = spatial = bound = 0.0
     mu = mean_action(s)
     zero = mu.new_zeros(())
     l_t = _norm(mu - mean_action(s_next)).mean() if temporal else zero
     l_s = _norm(mu - mean_action(s + sigma * th.randn_like(s))).mean() if spatial else zero
     l_b = bound_loss(mu, bound_at) if bound else zero
-    return scale * (temporal * l_t + spatial * l_s + bound * l_b), l_t.item(), l_s.item(), l_b.item()
+    l_m = symmetry_loss(mean_action, s, mirror, mu) if symmetry else zero
+    total = scale * (temporal * l_t + spatial * l_s + bound * l_b) + symmetry * l_m
+    return CapsLoss(total, l_t.item(), l_s.item(), l_b.item(), l_m.item())
 
 
 def caps_factors(caps: dict | None, ramp_scale: float, steps: int) -> tuple[float, bool]:
@@ -92,10 +157,10 @@ class CapsPPO(PPO):
 
     def __init__(self, *args, caps_temporal: float = DEFAULTS["temporal"], caps_spatial: float = DEFAULTS["spatial"],
                  caps_sigma: float = DEFAULTS["sigma"], caps_bound: float = DEFAULTS["bound"],
-                 caps_bound_at: float = DEFAULTS["bound_at"], **kwargs):
+                 caps_bound_at: float = DEFAULTS["bound_at"], caps_symmetry: float = DEFAULTS["symmetry"], **kwargs):
         for name, value, low_open in (("caps_temporal", caps_temporal, False), ("caps_spatial", caps_spatial, False),
                                       ("caps_sigma", caps_sigma, True), ("caps_bound", caps_bound, False),
-                                      ("caps_bound_at", caps_bound_at, True)):
+                                      ("caps_bound_at", caps_bound_at, True), ("caps_symmetry", caps_symmetry, False)):
             if not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0 or (low_open and value == 0):
                 raise ValueError(f"{name} must be a finite number {'>' if low_open else '>='} 0, got {value!r}")
         if caps_bound_at > 1:
@@ -103,13 +168,31 @@ class CapsPPO(PPO):
         self.caps_temporal, self.caps_spatial, self.caps_sigma = float(caps_temporal), float(caps_spatial), \
             float(caps_sigma)
         self.caps_bound, self.caps_bound_at = float(caps_bound), float(caps_bound_at)
+        self.caps_symmetry = float(caps_symmetry)
         self.caps_bound_on = True
         """Whether the bound loss counts (``train``'s ``caps.bound_after`` turns it on late)."""
         self.caps_scale = 1.0
-        """A factor on both weights, for a curriculum (``train``'s ``regularisation_ramp`` and
-        ``caps.after``); at 0 the update is plain PPO's."""
-        self._caps_log: list[tuple[float, float]] = []
+        """A factor on the temporal, spatial and bound weights, for a curriculum (``train``'s
+        ``regularisation_ramp`` and ``caps.after``); at 0, and without symmetry, the update is plain PPO's."""
+        self._caps_log: list[CapsLoss] = []
+        self._mirror = None
         super().__init__(*args, **kwargs)
+
+    def torch_mirror(self) -> TorchMirror:
+        """The task's mirror (``env.unwrapped.mirror`` of the first training env) in the policy's
+        units now: through the VecNormalize statistics of this moment, if the observations are
+        standardised. ValueError if the task defines none."""
+        if self._mirror is None:
+            mirror = self.env.get_attr("mirror", indices=[0])[0]
+            if mirror is None:
+                raise ValueError(f"caps.symmetry: {self.env.get_attr('spec', indices=[0])[0].id} defines no "
+                                 "left-right mirror (the task's command_mirror); set caps.symmetry to 0")
+            self._mirror = mirror
+        norm = self.get_vec_normalize_env()
+        stats = None
+        if norm is not None and norm.norm_obs:
+            stats = (norm.obs_rms.mean, norm.obs_rms.var, norm.epsilon, norm.clip_obs)
+        return TorchMirror(self._mirror, stats, self.device)
 
     def mean_action(self, obs: th.Tensor) -> th.Tensor:
         """μ(obs): the Gaussian's mean, differentiable, (B, obs) -> (B, actions)."""
@@ -124,10 +207,11 @@ class CapsPPO(PPO):
         return (th.as_tensor(obs[t, e], dtype=th.float32, device=self.device),
                 th.as_tensor(obs[t + 1, e], dtype=th.float32, device=self.device))
 
-    def caps_loss(self, s: th.Tensor, s_next: th.Tensor) -> tuple[th.Tensor, float, float, float]:
-        """(caps_scale (λ_T L_T + λ_S L_S + λ_B L_B), L_T, L_S, L_B) on a batch of state pairs, each (B, obs)."""
+    def caps_loss(self, s: th.Tensor, s_next: th.Tensor, mirror: TorchMirror | None = None) -> CapsLoss:
+        """:func:`caps_terms` on a batch of state pairs, each (B, obs), with this model's weights."""
         return caps_terms(self.mean_action, s, s_next, self.caps_temporal, self.caps_spatial, self.caps_sigma,
-                          self.caps_bound if self.caps_bound_on else 0.0, self.caps_bound_at, self.caps_scale)
+                          self.caps_bound if self.caps_bound_on else 0.0, self.caps_bound_at, self.caps_scale,
+                          self.caps_symmetry, mirror)
 
     def bound_loss(self, mu: th.Tensor) -> th.Tensor:
         """L_B of the mean actions ``mu`` (:func:`bound_loss`)."""
@@ -135,10 +219,11 @@ class CapsPPO(PPO):
 
     def train(self) -> None:
         # off (a zero weight or scale) is plain PPO exactly: not even the random draws of the losses
-        if not (self.caps_temporal or self.caps_spatial or self.caps_bound) or not self.caps_scale \
-                or self.rollout_buffer.generator_ready:
+        scaled = (self.caps_temporal or self.caps_spatial or self.caps_bound) and self.caps_scale
+        if not (scaled or self.caps_symmetry) or self.rollout_buffer.generator_ready:
             return super().train()
         s, s_next = self._pairs()
+        mirror = self.torch_mirror() if self.caps_symmetry else None
         optimizer = self.policy.optimizer
         real_step = optimizer.step
         batch = min(self.batch_size, len(s))
@@ -147,11 +232,11 @@ class CapsPPO(PPO):
         def step(closure=None):
             if batch:
                 pick = th.randint(len(s), (batch,), device=self.device)
-                loss, *parts = self.caps_loss(s[pick], s_next[pick])
-                if loss.requires_grad:  # not while the actor is held (training/warm_start.py)
-                    loss.backward()  # onto the gradients of PPO's loss for this minibatch
+                terms = self.caps_loss(s[pick], s_next[pick], mirror)
+                if terms.total.requires_grad:  # not while the actor is held (training/warm_start.py)
+                    terms.total.backward()  # onto the gradients of PPO's loss for this minibatch
                 th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
-                self._caps_log.append(parts)
+                self._caps_log.append(terms)
             return real_step(closure)
 
         optimizer.step = step
@@ -160,7 +245,5 @@ class CapsPPO(PPO):
         finally:
             del optimizer.step  # back to the class's method
         if self._caps_log:
-            lt, ls, lb = np.mean(self._caps_log, axis=0)
-            self.logger.record("train/caps_temporal", float(lt))
-            self.logger.record("train/caps_spatial", float(ls))
-            self.logger.record("train/caps_bound", float(lb))
+            for name in CapsLoss._fields[1:]:
+                self.logger.record(f"train/caps_{name}", float(np.mean([getattr(t, name) for t in self._caps_log])))

@@ -48,6 +48,7 @@ import yaml
 
 from wheelleg.envs.tasks.registry import TASKS, TaskSpec, by_env_id
 from wheelleg.training import run_folder
+from wheelleg.training.curriculum import final_env_kwargs
 from wheelleg.training.policy_io import SB3_MODEL, WEIGHTS, PolicyFiles, PolicyFormatError, normalized, \
     read_policy, safe_files, sb3_files
 from wheelleg.training.validation import ConfigError, check_int, int_flag, json_object_flag, output_file, seed_flag, \
@@ -168,7 +169,8 @@ def load_policy(policy_dir: str | os.PathLike, env_kwargs: dict[str, Any] | None
     config = yaml.safe_load(files.config.read_text())
     if not isinstance(config, dict) or "env_id" not in config:
         raise PolicyFormatError(f"{files.config} is not a policy config (a mapping with env_id)")
-    kwargs = {**(config.get("env_kwargs") or {}), **(env_kwargs or {})}
+    # the environment the training ended on: env_kwargs with its env_schedule's stages
+    kwargs = {**final_env_kwargs(config), **(env_kwargs or {})}
     now = env_signature(config["env_id"], kwargs)
     for key in ("wheelleg_version", "observation_shape", "action_shape"):
         if key in config and config[key] != now[key]:

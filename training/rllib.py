@@ -88,7 +88,9 @@ COMPLETE = run_folder.COMPLETE
 STATE = "wheelleg_state.json"
 SECTION = "rllib"
 """The key of config.yml under which a run records its RLlib settings (and that marks an RLlib run)."""
-NOT_SUPPORTED = {"warm_start": "the scripted baseline's clone is written for SB3's policy"}
+NOT_SUPPORTED = {"warm_start": "the scripted baseline's clone is written for SB3's policy",
+                 "caps.symmetry": "the mirror loss is wired into SB3's trainer only",
+                 "env_schedule": "its stages are sent by SB3's trainer only"}
 """Config sections the RLlib trainer ignores (named in a note when they are set)."""
 OBS_CLIP = 10.0
 """Standardised observations are clipped to +-this, as VecNormalize's ``clip_obs``."""
@@ -156,7 +158,13 @@ def model_config(config: dict[str, Any]) -> tuple[dict[str, Any], float]:
 
 def ignored_sections(config: dict[str, Any]) -> list[str]:
     """The config sections that are set but not supported here, with why."""
-    return [f"{key} ({why})" for key, why in NOT_SUPPORTED.items() if config.get(key)]
+    def setting(key):  # "a.b": config["a"]["b"]
+        value = config
+        for part in key.split("."):
+            value = value.get(part) if isinstance(value, dict) else None
+        return value
+
+    return [f"{key} ({why})" for key, why in NOT_SUPPORTED.items() if setting(key)]
 
 
 # ------------------------------------------------------------------------------ environments

@@ -57,7 +57,8 @@ class CapsPPOTorchLearner(PPOTorchLearner):
         if Columns.LOSS_MASK in batch:
             keep = batch[Columns.LOSS_MASK]
             s, s_next = s[keep], s_next[keep]
-        extra, l_t, l_s, l_b = caps_terms(mean_action, s, s_next, w["temporal"], w["spatial"], w["sigma"],
-                                          w["bound"], w["bound_at"], self.caps_scale)
-        self.metrics.log_dict({"caps_temporal": l_t, "caps_spatial": l_s, "caps_bound": l_b}, key=module_id, window=1)
-        return loss + extra
+        terms = caps_terms(mean_action, s, s_next, w["temporal"], w["spatial"], w["sigma"], w["bound"], w["bound_at"],
+                           self.caps_scale)
+        self.metrics.log_dict({"caps_temporal": terms.temporal, "caps_spatial": terms.spatial,
+                               "caps_bound": terms.bound}, key=module_id, window=1)
+        return loss + terms.total

@@ -42,7 +42,7 @@ import yaml
 
 from wheelleg.envs.tasks.registry import TASKS, by_env_id
 from wheelleg.training import run_folder
-from wheelleg.training.curriculum import StepHeightCurriculum, cost_ramp, level_means, saved_value
+from wheelleg.training.curriculum import StepHeightCurriculum, cost_ramp, level_means, saved_value, schedule_due
 from wheelleg.training.policy_io import (PolicyFormatError, architecture, atomic_write,
                                          load_stats, normalization_stats, normalized, pickle_refused, write_policy)
 from wheelleg.training.validation import SEED_MAX, ConfigError, check_int, policy_kwargs, seed_flag, \
@@ -287,6 +287,29 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
         def _on_step(self) -> bool:
             return True
 
+    class EnvSchedule(BaseCallback):
+        """The config's ``env_schedule`` (:func:`~wheelleg.training.curriculum.schedule_due`): at
+        each rollout's start, every stage now due is sent to the training envs and the evaluation
+        env (``set_<kwarg>(value)``), and logged as ``train/env_stage``."""
+
+        def __init__(self, schedule: dict | None, eval_env=None):
+            super().__init__()
+            self.schedule, self.eval_env, self.applied = schedule, eval_env, set()
+
+        def _on_rollout_start(self) -> None:
+            for at, settings in schedule_due(self.schedule, self.model.num_timesteps, self.applied):
+                for venv in (self.training_env, self.eval_env):
+                    for key, value in settings.items():
+                        if venv is not None:
+                            venv.env_method(f"set_{key}", value)
+                self.applied.add(at)
+                print(f"env_schedule: from {at:,} steps {settings}", flush=True)
+            if self.schedule:
+                self.logger.record("train/env_stage", len(self.applied))
+
+        def _on_step(self) -> bool:
+            return True
+
     class ActorHold(BaseCallback):
         """The warm start's critic warm-up (:mod:`wheelleg.training.warm_start`): the actor held at
         its clone until ``steps`` environment steps, checked at each rollout's start (so a resumed
@@ -318,7 +341,8 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
                              eval_freq=max(freq // config["n_envs"], 1) if freq else 0, verbose=0)
     ramp = RegularisationRamp(config.get("regularisation_ramp"), config.get("caps"))
     hold = ActorHold((config.get("warm_start") or {}).get("critic_steps", 0))
-    return Checkpoint(config["checkpoint_freq"]), curriculum, env_state, ramp, evaluate, hold
+    stages = EnvSchedule(config.get("env_schedule"), evaluate.eval_env)
+    return Checkpoint(config["checkpoint_freq"]), curriculum, env_state, stages, ramp, evaluate, hold
 
 
 # ------------------------------------------------------------------------------ outputs
@@ -512,7 +536,7 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
         env = eval_vec_env(make_env_fn(env_id, env_kwargs, 0, seed + EVAL_SEED))
         return VecNormalize(env, training=False, norm_reward=False) if model.get_vec_normalize_env() else env
 
-    checkpoint, curriculum, env_state, ramp, evaluate, hold = _callbacks(config, run_dir, model, eval_env_fn)
+    checkpoint, curriculum, env_state, stages, ramp, evaluate, hold = _callbacks(config, run_dir, model, eval_env_fn)
     if state:
         curriculum.rule.restore(state.get("curriculum"))
     if state and state.get("curriculum_state"):
@@ -533,7 +557,7 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
     try:
         with run_folder.stop_signals():
             if remaining > 0:
-                model.learn(remaining, callback=[checkpoint, curriculum, env_state, ramp, evaluate, hold],
+                model.learn(remaining, callback=[checkpoint, curriculum, env_state, stages, ramp, evaluate, hold],
                             progress_bar=progress_bar, reset_num_timesteps=not resume, tb_log_name="tb")
     except KeyboardInterrupt:
         run_folder.save_interrupted(lambda: checkpoint.save(interrupted=True), run_dir)

@@ -188,12 +188,12 @@ def _caps(name, value):
     if value is None:
         return None
     if not isinstance(value, Mapping):
-        raise ConfigError(f"{name} must be a mapping (temporal, spatial, sigma, after, bound, bound_at, bound_after) or null, "
-                          f"got {value!r}")
+        raise ConfigError(f"{name} must be a mapping (temporal, spatial, sigma, after, bound, bound_at, bound_after, "
+                          f"symmetry) or null, got {value!r}")
     keys = {"temporal": lambda n, v: check_float(n, v, 0), "spatial": lambda n, v: check_float(n, v, 0),
             "sigma": lambda n, v: check_float(n, v, 0, lo_open=True), "after": lambda n, v: check_int(n, v, 0),
             "bound": lambda n, v: check_float(n, v, 0), "bound_at": lambda n, v: check_float(n, v, 0, 1, lo_open=True),
-            "bound_after": lambda n, v: check_int(n, v, 0)}
+            "bound_after": lambda n, v: check_int(n, v, 0), "symmetry": lambda n, v: check_float(n, v, 0)}
     return _checked(value, keys, set(), name + ".")
 
 
@@ -238,6 +238,38 @@ def _warm_start(name, value):
     return check_section(name, value)
 
 
+def _env_schedule(name, value):
+    """``{environment steps: {env kwarg: value}}``; which kwargs can change is checked against the
+    task's setters in :func:`validate_config`."""
+    if value is None:
+        return None
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{name} must be a mapping of environment steps to env kwargs, or null, got {value!r}")
+    out = {}
+    for steps, settings in value.items():
+        # a JSON round trip (the checkpoints' config) writes the keys as strings
+        at = check_int(f"{name} key {steps!r}", int(steps) if isinstance(steps, str) and steps.isdigit() else steps, 0)
+        if not isinstance(settings, Mapping) or not settings:
+            raise ConfigError(f"{name}.{steps} must be a mapping of env kwargs to values, got {settings!r}")
+        out[at] = dict(settings)
+    return dict(sorted(out.items()))
+
+
+def _check_schedule_names(env_id: str, schedule: dict[int, dict]) -> None:
+    from importlib import import_module
+
+    from wheelleg.envs.tasks.registry import by_env_id
+
+    module, cls = by_env_id(env_id).entry_point.split(":")
+    env_class = getattr(import_module(module), cls)
+    for steps, settings in schedule.items():
+        for key in settings:
+            if not callable(getattr(env_class, f"set_{key}", None)):
+                known = sorted(n[4:] for n in dir(env_class) if n.startswith("set_") and n[4:] not in ("wrapper_attr",))
+                raise ConfigError(f"env_schedule.{steps}.{key}: {env_id} cannot change {key!r} during a training "
+                                  f"(no set_{key}); it can change: {known}")
+
+
 def _recorded(name, value):
     return value  # written by train itself (spaces, version, training summary): not an input
 
@@ -264,6 +296,7 @@ _CHECKS: dict[str, Callable[[str, Any], Any]] = {
     "caps": _caps,
     "regularisation_ramp": _ramp,
     "warm_start": _warm_start,
+    "env_schedule": _env_schedule,
     "eval_freq": lambda n, v: check_int(n, v, 0),
     "eval_episodes": lambda n, v: check_int(n, v, 1, 100_000),
     "checkpoint_freq": lambda n, v: check_int(n, v, 1),
@@ -289,6 +322,8 @@ def validate_config(config) -> dict[str, Any]:
                          f"checkpoint per rollout), got {out['checkpoint_freq']}")
     if 0 < out["eval_freq"] < out["n_envs"]:
         raise ConfigError(f"eval_freq must be 0 (no evaluation) or >= n_envs = {out['n_envs']}, got {out['eval_freq']}")
+    if out.get("env_schedule"):
+        _check_schedule_names(out["env_id"], out["env_schedule"])
     if out.get("curriculum") and "step_height_range" not in (out.get("env_kwargs") or {}):
         raise ConfigError("curriculum needs env_kwargs.step_height_range (the range it raises); "
                          "set curriculum=null for this task")

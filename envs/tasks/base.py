@@ -107,6 +107,7 @@ from wheelleg.envs.robot.motors import AT_LIMIT, LEG_MOTORS
 from wheelleg.envs.robot.params import RobotParams, check_bool, check_choice, check_int, check_real, check_type
 from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT, TERRAIN_LOOKAHEAD_M  # noqa: F401
 from wheelleg.envs.robot import sensing
+from wheelleg.envs.robot.mirror import Mirror, whole_mirror
 from wheelleg.envs.robot.terrain import Terrain, apply_terrain
 from wheelleg.envs.tasks.randomize import Randomization, Randomizer
 from wheelleg.envs.tasks.registry import TASKS
@@ -256,6 +257,10 @@ class WheelLegEnv(gym.Env):
     :attr:`command_size`); :attr:`observation_layout` names them, the randomisation's observation
     noise reads them by name (:data:`~wheelleg.envs.tasks.randomize.OBSERVATION_NOISE`)."""
 
+    command_mirror: tuple[float, ...] | None = None
+    """The sign each entry of the task's observation part takes in the robot's left-right mirror
+    (:mod:`~wheelleg.envs.robot.mirror`, for a symmetry loss); None: the task defines no mirror."""
+
     terrain_ahead_along_heading = False
     """Sample the base observation's terrain ahead of the wheels along the trunk's heading (True)
     or along world x, the step's normal (False)."""
@@ -306,6 +311,7 @@ class WheelLegEnv(gym.Env):
         """Term name -> weight of this environment."""
         self.regularisation_scale = 1.0
         """The factor on the :attr:`regularisation_terms`' weights (:meth:`set_regularisation_scale`)."""
+        self._held: frozenset[str] = frozenset()
         self._reward_terms = term_table(type(self), self.reward_weights)
         self._reward_zeros = {f"reward_{name}": 0.0 for name in self.reward_weights}
         if render_mode is not None:
@@ -610,7 +616,18 @@ class WheelLegEnv(gym.Env):
         unknown = sorted(held - self.regularisation_terms, key=str)
         if unknown:
             raise ValueError(f"held: {unknown} are not regularisation terms; known: {sorted(self.regularisation_terms)}")
-        self.regularisation_scale = scale
+        self.regularisation_scale, self._held = scale, held
+        self._apply_weights()
+
+    def set_reward_weights(self, reward_weights: Mapping[str, float]) -> None:
+        """Change some of the terms' weights (name -> signed weight, as the ``reward_weights``
+        kwarg; the others stay) from the next step on, under the current regularisation scale: a
+        training's ``env_schedule`` (a charge that grows once the skill is learned)."""
+        self.reward_weights = merge_weights(self.reward_weights, reward_weights)
+        self._apply_weights()
+
+    def _apply_weights(self) -> None:
+        scale, held = self.regularisation_scale, self._held
         weights = {name: (0.0 if name in held else w * scale) if name in self.regularisation_terms else w
                    for name, w in self.reward_weights.items()}
         self._reward_terms = term_table(type(self), weights)
@@ -746,6 +763,19 @@ class WheelLegEnv(gym.Env):
         if self._randomizer is not None:
             obs += self._randomizer.noise(self.observation_layout, obs.shape[0], self.np_random)
         return obs
+
+    def _task_mirror(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(index, sign) of the task's observation part in the mirror (:attr:`command_mirror`), or None."""
+        if self.command_mirror is None:
+            return None
+        return np.arange(self.command_size), np.asarray(self.command_mirror, dtype=float)
+
+    @property
+    def mirror(self) -> Mirror | None:
+        """How an observation and an action map onto the left-right mirrored robot's
+        (:class:`~wheelleg.envs.robot.mirror.Mirror`); None where the task defines no mirror."""
+        task = self._task_mirror()
+        return None if task is None else whole_mirror(*task)
 
     def _trunk_yaw_rate(self) -> float:
         """The trunk's yaw rate, rad/s: its angular velocity's world z component."""

@@ -120,6 +120,7 @@ class StepClimbEnv(WheelLegEnv):
     """
 
     command_size = 2
+    command_mirror = (1.0, 1.0)  # the step's height and distance
 
     reset_options = ("step_height_range", "step_height", "step_distance")
 

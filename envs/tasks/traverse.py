@@ -60,7 +60,7 @@ import numpy as np
 from wheelleg.envs.robot.model import RobotModel
 from wheelleg.envs.robot.params import check_bool, check_int, check_range, check_real, check_type, check_vector
 from wheelleg.envs.robot.terrain import Terrain
-from wheelleg.envs.robot.terrain_map import (SCAN_POINTS, SCAN_REACH, BoxPool, GroundSwitch, TerrainMap, TerrainMapParams,
+from wheelleg.envs.robot.terrain_map import (SCAN_POINTS, SCAN_REACH, SCAN_SHAPE, BoxPool, GroundSwitch, TerrainMap, TerrainMapParams,
                                              generate, ground_scan, upload_to_renderer)
 from wheelleg.envs.tasks.base import WheelLegEnv
 from wheelleg.envs.tasks.rewards import per_second
@@ -292,6 +292,12 @@ class TraverseEnv(WheelLegEnv):
         boxes of the tiles near it, and the plane or the field under it."""
         self._pool.update(x, y)
         self._switch.update(x, y)
+
+    def _task_mirror(self) -> tuple[np.ndarray, np.ndarray]:
+        # the speed command stays, the yaw-rate command changes sign; the scan's grid (x outer, y
+        # inner, symmetric in y) runs its y the other way
+        scan = np.arange(SCAN_SIZE).reshape(SCAN_SHAPE)[:, ::-1].reshape(-1)
+        return np.concatenate([[0, 1], 2 + scan]), np.concatenate([[1.0, -1.0], np.ones(SCAN_SIZE)])
 
     def _command(self) -> np.ndarray:
         q = self.data.qpos

@@ -133,6 +133,7 @@ class TurnEnv(WheelLegEnv):
     """
 
     command_size = 3
+    command_mirror = (-1.0, 1.0, -1.0)  # yaw to go, the start's forward and lateral offset
 
     reset_options = ("turn_angle",)
 
@@ -154,10 +155,15 @@ class TurnEnv(WheelLegEnv):
         self.success_radius = check_real("success_radius", success_radius, 0.0, low_open=True, unit="m")
         self.heading_tolerance = check_real("heading_tolerance", heading_tolerance, 0.0, math.pi, low_open=True,
                                             unit="rad")
-        self.max_yaw_rate = None if max_yaw_rate is None else check_real("max_yaw_rate", max_yaw_rate, 0.0,
-                                                                         low_open=True, unit="rad/s")
+        self.set_max_yaw_rate(max_yaw_rate)
         self.turn_angle = 0.0
         super().__init__(**kwargs)
+
+    def set_max_yaw_rate(self, max_yaw_rate: float | None) -> None:
+        """Change the commanded peak yaw rate (rad/s, > 0; None: no cap) from the next step on: a
+        training's ``env_schedule`` (the pace slowed once the turn is learned)."""
+        self.max_yaw_rate = None if max_yaw_rate is None else check_real("max_yaw_rate", max_yaw_rate, 0.0,
+                                                                         low_open=True, unit="rad/s")
 
     def _check_options(self, options):
         options = super()._check_options(options)

@@ -19,9 +19,13 @@ env_kwargs:
   # impact, saturation and smoothness charges (signed weights, per second) as for Turn, and a
   # randomised robot and world every episode; no success bonus (the crossing is what the
   # evaluation measures, not what the training pays)
-  reward_weights: {effort: -0.5, action_rate: -0.5, action_smoothness: -0.25, motor_power: -0.2,
-                   wheel_impact: -3.0, roll_pitch_rate: -0.1, motor_saturation: -5.0,
-                   action_bound: -20.0, early_end: -1.0}
+  # Tracking at three times the task's defaults, so that it outweighs the charges (legged_gym's
+  # balance): at the defaults (1, 0.5) the baseline on level 5 earned 21 in tracking and paid 10 for
+  # its motors at the envelope (docs/reward_components.py, 3 episodes), and runs/traverse_s0 (1.2 M
+  # steps) learned to cut the charge to 0.4 by crossing less (tracking 16.6)
+  reward_weights: {speed_tracking: 3.0, yaw_rate_tracking: 1.5, effort: -0.5, action_rate: -0.5,
+                   action_smoothness: -0.25, motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.1,
+                   motor_saturation: -5.0, action_bound: -20.0, early_end: -1.0}
   # a 4 Hz low-pass between policy and robot (it also low-passes the exploration noise; see turn.yml)
   action_filter_hz: 4.0
   randomize: true

@@ -1,7 +1,7 @@
 # PPO hyperparameters for WheelLeg/Turn-v0 (RL Zoo keys). Override with --set key=value.
 env_id: WheelLeg/Turn-v0
 n_envs: 4
-n_timesteps: 2200000
+n_timesteps: 2600000
 policy: MlpPolicy
 n_steps: 512
 batch_size: 256
@@ -39,7 +39,19 @@ env_kwargs:
 # undid the skill: 100 % of the training turns at 1.6 M steps, 5 % at 1.9 M). On 0.6's robot
 # (runs/tu9*, the same seed): 0.03 / 0.015 from 1.4 M took the training turns from 97 % to 1 % in
 # 0.3 M steps, 0.02 / 0.01 to 80 % in 0.2 M; 0.01 / 0.005 from 1.5 M held 100 %
-caps: {temporal: 0.01, spatial: 0.005, sigma: 0.05, after: 1400000}
+# The symmetry loss (caps.symmetry, training/caps.py: a left turn the mirror image of a right one)
+# from the start: 0.6's policy, trained without it, turned at 1.1 rad/s one way and 0.39 the other,
+# and the slow side made its failures (20 episodes, seeds 1000-1019). The bound loss on the mean's
+# excess over 0.95 from the slower pace on (below): 0.6's policy held its steering lock at +-1 in
+# 28 % of the action entries.
+caps: {temporal: 0.01, spatial: 0.005, sigma: 0.05, after: 1400000, symmetry: 0.5,
+       bound: 2.0, bound_at: 0.95, bound_after: 1800000}
+# the last stage of 0.6's three (one command now): from 1.8 M steps the pace slowed to 0.8 rad/s and
+# a leg motor at its envelope charged twice as much; its turns then put the wheels down gently (1.1
+# weights), at the envelope in 2 % of the steps. From the start, these settings made no turn in
+# 0.28 M steps (runs/tu10, its return falling from -128 to -190)
+env_schedule:
+  1800000: {max_yaw_rate: 0.8, reward_weights: {motor_saturation: -10.0}}
 # the cost curriculum: the regularisation terms at 10 % of their weights at the start,
 # rising linearly to the full weights at 1.0 M steps (charged in full from the start, the policy
 # learned to stand still: 0 successes in 450 k steps)

@@ -239,8 +239,14 @@ class CommandDrive(FixedActionPolicy):
         return a
 
 
+def _step_climb_specialist():
+    from wheelleg.policies.specialist import StepClimbSpecialist
+
+    return StepClimbSpecialist()
+
+
 SCRIPTED_POLICIES = {"stance_drive": StanceDrive, "four_wheel_steer": FourWheelSteer,
-                     "command_drive": CommandDrive}
+                     "command_drive": CommandDrive, "step_climb_specialist": _step_climb_specialist}
 """Name (``training.evaluate scripted:<name>``) -> class of the scripted policies."""
 
 

@@ -42,10 +42,11 @@ env_kwargs:
 # climb of 0.20 m from 100 % of 20 episodes at 1.5 M to 0 % of 100 at 3 M (runs/sc11). That run
 # saturated at most 0.6 % of its action entries at any checkpoint, bound or not, where 0.6's shipped
 # policy (runs/sc6, these settings) held two entries at +-1 (17 %): the held posture is one run's
-# The symmetry loss (a climb the mirror image of itself): the 0.6 policy's peak trunk rate on the
-# climb (runs/sc6, 0.20 m) had a roll part of 0.5-1.6 rad/s, one front wheel up before the other.
-# Without it, on this env, the curriculum was still at 0.11 m at 1.3 M steps (runs/sc14)
-caps: {temporal: 0.05, spatial: 0.02, sigma: 0.05, symmetry: 0.5}
+# No symmetry loss (training/caps.py): StepClimb starts mirror-symmetric, and a policy that is its
+# own mirror image keeps a symmetric start symmetric, so it must lift both front wheels at once;
+# with caps.symmetry 0.5 (runs/sc15) the run had no success in 0.35 M steps, where without it
+# (runs/sc14, the same seed) 25 % of the training episodes succeeded at 0.4 M
+caps: {temporal: 0.05, spatial: 0.02, sigma: 0.05}
 # the cost curriculum: the regularisation terms and CAPS at 10 % of their weights at the start,
 # rising linearly to the full weights at 1.2 M steps (charged in full from the start, the policy
 # learned to stand still: 0 successes in 450 k steps); roll_pitch_excess held at 0 until 1.5 M

@@ -25,8 +25,9 @@ And a fourth, a prior on the policy's structure rather than a smoothing (Yu, Tur
   the robot's left-right mirror of an observation and an action (``env.unwrapped.mirror``,
   :mod:`wheelleg.envs.robot.mirror`): a left turn should be the mirror image of a right one.
   Unlike the others it is neither ramped nor held by ``after`` (it does not charge a motion, and
-  it halves what PPO has to find); Turn's 0.6 policy, trained without it, turned at 1.1 rad/s one
-  way and 0.39 rad/s the other.
+  it halves what PPO has to find); Turn's 0.6 policy, trained without it, turned left at 1.1 rad/s
+  and right at 0.39 rad/s. A task that starts mirror-symmetric (StepClimb) keeps a symmetric
+  policy symmetric: both front wheels must lift at once.
 
 Unlike an ``action_rate`` reward, these act on the mean directly: a reward on the sampled action
 also charges the exploration noise (2σ² per entry whatever the mean does), which mostly teaches

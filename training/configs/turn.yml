@@ -40,8 +40,8 @@ env_kwargs:
 # (runs/tu9*, the same seed): 0.03 / 0.015 from 1.4 M took the training turns from 97 % to 1 % in
 # 0.3 M steps, 0.02 / 0.01 to 80 % in 0.2 M; 0.01 / 0.005 from 1.5 M held 100 %
 # The symmetry loss (caps.symmetry, training/caps.py: a left turn the mirror image of a right one)
-# from the start: 0.6's policy, trained without it, turned at 1.1 rad/s one way and 0.39 the other,
-# and the slow side made its failures (20 episodes, seeds 1000-1019). The bound loss on the mean's
+# from the start: 0.6's policy, trained without it, turned left at 1.1 rad/s and right at 0.39, and
+# every failure was a right turn (seeds 1000-1011: 4 of 6 right turns failed, no left one). The bound loss on the mean's
 # excess over 0.95 from the slower pace on (below): 0.6's policy held its steering lock at +-1 in
 # 28 % of the action entries.
 caps: {temporal: 0.01, spatial: 0.005, sigma: 0.05, after: 1400000, symmetry: 0.5,

@@ -92,6 +92,7 @@ CLI_ROWS = [
     ("train", [*TRAIN_TURN, "env_schedule={-5: {max_yaw_rate: 0.5}}"], "env_schedule key"),
     ("train", [*TRAIN_TURN, "env_schedule={100: {}}"], "env_schedule.100"),
     ("train", [*TRAIN_TURN, "env_schedule={100: {heading_tolerance: 0.1}}"], "env_schedule.100.heading_tolerance"),
+    ("train", [*TRAIN_TURN, "env_schedule={100: {regularisation_scale: 0.5}}"], "env_schedule.100.regularisation_scale"),
     ("train", [*TRAIN_STEP, "regularisation_ramp.after={progress: 10}"], "regularisation_ramp.after"),
     ("train", [*TRAIN_STEP, "regularisation_ramp.after={roll_pitch_excess: -1}"], "regularisation_ramp.after.roll_pitch_excess"),
     ("train", [*TRAIN_STEP, "regularisation_ramp.after=[1]"], "regularisation_ramp.after"),

@@ -262,12 +262,14 @@ def _check_schedule_names(env_id: str, schedule: dict[int, dict]) -> None:
 
     module, cls = by_env_id(env_id).entry_point.split(":")
     env_class = getattr(import_module(module), cls)
+    # Gymnasium's wrapper plumbing, and the cost ramp's own setter (it sets the scale every rollout)
+    not_scheduled = {"wrapper_attr", "regularisation_scale"}
+    known = sorted(n[4:] for n in dir(env_class) if n.startswith("set_") and n[4:] not in not_scheduled)
     for steps, settings in schedule.items():
         for key in settings:
-            if not callable(getattr(env_class, f"set_{key}", None)):
-                known = sorted(n[4:] for n in dir(env_class) if n.startswith("set_") and n[4:] not in ("wrapper_attr",))
+            if key not in known:
                 raise ConfigError(f"env_schedule.{steps}.{key}: {env_id} cannot change {key!r} during a training "
-                                  f"(no set_{key}); it can change: {known}")
+                                  f"(no set_{key}, or another part of the config sets it); it can change: {known}")
 
 
 def _recorded(name, value):

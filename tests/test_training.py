@@ -268,13 +268,16 @@ def test_the_bound_loss_starts_at_bound_after(tmp_path):
 def test_the_env_schedule_sends_its_stage_on_time_and_again_on_resume(tmp_path, capsys):
     tiny = ["n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=1", "eval_freq=0", "eval_episodes=1",
             "checkpoint_freq=128", "env_schedule={256: {max_yaw_rate: 0.3, reward_weights: {drift: -1.0}}}",
-            "caps={temporal: 0.0, spatial: 0.0, sigma: 0.1, symmetry: 0.5}"]
+            "caps={temporal: 0.0, spatial: 0.0, sigma: 0.1, symmetry: 0.5, symmetry_after: 128}"]
     run = tmp_path / "staged"
     train.main(["--task", "turn", "--run-dir", str(run), "--no-progress-bar", "--set", "n_timesteps=384", *tiny])
     stage = dict(_progress_column(run, "train/env_stage"))
     # a row at T was logged by the rollout that started at T - 128
     assert stage[128] == 0.0 and stage[256] == 0.0 and stage[384] == 1.0, stage
-    assert all(v > 0 for _, v in _progress_column(run, "train/caps_symmetry"))
+    # off (plain PPO, nothing logged) for the rollout from 0, on from the one from 128 steps, whose
+    # update SB3 logs in the row at 384
+    symmetry = dict(_progress_column(run, "train/caps_symmetry"))
+    assert sorted(symmetry) == [384] and symmetry[384] > 0.0, symmetry
     _, _, _, kwargs = evaluate.load_policy(run)  # evaluated on the environment the training ended on
     assert kwargs["max_yaw_rate"] == 0.3 and kwargs["reward_weights"]["drift"] == -1.0
     capsys.readouterr()

@@ -134,12 +134,22 @@ def caps_terms(mean_action, s: th.Tensor, s_next: th.Tensor, temporal: float, sp
     return CapsLoss(total, l_t.item(), l_s.item(), l_b.item(), l_m.item())
 
 
-def caps_factors(caps: dict | None, ramp_scale: float, steps: int) -> tuple[float, bool]:
-    """(factor on the CAPS weights, whether the bound loss counts) at ``steps`` environment steps:
-    the cost curriculum's factor from ``caps.after`` steps on (0 before), the bound loss from
-    ``caps.bound_after`` on."""
+class CapsFactors(NamedTuple):
+    """What :func:`caps_factors` returns."""
+
+    scale: float
+    """The factor on the temporal, spatial and bound weights."""
+    bound_on: bool
+    symmetry_on: bool
+
+
+def caps_factors(caps: dict | None, ramp_scale: float, steps: int) -> CapsFactors:
+    """The CAPS schedule at ``steps`` environment steps: the cost curriculum's factor from
+    ``caps.after`` steps on (0 before), the bound loss from ``caps.bound_after`` on, the symmetry
+    loss (unscaled) from ``caps.symmetry_after`` on."""
     caps = caps or {}
-    return (ramp_scale if steps >= caps.get("after", 0) else 0.0), steps >= caps.get("bound_after", 0)
+    return CapsFactors(ramp_scale if steps >= caps.get("after", 0) else 0.0, steps >= caps.get("bound_after", 0),
+                       steps >= caps.get("symmetry_after", 0))
 
 
 class CapsPPO(PPO):
@@ -170,6 +180,8 @@ class CapsPPO(PPO):
             float(caps_sigma)
         self.caps_bound, self.caps_bound_at = float(caps_bound), float(caps_bound_at)
         self.caps_symmetry = float(caps_symmetry)
+        self.caps_symmetry_on = True
+        """Whether the symmetry loss counts (``train``'s ``caps.symmetry_after`` turns it on late)."""
         self.caps_bound_on = True
         """Whether the bound loss counts (``train``'s ``caps.bound_after`` turns it on late)."""
         self.caps_scale = 1.0
@@ -212,7 +224,7 @@ class CapsPPO(PPO):
         """:func:`caps_terms` on a batch of state pairs, each (B, obs), with this model's weights."""
         return caps_terms(self.mean_action, s, s_next, self.caps_temporal, self.caps_spatial, self.caps_sigma,
                           self.caps_bound if self.caps_bound_on else 0.0, self.caps_bound_at, self.caps_scale,
-                          self.caps_symmetry, mirror)
+                          self.caps_symmetry if self.caps_symmetry_on else 0.0, mirror)
 
     def bound_loss(self, mu: th.Tensor) -> th.Tensor:
         """L_B of the mean actions ``mu`` (:func:`bound_loss`)."""
@@ -221,10 +233,11 @@ class CapsPPO(PPO):
     def train(self) -> None:
         # off (a zero weight or scale) is plain PPO exactly: not even the random draws of the losses
         scaled = (self.caps_temporal or self.caps_spatial or self.caps_bound) and self.caps_scale
-        if not (scaled or self.caps_symmetry) or self.rollout_buffer.generator_ready:
+        symmetry = self.caps_symmetry and self.caps_symmetry_on
+        if not (scaled or symmetry) or self.rollout_buffer.generator_ready:
             return super().train()
         s, s_next = self._pairs()
-        mirror = self.torch_mirror() if self.caps_symmetry else None
+        mirror = self.torch_mirror() if symmetry else None
         optimizer = self.policy.optimizer
         real_step = optimizer.step
         batch = min(self.batch_size, len(s))

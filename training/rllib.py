@@ -729,8 +729,8 @@ def _run(config, run_dir: Path, algo, start, address, env_runners, envs_per_runn
                 scale = None if ramp is None else ramp[0]
                 if ramp is not None:
                     set_regularisation_scale(algo, *ramp)
-                set_caps(algo, config.get("caps"), *caps_factors(config.get("caps"), 1.0 if scale is None else scale,
-                                                                  env_steps(algo)))
+                factors = caps_factors(config.get("caps"), 1.0 if scale is None else scale, env_steps(algo))
+                set_caps(algo, config.get("caps"), factors.scale, factors.bound_on)
                 result = algo.train()
                 iteration += 1
                 levels = {}

@@ -268,7 +268,8 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
         """The cost curriculum (:func:`~wheelleg.training.curriculum.cost_ramp`): at each rollout's
         start, the regularisation terms of the training envs (``set_regularisation_scale``, the
         ``after`` terms held at 0 until their step) and the CAPS losses get the ramp's factor (the
-        CAPS losses only from ``caps.after`` steps on, its bound loss from ``caps.bound_after``)."""
+        CAPS losses only from ``caps.after`` steps on, its bound loss from ``caps.bound_after``, its
+        symmetry loss from ``caps.symmetry_after``; :func:`~wheelleg.training.caps.caps_factors`)."""
 
         def __init__(self, spec: dict | None, caps: dict | None):
             super().__init__()
@@ -282,7 +283,8 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
                 self.logger.record("train/regularisation_scale", scale)
                 self.logger.record("train/regularisation_held", len(ramp[1]))
             if hasattr(self.model, "caps_scale"):
-                self.model.caps_scale, self.model.caps_bound_on = caps_factors(self.caps, scale, self.model.num_timesteps)
+                f = caps_factors(self.caps, scale, self.model.num_timesteps)
+                self.model.caps_scale, self.model.caps_bound_on, self.model.caps_symmetry_on = f
 
         def _on_step(self) -> bool:
             return True
@@ -450,7 +452,7 @@ def algorithm(config: dict[str, Any]):
         return PPO, {}
     from wheelleg.training.caps import CapsPPO
 
-    return CapsPPO, {f"caps_{k}": v for k, v in caps.items() if k not in ("after", "bound_after")}
+    return CapsPPO, {f"caps_{k}": v for k, v in caps.items() if k not in ("after", "bound_after", "symmetry_after")}
 
 
 def _build_model(config, venv, seed: int, start, trust_pickle: bool):

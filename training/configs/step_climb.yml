@@ -27,15 +27,16 @@ env_kwargs:
   # limit) at -10 over 1.5 rad/s, with CAPS's bound loss (below) at 5 or the env's action_bound at
   # -200 over 0.9, and at -2 over 1.8 with the bound loss at 0.5: no step above 0.10-0.12 m in
   # 0.5-0.7 M steps, three times (runs/sc8, sc9, sc10; these weights: 0.15 m at 0.55 M)
-  # So the peak is charged only once the skill is learned: roll_pitch_excess -20 over 1.6 rad/s,
-  # held at 0 until 1.5 M steps (regularisation_ramp.after). On 0.6's env (runs/sc12) that run met
-  # every other bar at 2.4 M steps, but by parking its belly on the step after its success (two
-  # diagonal wheels lifted, 7 s an episode); the trunk's peak, 2.3-2.55 rad/s, was its tip onto
-  # the belly, the climb's own 1.8-2.3. The trunk on the step's top is now a fall (envs/tasks/step_climb.py).
+  # Charged only once the skill is learned (roll_pitch_excess -20 over 1.6 rad/s, held at 0 until
+  # 1.5 M steps by regularisation_ramp.after), on 0.6's env (runs/sc12) the run met every other bar
+  # at 2.4 M steps, but by parking its belly on the step after its success (two diagonal wheels
+  # lifted, 7 s an episode); its trunk's peak, 2.3-2.55 rad/s, was the tip onto the belly, the
+  # climb's own 1.8-2.3. The trunk on the step's top is now a fall (envs/tasks/step_climb.py), and
+  # there the same late charge undid the climb: 47 % of the training episodes succeeded at 1.6 M
+  # steps, 5 % at 1.9 M (runs/sc14, the curriculum at 0.14 m). So no peak charge.
   reward_weights: {success: 10.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
                    motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.5, motor_saturation: -5.0,
-                   action_bound: -20.0, early_end: -6.0, roll_pitch_excess: -20.0}
-  roll_pitch_rate_limit: 1.6   # rad/s, where roll_pitch_excess starts (the bar: 2)
+                   action_bound: -20.0, early_end: -6.0}
   randomize: true
 # CAPS temporal and spatial losses on the mean action (training/caps.py); null: plain PPO. Its
 # bound loss (on the mean's excess over 0.9) is off: from 1.5 M steps on (bound 0.5) it took the
@@ -49,8 +50,8 @@ env_kwargs:
 caps: {temporal: 0.05, spatial: 0.02, sigma: 0.05}
 # the cost curriculum: the regularisation terms and CAPS at 10 % of their weights at the start,
 # rising linearly to the full weights at 1.2 M steps (charged in full from the start, the policy
-# learned to stand still: 0 successes in 450 k steps); roll_pitch_excess held at 0 until 1.5 M
-regularisation_ramp: {start: 0.1, steps: 1200000, after: {roll_pitch_excess: 1500000}}
+# learned to stand still: 0 successes in 450 k steps)
+regularisation_ramp: {start: 0.1, steps: 1200000}
 # raise the upper step height while the recent success rate is high
 curriculum:
   success_threshold: 0.7

@@ -39,16 +39,15 @@ env_kwargs:
 # undid the skill: 100 % of the training turns at 1.6 M steps, 5 % at 1.9 M). On 0.6's robot
 # (runs/tu9*, the same seed): 0.03 / 0.015 from 1.4 M took the training turns from 97 % to 1 % in
 # 0.3 M steps, 0.02 / 0.01 to 80 % in 0.2 M; 0.01 / 0.005 from 1.5 M held 100 %
-# The symmetry loss (caps.symmetry, training/caps.py: a left turn the mirror image of a right one)
-# once the turn is learned: 0.6's policy, trained without it, turned left at 1.1 rad/s and right at
+# No symmetry loss (caps.symmetry, training/caps.py: a left turn the mirror image of a right one),
+# by measurement, though 0.6's policy, trained without it, turned left at 1.1 rad/s and right at
 # 0.39, and every failure was a right turn (seeds 1000-1011: 4 of 6 right turns failed, no left
 # one). From the start (0.5, runs/tu11) it made no turn in 0.65 M steps, where 0.6's run (runs/tu9,
 # the same seed) made 22 % of them at 0.6 M: its policy turned the commanded way, both ways alike,
-# by 0.07 rad, and drifted 0.37 m off. So from 1.0 M steps, when 0.6's run made half its turns. The bound loss on the mean's
-# excess over 0.95 from the slower pace on (below): 0.6's policy held its steering lock at +-1 in
-# 28 % of the action entries.
-caps: {temporal: 0.01, spatial: 0.005, sigma: 0.05, after: 1400000, symmetry: 0.2, symmetry_after: 1000000,
-       bound: 2.0, bound_at: 0.95, bound_after: 1800000}
+# by 0.07 rad, and drifted 0.37 m off. From 1.0 M steps (0.2, runs/tu12) it took the training
+# turns from 37 % to 0 % in 0.2 M steps. The bound loss on the mean's excess over 0.95 from the
+# slower pace on (below): 0.6's policy held its steering lock at +-1 in 28 % of the action entries.
+caps: {temporal: 0.01, spatial: 0.005, sigma: 0.05, after: 1400000, bound: 2.0, bound_at: 0.95, bound_after: 1800000}
 # the last stage of 0.6's three (one command now): from 1.8 M steps the pace slowed to 0.8 rad/s and
 # a leg motor at its envelope charged twice as much; its turns then put the wheels down gently (1.1
 # weights), at the envelope in 2 % of the steps. From the start, these settings made no turn in

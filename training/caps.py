@@ -27,7 +27,8 @@ And a fourth, a prior on the policy's structure rather than a smoothing (Yu, Tur
   Unlike the others it is neither ramped nor held by ``after`` (it does not charge a motion, and
   it halves what PPO has to find); Turn's 0.6 policy, trained without it, turned left at 1.1 rad/s
   and right at 0.39 rad/s. A task that starts mirror-symmetric (StepClimb) keeps a symmetric
-  policy symmetric: both front wheels must lift at once.
+  policy symmetric: both front wheels must lift at once. Measured, it held both tasks back, from
+  the start and added late (the README's training section); the shipped configs leave it off.
 
 Unlike an ``action_rate`` reward, these act on the mean directly: a reward on the sampled action
 also charges the exploration noise (2σ² per entry whatever the mean does), which mostly teaches

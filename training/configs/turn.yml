@@ -45,9 +45,12 @@ env_kwargs:
 # one). From the start (0.5, runs/tu11) it made no turn in 0.65 M steps, where 0.6's run (runs/tu9,
 # the same seed) made 22 % of them at 0.6 M: its policy turned the commanded way, both ways alike,
 # by 0.07 rad, and drifted 0.37 m off. From 1.0 M steps (0.2, runs/tu12) it took the training
-# turns from 37 % to 0 % in 0.2 M steps. The bound loss on the mean's excess over 0.95 from the
-# slower pace on (below): 0.6's policy held its steering lock at +-1 in 28 % of the action entries.
-caps: {temporal: 0.01, spatial: 0.005, sigma: 0.05, after: 1400000, bound: 2.0, bound_at: 0.95, bound_after: 1800000}
+# turns from 37 % to 0 % in 0.2 M steps. No bound loss either: 0.6's policy holds its steering lock
+# at +-1 in 28 % of the action entries, its mean far past the clip (the loss, 2.0 on the excess
+# over 0.95 from 1.8 M steps, read 2-9: means of 2-3), and pulling them in took the training turns
+# from 95 % at 1.8 M steps to 42 % at 1.85 M and 0 % from 2.45 M (runs/tu13: runs/tu12's plain-PPO
+# 1.0 M checkpoint resumed without the symmetry loss; 0.6's run held 86-90 % through this stage)
+caps: {temporal: 0.01, spatial: 0.005, sigma: 0.05, after: 1400000}
 # the last stage of 0.6's three (one command now): from 1.8 M steps the pace slowed to 0.8 rad/s and
 # a leg motor at its envelope charged twice as much; its turns then put the wheels down gently (1.1
 # weights), at the envelope in 2 % of the steps. From the start, these settings made no turn in

@@ -25,8 +25,10 @@ env_kwargs:
   # steps) learned to cut the charge to 0.4 by crossing less (tracking 16.6). Measured with these
   # weights (runs/traverse_s1, 1.05 M steps): the same collapse, sooner. The workers' mean level
   # fell from 4-7 to 0 by 0.68 M steps, while from 0.7 M its episodes ran their full 20 s without
-  # a fall: it stands and earns what standing earns (exp(-v_cmd² / 0.25) of the speed term, and
-  # all of the yaw term for a zero yaw command), not what crossing would
+  # a fall. Its 1.0 M checkpoint crossed no level-0 tile (3 episodes: speed error 0.42 m/s rms,
+  # yaw-rate error 0.84 rad/s rms, about the yaw command's own spread): it stays up and earns part
+  # of the tracking (exp(-err² / 0.25) pays 37 % of the speed term at 0.5 m/s off), not what
+  # crossing would
   reward_weights: {speed_tracking: 3.0, yaw_rate_tracking: 1.5, effort: -0.5, action_rate: -0.5,
                    action_smoothness: -0.25, motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.1,
                    motor_saturation: -5.0, action_bound: -20.0, early_end: -1.0}

@@ -49,7 +49,10 @@ env_kwargs:
 # at +-1 in 28 % of the action entries, its mean far past the clip (the loss, 2.0 on the excess
 # over 0.95 from 1.8 M steps, read 2-9: means of 2-3), and pulling them in took the training turns
 # from 95 % at 1.8 M steps to 42 % at 1.85 M and 0 % from 2.45 M (runs/tu13: runs/tu12's plain-PPO
-# 1.0 M checkpoint resumed without the symmetry loss; 0.6's run held 86-90 % through this stage)
+# 1.0 M checkpoint resumed without the symmetry loss; 0.6's run held 86-90 % through this stage).
+# Without it, from tu13's 1.8 M checkpoint (runs/tu14, 2.6 M steps): 92-98 % of the training turns
+# held, and 100 episodes gave 98 % success on a 0.043 m radius, but 20.7 % of the steps at the
+# envelope and 34 % of the entries saturated
 caps: {temporal: 0.01, spatial: 0.005, sigma: 0.05, after: 1400000}
 # the last stage of 0.6's three (one command now): from 1.8 M steps the pace slowed to 0.8 rad/s and
 # a leg motor at its envelope charged twice as much; its turns then put the wheels down gently (1.1

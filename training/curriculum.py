@@ -83,19 +83,24 @@ def saved_value(values: list, k: int):
     return values[k % len(values)] if values else None
 
 
+def _stages(schedule: dict | None) -> list[tuple[int, dict]]:
+    """An ``env_schedule``'s (environment steps, env kwargs) in order (keys read as ints: a
+    policy folder's config.yml is read unvalidated)."""
+    return sorted(((int(at), settings) for at, settings in (schedule or {}).items()), key=lambda stage: stage[0])
+
+
 def schedule_due(schedule: dict[int, dict] | None, steps: int, applied: set[int]) -> list[tuple[int, dict]]:
     """The config's ``env_schedule`` stages (environment steps -> env kwargs) due at ``steps`` and
     not yet in ``applied``, in order. A function of the step count, so a resumed run, whose envs
     start from ``env_kwargs`` again, applies every stage it has passed."""
-    stages = sorted((int(at), settings) for at, settings in (schedule or {}).items())
-    return [(at, settings) for at, settings in stages if at <= steps and at not in applied]
+    return [(at, settings) for at, settings in _stages(schedule) if at <= steps and at not in applied]
 
 
 def final_env_kwargs(config: dict[str, Any]) -> dict[str, Any]:
     """``env_kwargs`` with every ``env_schedule`` stage over it (``reward_weights`` merged by term):
     the environment a trained policy ended its training on, which ``evaluate`` measures."""
     kwargs = dict(config.get("env_kwargs") or {})
-    for _, settings in sorted((int(at), settings) for at, settings in (config.get("env_schedule") or {}).items()):
+    for _, settings in _stages(config.get("env_schedule")):
         for key, value in settings.items():
             if key == "reward_weights":
                 kwargs[key] = {**(kwargs.get(key) or {}), **value}

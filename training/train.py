@@ -299,11 +299,11 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
             self.schedule, self.eval_env, self.applied = schedule, eval_env, set()
 
         def _on_rollout_start(self) -> None:
+            envs = [venv for venv in (self.training_env, self.eval_env) if venv is not None]
             for at, settings in schedule_due(self.schedule, self.model.num_timesteps, self.applied):
-                for venv in (self.training_env, self.eval_env):
+                for venv in envs:
                     for key, value in settings.items():
-                        if venv is not None:
-                            venv.env_method(f"set_{key}", value)
+                        venv.env_method(f"set_{key}", value)
                 self.applied.add(at)
                 print(f"env_schedule: from {at:,} steps {settings}", flush=True)
             if self.schedule:

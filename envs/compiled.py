@@ -1,4 +1,4 @@
-"""numba's on-disk cache, kept honest across modules.
+"""Compiled code: one numba decorator, and its on-disk cache kept honest across modules.
 
 numba keys a cached function by the stamp (modification time and size) of its own source file
 only. A kernel that calls functions of another module (the leg command kernel calls the
@@ -12,6 +12,23 @@ set, clear that folder after editing a kernel.
 from __future__ import annotations
 
 from pathlib import Path
+
+import numba
+
+_njit = numba.njit(cache=True, error_model="numpy")
+
+
+def kernel(function):
+    """The decorator of every compiled function of the package: numba's ``njit``, cached on disk,
+    with numpy's error model. Under numba's default (Python's) model every division checks its
+    divisor and may raise ZeroDivisionError, and the checks keep the loops from being optimised:
+    the 165-point height scan took 12.5 µs a call, 2.6 µs with numpy's model
+    (``tests/benchmarks/bench_scan.py``). A division by zero gives inf or nan instead, as in
+    numpy; the kernels' callers validate their inputs before a call. The options live here, not
+    in the kernel's file, so the kernel's cache is dropped when this file is newer (numba would
+    keep a kernel compiled under the old ones)."""
+    drop_stale_cache(function.__code__.co_filename, __file__)
+    return _njit(function)
 
 
 def drop_stale_cache(module_file: str, *dependencies: str) -> None:

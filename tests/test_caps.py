@@ -10,7 +10,7 @@ import torch as th
 
 import wheelleg  # noqa: F401
 from wheelleg.envs.robot.mirror import Mirror
-from wheelleg.training.caps import CapsPPO, TorchMirror, caps_terms, symmetry_loss
+from wheelleg.training.caps import CapsPPO, TorchMirror, caps_terms, mirrored_buffer, symmetry_loss
 
 
 def _model(**caps):
@@ -198,3 +198,69 @@ def test_the_symmetry_loss_makes_the_turn_policy_its_own_mirror_image():
     asym_plain, asym_sym = _asymmetry(plain, states, tm), _asymmetry(sym, states, tm)
     assert asym_plain > 0.05 and asym_sym < 0.3 * asym_plain, (asym_sym, asym_plain)
     assert sym._caps_log and all(t.symmetry > 0 for t in sym._caps_log)
+
+
+# ------------------------------------------------------------------------------ mirrored rollouts
+def _turn_model(**caps):
+    env = gym.make("WheelLeg/Turn-v0", randomize=False)
+    return CapsPPO("MlpPolicy", env, n_steps=128, batch_size=64, n_epochs=4, seed=0, device="cpu",
+                   caps_temporal=0.0, caps_spatial=0.0, learning_rate=1e-3, **caps)
+
+
+def test_the_mirrored_buffer_holds_the_rollout_and_its_mirror_image():
+    """Against the numpy mirror of the robot (envs/robot/mirror.py) and the diagonal Gaussian's
+    log-density written out: the own half unchanged, the image half mirrored, with the same
+    advantages and returns, and the policy's own log-probabilities and values of the image."""
+    from stable_baselines3.common.buffers import RolloutBuffer
+
+    model = _turn_model()
+    env, mirror = model.env, model.env.get_attr("mirror")[0]
+    n_steps, n_envs = 16, 3
+    buf = RolloutBuffer(n_steps, env.observation_space, env.action_space, device="cpu", n_envs=n_envs)
+    rng = np.random.default_rng(0)
+    probe = gym.make("WheelLeg/Turn-v0", randomize=False)
+    obs = np.array([probe.reset(seed=k)[0] for k in range(n_steps * n_envs)]).reshape(n_steps, n_envs, -1)
+    obs += rng.normal(0.0, 0.3, obs.shape)  # off the start pose, so that the mirror moves things
+    for t in range(n_steps):
+        buf.add(obs[t], rng.uniform(-1.5, 1.5, (n_envs, 10)), rng.normal(size=n_envs), rng.random(n_envs) < 0.1,
+                th.as_tensor(rng.normal(size=n_envs)), th.as_tensor(rng.normal(size=n_envs)))
+    buf.compute_returns_and_advantage(th.as_tensor(rng.normal(size=n_envs)), np.zeros(n_envs))
+    out = mirrored_buffer(buf, model.torch_mirror(), model.policy)
+
+    assert out.n_envs == 2 * n_envs and out.full and out.pos == n_steps
+    for name in ("observations", "actions", "values", "log_probs", "advantages", "returns", "episode_starts"):
+        assert np.array_equal(getattr(out, name)[:, :n_envs], getattr(buf, name)), name
+    for name in ("advantages", "returns", "episode_starts"):
+        assert np.array_equal(getattr(out, name)[:, n_envs:], getattr(buf, name)), name
+    flat_obs, flat_act = buf.observations.reshape(-1, obs.shape[-1]), buf.actions.reshape(-1, 10)
+    image_obs, image_act = mirror.observation(flat_obs), mirror.action(flat_act)
+    assert np.allclose(out.observations[:, n_envs:].reshape(flat_obs.shape), image_obs, atol=1e-5)
+    assert np.allclose(out.actions[:, n_envs:].reshape(-1, 10), image_act, atol=1e-6)
+    assert not np.allclose(image_obs, flat_obs)  # the mirror does move them
+    with th.no_grad():
+        mean = model.mean_action(th.as_tensor(image_obs, dtype=th.float32)).numpy()
+        values = model.policy.predict_values(th.as_tensor(image_obs, dtype=th.float32)).numpy().ravel()
+    std = np.exp(model.policy.log_std.detach().numpy())
+    log_density = (-0.5 * ((image_act - mean) / std) ** 2 - np.log(std) - 0.5 * np.log(2 * np.pi)).sum(axis=1)
+    assert np.allclose(out.log_probs[:, n_envs:].reshape(-1), log_density, rtol=1e-4, atol=1e-3)
+    assert np.allclose(out.values[:, n_envs:].reshape(-1), values, atol=1e-5)
+    assert out.mirror_gap == pytest.approx(np.mean(log_density - buf.log_probs.reshape(-1)), rel=1e-4)
+
+
+def test_mirrored_rollouts_make_the_turn_policy_nearer_its_own_mirror_image():
+    """CapsPPO on Turn-v0, the same seed: learning from each rollout's mirror image too leaves the
+    policy far nearer its own mirror image than plain PPO's, and the update keeps its minibatch
+    count (the batch doubles with the data) and its own buffer."""
+    plain, mirrored = _turn_model().learn(384), _turn_model(caps_mirror_rollouts=True).learn(384)
+    assert mirrored.rollout_buffer.n_envs == 1 and mirrored.batch_size == 64
+    assert mirrored.logger.name_to_value["train/n_updates"] == plain.logger.name_to_value["train/n_updates"]
+    tm = mirrored.torch_mirror()
+    env = gym.make("WheelLeg/Turn-v0", randomize=False)
+    states = th.as_tensor(np.array([env.reset(seed=k)[0] for k in range(32)]), dtype=th.float32)
+    asym_plain, asym_mirrored = _asymmetry(plain, states, tm), _asymmetry(mirrored, states, tm)
+    assert asym_plain > 0.05 and asym_mirrored < 0.5 * asym_plain, (asym_mirrored, asym_plain)
+
+
+def test_mirrored_rollouts_are_refused_unless_a_bool():
+    with pytest.raises(ValueError, match="caps_mirror_rollouts"):
+        _turn_model(caps_mirror_rollouts=1)

@@ -88,6 +88,7 @@ CLI_ROWS = [
     ("train", [*TRAIN_STEP, "caps.bound=-1"], "caps.bound"),
     ("train", [*TRAIN_STEP, "caps.bound_at=1.5"], "caps.bound_at"),
     ("train", [*TRAIN_STEP, "caps.symmetry=-0.5"], "caps.symmetry"),
+    ("train", [*TRAIN_STEP, "caps.mirror_rollouts=1"], "caps.mirror_rollouts"),
     ("train", [*TRAIN_TURN, "env_schedule=[1]"], "env_schedule"),
     ("train", [*TRAIN_TURN, "env_schedule={-5: {max_yaw_rate: 0.5}}"], "env_schedule key"),
     ("train", [*TRAIN_TURN, "env_schedule={100: {}}"], "env_schedule.100"),

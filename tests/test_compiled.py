@@ -24,3 +24,24 @@ def test_cache_files_older_than_a_dependency_are_dropped(tmp_path):
     assert not old.exists()  # older than the changed dependency: numba would run the stale copy
     assert fresh.exists()  # written after it
     assert other.exists()  # another module's cache is not touched
+
+
+def test_kernels_divide_by_zero_as_numpy_does():
+    """The package's decorator compiles under numpy's error model (numba's default, Python's,
+    raises ZeroDivisionError, and its divisor checks cost the height scan 5x)."""
+    import math
+
+    import numba
+
+    from wheelleg.envs.compiled import kernel
+
+    def ratio(a, b):
+        return a / b
+
+    assert kernel(ratio)(1.0, 0.0) == math.inf and math.isnan(kernel(ratio)(0.0, 0.0))
+    try:
+        numba.njit(ratio)(1.0, 0.0)
+    except ZeroDivisionError:
+        pass
+    else:
+        raise AssertionError("numba's default error model should raise here")

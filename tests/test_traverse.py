@@ -262,6 +262,116 @@ def test_the_robot_drives_alike_on_the_plane_and_on_the_flat_field(type_name):
     assert np.abs(paths[0] - paths[1]).max() < 0.03
 
 
+def _plane_z(u) -> float:
+    """Where MuJoCo's kinematics puts the plane for the next physics step (a scratch MjData)."""
+    d = mujoco.MjData(u.model)
+    d.qpos[:] = u.data.qpos
+    mujoco.mj_kinematics(u.model, d)
+    return float(d.geom_xpos[u.ground_switch.plane, 2])
+
+
+def test_the_plane_stands_in_for_the_box_whose_top_covers_the_reach():
+    """``covering_box`` against a direct test of the reach square's four corners in each box's
+    footprint (and the highest such box), on 3,000 squares round the map's boxes."""
+    from wheelleg.envs.robot.terrain_map import BOX, covering_box
+
+    env = make()
+    u = env.unwrapped
+    boxes, r = u.terrain_map.boxes, u.ground_switch.reach
+    big = boxes[(boxes[:, BOX.half_x] > r) & (boxes[:, BOX.half_y] > r)]
+    rng = np.random.default_rng(1)
+    found = 0
+    for k in range(3000):
+        pick = big if k % 2 else boxes  # half round the boxes that can cover the reach
+        b = pick[rng.integers(len(pick))]
+        x, y = b[BOX.cx] + rng.uniform(-1.5, 1.5), b[BOX.cy] + rng.uniform(-1.5, 1.5)
+        corners = np.array([[x + sx * r, y + sy * r] for sx in (-1, 1) for sy in (-1, 1)])
+        d = corners[None, :, :] - boxes[:, None, [BOX.cx, BOX.cy]]  # (box, corner, xy)
+        c, s = boxes[:, None, BOX.cos], boxes[:, None, BOX.sin]
+        along, across = c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]
+        inside = ((np.abs(along) <= boxes[:, None, BOX.half_x] + 1e-12)
+                  & (np.abs(across) <= boxes[:, None, BOX.half_y] + 1e-12)).all(axis=1)
+        want = int(np.argmax(np.where(inside, boxes[:, BOX.top], -np.inf))) if inside.any() else -1
+        got = covering_box(boxes, x, y, r)
+        assert got == want or boxes[got, BOX.top] == boxes[want, BOX.top], (x, y, got, want)
+        found += got >= 0
+    assert 300 < found < 2700  # both answers are tried
+
+
+@pytest.mark.parametrize("type_name", ["ditch", "stairs_down"])
+def test_the_robot_drives_alike_on_the_plane_and_on_the_box_it_stands_in_for(type_name):
+    """Where one box's top covers the reach, the plane at that top is the same surface: 1.5 s of
+    the same drive from the start platform, once with the switch and once on the boxes (the
+    switch off), keep the trunk's paths within 1 cm; a box the plane no longer covers collides
+    again. On the ditch tile the robot nears the ditch, and the box takes over again; on stairs
+    down it stands on the top step, which covers less than the reach and stays a box on the
+    lower step the plane stands in for."""
+    from wheelleg.envs.robot.terrain_map import BOX
+
+    paths, touched = [], []
+    for field_only in (False, True):
+        env = make(randomize=False)
+        u = env.unwrapped
+        switch = u.ground_switch
+        switch.enabled = not field_only
+        env.reset(seed=3, options={"level": 3, "terrain_type": type_name, "command": (0.3, 0.0), "heading": 0.0})
+        action = np.array([0, 0.1, 0, -0.1, 0, -0.1, 0, 0.1, 0.15, 0.15], np.float32)
+        path, geoms, covered = [], set(), []
+        for _ in range(75):
+            _, _, term, trunc, _ = env.step(action)
+            assert not (term or trunc)
+            path.append(u.data.qpos[:3].copy())
+            geoms |= {int(g) for c in u.data.contact[:u.data.ncon] for g in (c.geom1, c.geom2)}
+            covered.append(switch.covered_box)
+            if switch.covered_box >= 0:  # out of the physics while the plane stands in, at its top
+                row = int(np.flatnonzero(u._pool.geoms == switch.covered_box)[0])
+                assert u.model.geom_contype[switch.covered_box] == 0
+                assert _plane_z(u) == switch.plane_height == u._pool.active[row, BOX.top]
+        paths.append(np.array(path))
+        touched.append(switch.plane in geoms)
+        if not field_only:
+            assert covered[0] >= 0
+            last = next(c for c in reversed(covered) if c >= 0)
+            switch.update(1e3, 1e3, u._pool)  # far off the map: nothing covers the reach
+            assert switch.covered_box == -1 and u.model.geom_contype[last] == u._pool.contype[0]
+        else:
+            assert set(covered) == {-1}
+        env.close()
+    assert touched == [type_name == "ditch", False]
+    assert np.abs(paths[0] - paths[1]).max() < 0.01
+
+
+def test_the_plane_stands_in_for_a_pit_floor_at_its_depth():
+    """Stairs up start in a pit whose floor is the field at one depth below 0: the plane moves
+    down to it, and 1.5 s of the same drive keep the trunk's paths within 1 cm of the drive on
+    the field (the switch off)."""
+    paths = []
+    for field_only in (False, True):
+        env = make(randomize=False)
+        u = env.unwrapped
+        switch = u.ground_switch
+        switch.enabled = not field_only
+        env.reset(seed=3, options={"level": 3, "terrain_type": "stairs_up", "command": (0.3, 0.0), "heading": 0.0})
+        geomid = np.zeros(1, np.int32)  # the pit's floor under the trunk, by MuJoCo's own ray
+        x, y = u.data.qpos[:2]
+        floor = 2.0 - mujoco.mj_ray(u.model, u.data, np.array([x, y, 2.0]), np.array([0.0, 0.0, -1.0]),
+                                    ground_groups(), 1, -1, geomid)
+        assert geomid[0] == switch.field
+        action = np.array([0, 0.1, 0, -0.1, 0, -0.1, 0, 0.1, 0.15, 0.15], np.float32)
+        path, geoms = [], set()
+        for _ in range(75):
+            env.step(action)
+            path.append(u.data.qpos[:3].copy())
+            geoms |= {int(g) for c in u.data.contact[:u.data.ncon] for g in (c.geom1, c.geom2)}
+        if not field_only:
+            assert floor < -0.05 and switch.on_plane
+            assert _plane_z(u) == switch.plane_height == pytest.approx(floor, abs=1e-6)
+        assert (switch.plane in geoms, switch.field in geoms) == ((True, False) if not field_only else (False, True))
+        paths.append(np.array(path))
+        env.close()
+    assert np.abs(paths[0] - paths[1]).max() < 0.01
+
+
 def test_a_redrawn_map_puts_its_own_boxes_in_the_pool():
     from wheelleg.envs.robot.terrain_map import BOX, TerrainMapParams, generate
 

@@ -30,6 +30,20 @@ And a fourth, a prior on the policy's structure rather than a smoothing (Yu, Tur
   policy symmetric: both front wheels must lift at once. Measured, it held both tasks back, from
   the start and added late (the README's training section); the shipped configs leave it off.
 
+And, instead of the loss, the same prior as data (Mittal, Rudin, Hutter and Garg, "Symmetry
+Considerations for Learning Task Symmetric Robot Policies", ICRA 2024):
+
+* mirrored rollouts (``caps.mirror_rollouts``): every update also learns from the rollout's mirror
+  image, ``(M_s s, M_a a)`` with the same advantage and return (the task's reward is mirror
+  invariant, which ``tests/test_mirror.py`` measures), its old log-probability and value taken
+  from the policy before the update. The minibatch doubles, so the number of gradient steps per
+  update stays. A policy that turns left well is shown its own left turns as right ones; nothing
+  pulls it onto its mirror image where that costs return, as the loss does. The image is
+  off-policy by as much as the policy is asymmetric (``train/mirror_gap``: its mean
+  log-probability less the rollout's own): from a fresh, near-symmetric policy it stays near; on
+  0.6's Turn policy (left 1.1 rad/s, right 0.39) the PPO ratios of image samples far out in the
+  Gaussian's tail overflowed, and the policy's mean went NaN within 0.13 M steps (``runs/tu15``).
+
 Unlike an ``action_rate`` reward, these act on the mean directly: a reward on the sampled action
 also charges the exploration noise (2σ² per entry whatever the mean does), which mostly teaches
 PPO to stop exploring.
@@ -51,8 +65,10 @@ import numpy as np
 import torch as th
 from stable_baselines3 import PPO
 
-DEFAULTS = {"temporal": 0.3, "spatial": 0.3, "sigma": 0.05, "bound": 0.0, "bound_at": 0.9, "symmetry": 0.0}
-"""The weights of a config's ``caps`` section where it leaves a key out (λ_T, λ_S, σ_S, λ_B, b, λ_M)."""
+DEFAULTS = {"temporal": 0.3, "spatial": 0.3, "sigma": 0.05, "bound": 0.0, "bound_at": 0.9, "symmetry": 0.0,
+            "mirror_rollouts": False}
+"""The weights of a config's ``caps`` section where it leaves a key out (λ_T, λ_S, σ_S, λ_B, b, λ_M,
+and whether the rollouts are mirrored)."""
 NORM_EPS = 1e-12
 """Added under the square root of the L2 norms: ``||0||`` has no gradient."""
 
@@ -113,6 +129,42 @@ def symmetry_loss(mean_action, s: th.Tensor, mirror: TorchMirror, mu: th.Tensor 
     return _norm(mu - mirror.action(mean_action(mirror.observation(s)))).mean()
 
 
+def mirrored_buffer(buffer, mirror: TorchMirror, policy):
+    """A RolloutBuffer of twice the envs: ``buffer``'s own, then its mirror image (observations
+    ``M_s s``, actions ``M_a a``, the same advantages, returns and episode starts), with the mirror
+    half's values and log-probabilities those of ``policy`` now (``evaluate_actions``). ``buffer``
+    is a full SB3 RolloutBuffer of Box observations, not yet flattened by ``get()``."""
+    from stable_baselines3.common.buffers import RolloutBuffer
+
+    n_steps, n_envs = buffer.buffer_size, buffer.n_envs
+    out = RolloutBuffer(n_steps, buffer.observation_space, buffer.action_space, device=buffer.device,
+                        gae_lambda=buffer.gae_lambda, gamma=buffer.gamma, n_envs=2 * n_envs)
+
+    def flat(x):
+        return th.as_tensor(x.reshape(n_steps * n_envs, -1), dtype=th.float32, device=policy.device)
+
+    with th.no_grad():
+        obs_m, act_m = mirror.observation(flat(buffer.observations)), mirror.action(flat(buffer.actions))
+        values, log_prob, _ = policy.evaluate_actions(obs_m, act_m)
+    gap = log_prob.flatten().cpu().numpy() - buffer.log_probs.reshape(-1)
+
+    def both(own, image):
+        return np.concatenate([own, np.asarray(image, dtype=own.dtype).reshape(own.shape)], axis=1)
+
+    out.observations = both(buffer.observations, obs_m.cpu().numpy())
+    out.actions = both(buffer.actions, act_m.cpu().numpy())
+    out.values = both(buffer.values, values.flatten().cpu().numpy())
+    out.log_probs = both(buffer.log_probs, log_prob.flatten().cpu().numpy())
+    for name in ("rewards", "advantages", "returns", "episode_starts"):
+        setattr(out, name, both(getattr(buffer, name), getattr(buffer, name)))
+    out.pos, out.full = n_steps, True
+    out.mirror_gap = float(np.mean(gap))
+    """The image's mean log-probability under the policy less the rollout's own, nats: 0 for a
+    policy that is its own mirror image, and far below 0 where the image is far off-policy (a
+    pretrained asymmetric policy: its PPO ratios then overflow, see the module docstring)."""
+    return out
+
+
 def caps_terms(mean_action, s: th.Tensor, s_next: th.Tensor, temporal: float, spatial: float, sigma: float,
                bound: float, bound_at: float, scale: float = 1.0, symmetry: float = 0.0,
                mirror: TorchMirror | None = None) -> CapsLoss:
@@ -164,23 +216,29 @@ class CapsPPO(PPO):
             policy's observation units (standardised when VecNormalize is on). [> 0]
         caps_bound: λ_B, weight of the bound loss (summed over the action's entries). [>= 0]
         caps_bound_at: b, the |mean action| from which the bound loss charges, action units. [(0, 1]]
+        caps_symmetry: λ_M, weight of the symmetry loss. [>= 0]
+        caps_mirror_rollouts: learn from each rollout's mirror image too (:func:`mirrored_buffer`).
         *args, **kwargs: :class:`stable_baselines3.PPO`'s.
     """
 
     def __init__(self, *args, caps_temporal: float = DEFAULTS["temporal"], caps_spatial: float = DEFAULTS["spatial"],
                  caps_sigma: float = DEFAULTS["sigma"], caps_bound: float = DEFAULTS["bound"],
-                 caps_bound_at: float = DEFAULTS["bound_at"], caps_symmetry: float = DEFAULTS["symmetry"], **kwargs):
+                 caps_bound_at: float = DEFAULTS["bound_at"], caps_symmetry: float = DEFAULTS["symmetry"],
+                 caps_mirror_rollouts: bool = DEFAULTS["mirror_rollouts"], **kwargs):
         for name, value, low_open in (("caps_temporal", caps_temporal, False), ("caps_spatial", caps_spatial, False),
                                       ("caps_sigma", caps_sigma, True), ("caps_bound", caps_bound, False),
                                       ("caps_bound_at", caps_bound_at, True), ("caps_symmetry", caps_symmetry, False)):
             if not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0 or (low_open and value == 0):
                 raise ValueError(f"{name} must be a finite number {'>' if low_open else '>='} 0, got {value!r}")
+        if not isinstance(caps_mirror_rollouts, bool):
+            raise ValueError(f"caps_mirror_rollouts must be true or false, got {caps_mirror_rollouts!r}")
         if caps_bound_at > 1:
             raise ValueError(f"caps_bound_at must be at most 1 (the action's bound), got {caps_bound_at!r}")
         self.caps_temporal, self.caps_spatial, self.caps_sigma = float(caps_temporal), float(caps_spatial), \
             float(caps_sigma)
         self.caps_bound, self.caps_bound_at = float(caps_bound), float(caps_bound_at)
         self.caps_symmetry = float(caps_symmetry)
+        self.caps_mirror_rollouts = caps_mirror_rollouts
         self.caps_symmetry_on = True
         """Whether the symmetry loss counts (``train``'s ``caps.symmetry_after`` turns it on late)."""
         self.caps_bound_on = True
@@ -232,6 +290,18 @@ class CapsPPO(PPO):
         return bound_loss(mu, self.caps_bound_at)
 
     def train(self) -> None:
+        if not self.caps_mirror_rollouts or self.rollout_buffer.generator_ready:
+            return self._train()
+        own, batch_size = self.rollout_buffer, self.batch_size
+        self.rollout_buffer = mirrored_buffer(own, self.torch_mirror(), self.policy)
+        self.logger.record("train/mirror_gap", self.rollout_buffer.mirror_gap)
+        self.batch_size = 2 * batch_size
+        try:
+            self._train()
+        finally:
+            self.rollout_buffer, self.batch_size = own, batch_size
+
+    def _train(self) -> None:
         # off (a zero weight or scale) is plain PPO exactly: not even the random draws of the losses
         scaled = (self.caps_temporal or self.caps_spatial or self.caps_bound) and self.caps_scale
         symmetry = self.caps_symmetry and self.caps_symmetry_on

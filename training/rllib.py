@@ -90,6 +90,7 @@ SECTION = "rllib"
 """The key of config.yml under which a run records its RLlib settings (and that marks an RLlib run)."""
 NOT_SUPPORTED = {"warm_start": "the scripted baseline's clone is written for SB3's policy",
                  "caps.symmetry": "the mirror loss is wired into SB3's trainer only",
+                 "caps.mirror_rollouts": "the mirrored rollouts are wired into SB3's trainer only",
                  "env_schedule": "its stages are sent by SB3's trainer only"}
 """Config sections the RLlib trainer ignores (named in a note when they are set)."""
 OBS_CLIP = 10.0

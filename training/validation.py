@@ -184,17 +184,23 @@ def _curriculum(name, value):
     return {**value, **_checked(value, keys, set(keys), name + ".")}
 
 
+def _check_bool(name, value):
+    if not isinstance(value, bool):
+        raise ConfigError(f"{name} must be true or false, got {value!r}")
+    return value
+
+
 def _caps(name, value):
     if value is None:
         return None
     if not isinstance(value, Mapping):
         raise ConfigError(f"{name} must be a mapping (temporal, spatial, sigma, after, bound, bound_at, bound_after, "
-                          f"symmetry, symmetry_after) or null, got {value!r}")
+                          f"symmetry, symmetry_after, mirror_rollouts) or null, got {value!r}")
     keys = {"temporal": lambda n, v: check_float(n, v, 0), "spatial": lambda n, v: check_float(n, v, 0),
             "sigma": lambda n, v: check_float(n, v, 0, lo_open=True), "after": lambda n, v: check_int(n, v, 0),
             "bound": lambda n, v: check_float(n, v, 0), "bound_at": lambda n, v: check_float(n, v, 0, 1, lo_open=True),
             "bound_after": lambda n, v: check_int(n, v, 0), "symmetry": lambda n, v: check_float(n, v, 0),
-            "symmetry_after": lambda n, v: check_int(n, v, 0)}
+            "symmetry_after": lambda n, v: check_int(n, v, 0), "mirror_rollouts": _check_bool}
     return _checked(value, keys, set(), name + ".")
 
 

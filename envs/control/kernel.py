@@ -17,10 +17,10 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
-import numba
 import numpy as np
 
 from wheelleg.envs import compiled
+from wheelleg.envs.compiled import kernel
 from wheelleg.envs.mechanism import kernels as _mechanism_kernels
 from wheelleg.envs.mechanism.kernels import chain_length, is_feasible, wrench
 from wheelleg.envs.robot import motors as _motors
@@ -65,7 +65,7 @@ def constants(act, control_dt: float, max_lag: float, dynamics_limit: bool, grav
     return rec
 
 
-@numba.njit(cache=True)
+@kernel
 def admissible_fraction(c0, c1, lo, hi):
     """Largest s in [0, 1] with lo <= c0 + s (c1 - c0) <= hi. Where even s = 0 is outside, the
     s in [0, 1] that comes closest to zero effort (or to the nearer bound, if zero is outside)."""
@@ -83,7 +83,7 @@ def admissible_fraction(c0, c1, lo, hi):
     return min(max(s, 0.0), 1.0)
 
 
-@numba.njit(cache=True)
+@kernel
 def planned_bounds(motor, temperature, v_now, v_planned):
     """The force bounds (lo, hi) that hold at both the current and the planned joint speed: the
     motor's envelope over the control period."""
@@ -92,7 +92,7 @@ def planned_bounds(motor, temperature, v_now, v_planned):
     return max(lo0, lo1), min(hi0, hi1)
 
 
-@numba.njit(cache=True)
+@kernel
 def command_kernel(constants, leg_record, ix, mj, motors, motor_state, alpha_target, beta_target, ref, out,
                    iterations):
     """One control step for four legs. ``constants``: :func:`constants`; ``leg_record``: ``LegParams.record``;
@@ -216,7 +216,7 @@ def command_kernel(constants, leg_record, ix, mj, motors, motor_state, alpha_tar
     return ok_all
 
 
-@numba.njit(cache=True)
+@kernel
 def ramp_setpoints(act, ctrl, setpoint_adr, rate_adr, ctrl_from, ctrl_to, lead, period):
     """Start each servo's set-point ramp (``LegCommander.start_period``): set-point
     ``act[setpoint_adr] = from + lead (to - from)`` (the velocity feed-forward), rate

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
-import numba
+from wheelleg.envs.compiled import kernel
 
 LIMITS = ("stroke", "alpha", "beta", "theta", "phi", "transmission", "wheel_clearance")
 """The limits of the feasible set; bit ``i`` of :func:`limit_flags` is set where ``LIMITS[i]`` is violated."""
@@ -43,14 +43,14 @@ Wrench = namedtuple("Wrench", ["F", "M", "f_B1x", "f_B1y", "f_B1z", "n_A1x", "n_
 moment (N·m), and the determinant of the B1-force equations over l1² (m; near 0: singular)."""
 
 
-@numba.njit(cache=True)
+@kernel
 def chain_length(alpha, beta, p):
     """l1 = |B1 - A1| = sqrt(h² + r² + R² - 2R (r cos a + h sin a cos b)), m."""
     h, r, R = p.h, p.r, p.R
     return math.sqrt(h * h + r * r + R * R - 2.0 * R * (r * math.cos(alpha) + h * math.sin(alpha) * math.cos(beta)))
 
 
-@numba.njit(cache=True)
+@kernel
 def limit_flags(alpha, beta, p, first_only=False):
     """(bit mask of the violated :data:`LIMITS`, chain length l1 in m) for one attitude (rad);
     ``first_only`` returns at the first violated limit (all a yes/no test needs)."""
@@ -87,13 +87,13 @@ def limit_flags(alpha, beta, p, first_only=False):
     return flags, l1
 
 
-@numba.njit(cache=True)
+@kernel
 def is_feasible(alpha, beta, p):
     """Whether one attitude (rad) is inside the feasible set."""
     return limit_flags(alpha, beta, p, True)[0] == 0
 
 
-@numba.njit(cache=True)
+@kernel
 def kinematics(alpha, beta, da, db, dda, ddb, p):
     """:data:`Kinematics` of one leg at attitude (rad), rates (rad/s) and accelerations (rad/s²)."""
     h, r, R = p.h, p.r, p.R
@@ -138,7 +138,7 @@ def kinematics(alpha, beta, da, db, dda, ddb, p):
                       Sddz, cth, sth, cph, sph, ca, sa, cb, sb)
 
 
-@numba.njit(cache=True)
+@kernel
 def _body_moment(I00, I01, I02, I11, I12, I22, W0, W1, W2, D0, D1, D2):
     """I dW + W x (I W) in body coordinates (Euler's equation), for a symmetric inertia I."""
     IW0 = I00 * W0 + I01 * W1 + I02 * W2
@@ -149,7 +149,7 @@ def _body_moment(I00, I01, I02, I11, I12, I22, W0, W1, W2, D0, D1, D2):
             I02 * D0 + I12 * D1 + I22 * D2 + W0 * IW1 - W1 * IW0)
 
 
-@numba.njit(cache=True)
+@kernel
 def wrench(alpha, beta, da, db, dda, ddb, gx, gy, gz, fx, fy, fz, nx, ny, nz, p):
     """:data:`Wrench` of one leg at attitude (rad), rates (rad/s) and accelerations (rad/s²), with
     gravity ``g`` (m/s²), the external force ``f`` (N, acting at the wheel centre P) and moment
@@ -248,7 +248,7 @@ def wrench(alpha, beta, da, db, dda, ddb, gx, gy, gz, fx, fy, fz, nx, ny, nz, p)
 # ---------------------------------------------------------------------------------------------
 # batch loops behind the numpy API (inputs: contiguous 1-D float64 arrays of one length)
 
-@numba.njit(cache=True)
+@kernel
 def limit_flags_batch(alpha, beta, record, flags, l1):
     """Fill ``flags`` (int64) and ``l1`` (m) of :func:`limit_flags` for each attitude."""
     p = record[0]
@@ -256,7 +256,7 @@ def limit_flags_batch(alpha, beta, record, flags, l1):
         flags[i], l1[i] = limit_flags(alpha[i], beta[i], p, False)
 
 
-@numba.njit(cache=True)
+@kernel
 def kinematics_batch(rows, record, out):
     """``out[i]`` = the :data:`KINEMATICS_COLUMNS` of ``rows[i]`` = (alpha, beta, rates, accelerations)."""
     p = record[0]
@@ -269,7 +269,7 @@ def kinematics_batch(rows, record, out):
         out[i, len(k) + 1] = math.asin(min(max(k.sph, -1.0), 1.0))
 
 
-@numba.njit(cache=True)
+@kernel
 def wrench_batch(rows, record, out):
     """``out[i]`` = the :data:`Wrench` fields of ``rows[i]`` = (alpha, beta, rates, accelerations,
     gravity xyz, force xyz, moment xyz), the 15 arguments of :func:`wrench`."""

@@ -32,8 +32,9 @@ import math
 from collections import namedtuple
 
 import mujoco
-import numba
 import numpy as np
+
+from wheelleg.envs.compiled import kernel
 
 PARAM_FIELDS = ("torque_constant", "resistance", "peak_current", "rated_current", "ratio", "efficiency",
                 "thermal_resistance", "thermal_time_constant", "max_temperature", "derate_start", "bus_voltage",
@@ -64,7 +65,7 @@ def motor_names(leg_names) -> tuple[str, ...]:
     return (*(f"{n}_screw" for n in leg_names), *(f"{n}_drive" for n in leg_names), "front_diff", "rear_diff")
 
 
-@numba.njit(cache=True)
+@kernel
 def current_limit(m, temperature):
     """The driver's current limit at a winding temperature (°C), A."""
     if temperature <= m.derate_start:
@@ -73,7 +74,7 @@ def current_limit(m, temperature):
     return m.peak_current + s * (m.rated_current - m.peak_current)
 
 
-@numba.njit(cache=True)
+@kernel
 def force_bounds(m, v, temperature):
     """(lo, hi): the joint force (N or N·m) the motor can give at joint speed v and temperature (°C)."""
     i_lim = current_limit(m, temperature)
@@ -84,7 +85,7 @@ def force_bounds(m, v, temperature):
     return k * i_lo, k * i_hi
 
 
-@numba.njit(cache=True)
+@kernel
 def load_of(force, lo, hi):
     """|force| over the bound on its side (1 = at the envelope; 0 for no force)."""
     if force > 0.0:
@@ -94,13 +95,13 @@ def load_of(force, lo, hi):
     return 0.0
 
 
-@numba.njit(cache=True)
+@kernel
 def joint_speed(m, qvel):
     """The motor's joint speed (m/s or rad/s) from ``qvel``: MuJoCo's actuator velocity."""
     return m.coef0 * qvel[int(m.dof0)] + m.coef1 * qvel[int(m.dof1)]
 
 
-@numba.njit(cache=True)
+@kernel
 def substep(motors, state, qvel, actuator_force, forcerange, dt, account):
     """Around one ``mj_step``: with ``account``, charge the substep just taken (its actuator force
     and the speed its bounds were set for); then set the bounds of the next substep from ``qvel``.

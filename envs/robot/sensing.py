@@ -27,10 +27,10 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
-import numba
 import numpy as np
 
 from wheelleg.envs import compiled
+from wheelleg.envs.compiled import kernel
 from wheelleg.envs.robot import terrain_map as _terrain_map
 from wheelleg.envs.robot.terrain_map import ground_height
 
@@ -55,7 +55,7 @@ _AT = namedtuple("ObservationStart", list(OBSERVATION_LAYOUT))(*(sl.start for sl
 """Where each block of :data:`OBSERVATION_LAYOUT` starts, by name (a compile-time constant of the kernel)."""
 
 
-@numba.njit(cache=True)
+@kernel
 def _base_observation(out, trunk_xmat, qpos, qvel, actuator_force, site_xpos, ix, side, effort_scale,
                       previous_action, blocks, heights, geometry, lookahead, ahead_x, ahead_y):
     """Fill ``out[:BASE_OBS_SIZE]`` (see the module docstring). ``trunk_xmat``: (9,) row-major
@@ -99,7 +99,7 @@ def base_observation(out, data, trunk_body, ix, side, effort_scale, previous_act
                       side, effort_scale, previous_action, *ground, _LOOKAHEAD, ax, ay)
 
 
-@numba.njit(cache=True)
+@kernel
 def _wheel_normal_forces(contact_geom, efc_address, contact_dim, efc_force, ncon, pyramidal, wheel_geoms, out):
     for w in range(wheel_geoms.shape[0]):
         out[w] = 0.0

@@ -67,9 +67,9 @@ from types import MappingProxyType
 from typing import Mapping
 
 import mujoco
-import numba
 import numpy as np
 
+from wheelleg.envs.compiled import kernel
 from wheelleg.envs.robot.params import (INF, NON_NEGATIVE, POSITIVE, check_fields, check_int, check_real,
                                         check_type, check_vector)
 
@@ -669,7 +669,7 @@ def generate(params: TerrainMapParams, rng: np.random.Generator) -> TerrainMap:
 
 
 # ---------------------------------------------------------------------------- compiled ground
-@numba.njit(cache=True)
+@kernel
 def surface_height(heights, geometry, x, y):
     """Height (m) of MuJoCo's triangulated heightfield surface at world (x, y).
 
@@ -703,13 +703,13 @@ def surface_height(heights, geometry, x, y):
     return h00 + ty * (h01 - h00) + tx * (h11 - h01)
 
 
-@numba.njit(cache=True)
+@kernel
 def _surface_heights(heights, geometry, x, y, out):
     for i in range(x.shape[0]):
         out[i] = surface_height(heights, geometry, x[i], y[i])
 
 
-@numba.njit(cache=True)
+@kernel
 def ground_height(boxes, heights, geometry, x, y):
     """The ground at world (x, y), m: the highest box top over the point (``boxes`` (n, 8),
     :data:`BOX`; a point on a box's side counts as on it), else the heightfield surface
@@ -729,13 +729,13 @@ def ground_height(boxes, heights, geometry, x, y):
     return h
 
 
-@numba.njit(cache=True)
+@kernel
 def _ground_heights(boxes, heights, geometry, x, y, out):
     for i in range(x.shape[0]):
         out[i] = ground_height(boxes, heights, geometry, x[i], y[i])
 
 
-@numba.njit(cache=True)
+@kernel
 def ground_scan(boxes, heights, geometry, x, y, yaw, points, out):
     """``out[i]`` = :func:`ground_height` at ``points[i]`` (m, heading frame: x forward, y left)
     turned by ``yaw`` (rad, about world z) and moved to world (x, y): the height scan."""
@@ -792,19 +792,55 @@ def add_flat_plane(spec: mujoco.MjSpec, name: str = "floor_plane", friction: flo
                             friction=[friction, 0.005, 0.0001], rgba=[0.5, 0.5, 0.5, 0.0], group=PLANE_GEOM_GROUP)
 
 
+@kernel
+def covering_box(boxes, x, y, r):
+    """The row of the highest box of ``boxes`` ((n, 8), :data:`BOX`) whose top covers the whole
+    square [x ± r] × [y ± r] (m), or -1. The square, turned into the box's frame, reaches
+    r (|cos| + |sin|) from its centre along either axis."""
+    best, top = -1, -np.inf
+    for k in range(boxes.shape[0]):
+        c, s = boxes[k, BOX.cos], boxes[k, BOX.sin]
+        dx, dy = x - boxes[k, BOX.cx], y - boxes[k, BOX.cy]
+        reach = r * (abs(c) + abs(s))
+        if (abs(c * dx + s * dy) + reach <= boxes[k, BOX.half_x] and abs(c * dy - s * dx) + reach <= boxes[k, BOX.half_y]
+                and boxes[k, BOX.top] > top):
+            best, top = k, boxes[k, BOX.top]
+    return best
+
+
+@kernel
+def _block_range(heights, r0, r1, c0, c1):
+    """(lowest, highest) of ``heights[r0:r1 + 1, c0:c1 + 1]``."""
+    lo, hi = np.inf, -np.inf
+    for i in range(r0, r1 + 1):
+        for j in range(c0, c1 + 1):
+            lo = min(lo, heights[i, j])
+            hi = max(hi, heights[i, j])
+    return lo, hi
+
+
 class GroundSwitch:
-    """Collide with a plane where the heightfield is flat at 0 round the robot, else with the field.
+    """Collide with a plane where the ground round the robot is one flat surface, else with the field.
 
     MuJoCo's heightfield collider tests a wheel against the two triangular prisms of every cell
     under it: 3.7 µs a wheel and call on the 0.1 m field against 0.2 µs on a plane (four wheels:
     15 vs 0.7 µs a ``mj_collision``, five of them a control step; ``tests/benchmarks/bench_physics.py``).
-    Half the tile types (flat, stairs down, steps, curbs, boxes) and every platform, border and the
-    apron have a field of exactly 0, where a plane at 0 is the same surface. :meth:`update` (each
-    control step, with the trunk's x, y) turns the field's collisions off and the plane's on when
-    every field node within ``reach`` of the trunk along x and y is 0, and back otherwise; a summed
-    table of the nonzero nodes answers that in four lookups. ``reach`` must cover every colliding
-    robot geom (the tyres reach 0.55 m from the trunk centre) plus a control step's motion. The
-    boxes are untouched: they collide with the robot either way.
+    A wheel on a box's top goes through MuJoCo's general convex collider, about 2.4 µs a wheel and
+    call more than on a plane (four wheels standing on a ditch tile's platform: 30 against 20 µs an
+    ``mj_step``). :meth:`update` (each control step, with the trunk's x, y and the
+    :class:`BoxPool`) looks at the square within ``reach`` of the trunk along x and y:
+
+    * one box's top covers the whole square, and the field under it stays below that top: the
+      plane moves up to the top and takes that box's place, and the field is off (the highest such
+      box; the other boxes keep colliding, so one standing on it is still there);
+    * else every field node of the square (and of the cells it touches) is at one height: the
+      plane at that height instead of the field (at 0: half the tile types, every platform,
+      border and the apron; below: the floor of a pit of stairs up);
+    * else the field.
+
+    Inside the square the plane is the same surface as what it stands in for. ``reach`` must
+    cover every colliding robot geom (the tyres reach 0.55 m from the trunk centre) plus a control
+    step's motion.
     """
 
     def __init__(self, model: mujoco.MjModel, terrain_map: TerrainMap, reach: float = 0.8, name: str = "floor"):
@@ -815,40 +851,74 @@ class GroundSwitch:
         if self.plane < 0:
             raise ValueError(f"model has no plane geom {name + '_plane'!r} (add_flat_plane adds one)")
         self._bits = (int(model.geom_contype[self.field]), int(model.geom_conaffinity[self.field]))
+        # the compiler marks a geom at its body's origin as "same frame", and the kinematics then
+        # copies the body's pose, ignoring geom_pos: the plane would stay at 0 when moved
+        model.geom_sameframe[self.plane] = 0
         self.enabled = True
         """False: always the field (to time or compare the two)."""
+        self.plane_height = float(model.geom_pos[self.plane, 2])
+        """The plane's height now, m (0, or the top of the box it stands in for)."""
+        self.covered_box = -1
+        """The pool geom whose place the plane takes, or -1 (kept across maps: it is the model's state)."""
         self.set_map(terrain_map)
 
     def set_map(self, terrain_map: TerrainMap) -> None:
         """Read the map whose field the model holds (:func:`apply_map`); the next :meth:`update` decides anew."""
         self.map = check_type("terrain_map", terrain_map, TerrainMap)
-        nonzero = terrain_map.heights != 0.0
-        self._table = np.zeros((nonzero.shape[0] + 1, nonzero.shape[1] + 1), dtype=np.int64)
-        self._table[1:, 1:] = nonzero.cumsum(0).cumsum(1)
         p = terrain_map.params
         (self._w, self._d), (nrow, ncol) = p.extent, p.grid_shape
         self._dx, self._dy = self._w / (ncol - 1), self._d / (nrow - 1)
         self.on_plane: bool | None = None
+        """Whether the robot collides with the plane (not the field); None before the first update."""
 
-    def flat_around(self, x: float, y: float) -> bool:
-        """Whether every field node within ``reach`` of (x, y) along x and y, and the nodes of the
-        cells that reach touches, is at 0 (a point off the field counts as flat)."""
-        nrow, ncol = self._table.shape[0] - 1, self._table.shape[1] - 1
+    def _node_span(self, x: float, y: float):
+        """(first row, last row, first col, last col) of the field nodes of the cells within
+        ``reach`` of (x, y) along x and y, or None off the field."""
+        nrow, ncol = self.map.heights.shape
         r = self.reach
         c0 = max(int(math.floor((x - r + self._w / 2) / self._dx)), 0)
         c1 = min(int(math.ceil((x + r + self._w / 2) / self._dx)), ncol - 1)
         r0 = max(int(math.floor((y - r + self._d / 2) / self._dy)), 0)
         r1 = min(int(math.ceil((y + r + self._d / 2) / self._dy)), nrow - 1)
-        if c0 > c1 or r0 > r1:
-            return True
-        t = self._table
-        return int(t[r1 + 1, c1 + 1] - t[r0, c1 + 1] - t[r1 + 1, c0] + t[r0, c0]) == 0
+        return None if c0 > c1 or r0 > r1 else (r0, r1, c0, c1)
 
-    def update(self, x: float, y: float) -> bool:
-        """Collide with the plane or the field for the robot at world (x, y), m; whether the plane."""
-        plane = self.enabled and self.flat_around(x, y)
+    def field_range(self, x: float, y: float) -> tuple[float, float]:
+        """(lowest, highest) field node within ``reach`` of (x, y) along x and y, with the nodes of
+        the cells that reach touches, m; (0, 0) off the field (the plane's ground there)."""
+        span = self._node_span(x, y)
+        return (0.0, 0.0) if span is None else _block_range(self.map.heights, *span)
+
+    def flat_around(self, x: float, y: float) -> bool:
+        """Whether the field round (x, y) (:meth:`field_range`) is flat at 0."""
+        return self.field_range(x, y) == (0.0, 0.0)
+
+    def _plan(self, x: float, y: float, pool):
+        """(plane height or None for the field, pool geom the plane stands in for or -1)."""
+        lo, hi = self.field_range(x, y)
+        if pool is not None and len(pool.active):
+            k = covering_box(pool.active, x, y, self.reach)
+            if k >= 0 and hi <= pool.active[k, BOX.top]:
+                return float(pool.active[k, BOX.top]), int(pool.geoms[k])
+        return (float(lo), -1) if lo == hi else (None, -1)
+
+    def update(self, x: float, y: float, pool: BoxPool | None = None, pool_changed: bool = False) -> bool:
+        """Collide with the plane (at 0 or a box's top) or the field for the robot at world (x,
+        y), m; whether the plane. ``pool``: the boxes that may stand in (none: only the flat
+        field), ``pool_changed``: whether its :meth:`BoxPool.update` just placed them anew (which
+        turned every placed box's collisions back on)."""
+        height, box = self._plan(x, y, pool) if self.enabled else (None, -1)
+        plane = height is not None
+        m, off = self.model, (0, 0)
+        if self.covered_box != box or pool_changed:
+            if self.covered_box >= 0 and not pool_changed:  # a placed box the plane no longer covers
+                m.geom_contype[self.covered_box], m.geom_conaffinity[self.covered_box] = pool.contype
+            if box >= 0:
+                m.geom_contype[box], m.geom_conaffinity[box] = off
+            self.covered_box = box
+        if plane and height != self.plane_height:
+            m.geom_pos[self.plane, 2] = self.plane_height = height
         if plane != self.on_plane:
-            m, on, off = self.model, self._bits, (0, 0)
+            on = self._bits
             m.geom_contype[self.plane], m.geom_conaffinity[self.plane] = on if plane else off
             m.geom_contype[self.field], m.geom_conaffinity[self.field] = off if plane else on
             self.on_plane = plane
@@ -911,10 +981,10 @@ class BoxPool:
         # the ground's collision bits: the field's, or its plane's while GroundSwitch has the field off
         grounds = [g for g in (mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in ("floor", "floor_plane"))
                    if g >= 0]
-        self._contype = (1, 1) if not grounds else (int(np.bitwise_or.reduce(model.geom_contype[grounds])),
+        self.contype = (1, 1) if not grounds else (int(np.bitwise_or.reduce(model.geom_contype[grounds])),
                                                     int(np.bitwise_or.reduce(model.geom_conaffinity[grounds])))
         # the compiler ORs the (parked: 0) geoms' bits into the body's, which the broad phase reads
-        model.body_contype[body], model.body_conaffinity[body] = self._contype
+        model.body_contype[body], model.body_conaffinity[body] = self.contype
         self.active = np.zeros((0, len(BOX_COLUMNS)))
         self._tiles: tuple[int, ...] | None = None
         self._last_span = None
@@ -970,7 +1040,7 @@ class BoxPool:
         yaw = np.arctan2(b[:, BOX.sin], b[:, BOX.cos])
         zeros = np.zeros(k)
         m.geom_quat[placed] = np.stack([np.cos(yaw / 2), zeros, zeros, np.sin(yaw / 2)], axis=1)
-        m.geom_contype[placed], m.geom_conaffinity[placed] = self._contype
+        m.geom_contype[placed], m.geom_conaffinity[placed] = self.contype
         m.geom_rgba[placed, 3] = BOX_RGBA[3]
         m.geom_size[placed] = half
         m.geom_rbound[placed] = np.linalg.norm(half, axis=1)

@@ -97,10 +97,10 @@ from typing import Any, Mapping
 
 import gymnasium as gym
 import mujoco
-import numba
 import numpy as np
 from gymnasium import spaces
 
+from wheelleg.envs.compiled import kernel
 from wheelleg.envs.control.commander import LegCommander, LegReport
 from wheelleg.envs.robot.model import RobotModel, yaw_of_quat
 from wheelleg.envs.robot.motors import AT_LIMIT, LEG_MOTORS
@@ -136,7 +136,7 @@ ACTION_SCALE = np.dtype([("alpha_low", np.float64), ("alpha_stance", np.float64)
 """What the action's -1, 0, 1 map onto (rad, rad/s): a record, read by field name in :func:`_map_action`."""
 
 
-@numba.njit(cache=True)
+@kernel
 def _map_action(action, scale, side, clipped, alpha, beta, ctrl, diff_adr):
     """The action table above, compiled: clip ``action`` (10,) into ``clipped``, write the leg
     targets ``alpha``, ``beta`` (4,) rad and the differential speeds into ``ctrl[diff_adr]``.
@@ -163,7 +163,7 @@ def _map_action(action, scale, side, clipped, alpha, beta, ctrl, diff_adr):
     return n
 
 
-@numba.njit(cache=True)
+@kernel
 def _touching(contact_geom, contact_pos, ncon, a, others, x_past=-math.inf):
     """Whether any of the first ``ncon`` contacts is between geom ``a`` and one of ``others`` (ids)
     at a world x (``contact_pos[:, 0]``, m) beyond ``x_past``."""
@@ -177,7 +177,7 @@ def _touching(contact_geom, contact_pos, ncon, a, others, x_past=-math.inf):
     return False
 
 
-@numba.njit(cache=True)
+@kernel
 def _mean_square_effort(force, effort_scale):
     """Mean squared effort over its limit: ``force`` (4, 2) (F, M), ``effort_scale`` (F_max, M_max)."""
     effort = 0.0
@@ -188,7 +188,7 @@ def _mean_square_effort(force, effort_scale):
     return effort / force.size
 
 
-@numba.njit(cache=True)
+@kernel
 def _mean_square_change(action, previous_action):
     """Mean squared change between two actions (10,)."""
     change = 0.0

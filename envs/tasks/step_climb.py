@@ -43,9 +43,9 @@ from types import MappingProxyType
 from typing import Any
 
 import mujoco
-import numba
 import numpy as np
 
+from wheelleg.envs.compiled import kernel
 from wheelleg.envs.robot.model import RobotModel
 from wheelleg.envs.robot.params import RobotParams, check_range, check_real
 from wheelleg.envs.robot.terrain import MAX_BLOCKS, Terrain
@@ -88,7 +88,7 @@ def on_top_of_step(robot: RobotModel, data: mujoco.MjData, edge_x: float, height
                            p.wheel.radius, p.trunk.length / 2)[0]
 
 
-@numba.njit(cache=True)
+@kernel
 def _wheels_on_step(site_xpos, site_p, trunk_pos, edge_x, height, wheel_radius, half_length):
     """(on top of the step, lowest wheel-centre height in m): wheel centres ``site_xpos[site_p]``
     past ``edge_x + wheel_radius`` and above ``height``, the trunk's rear end past the edge and

@@ -290,8 +290,7 @@ class TraverseEnv(WheelLegEnv):
     def _follow(self, x: float, y: float) -> None:
         """Fit the physics' ground to the robot at world (x, y), m, for the steps to come: the
         boxes of the tiles near it, and the plane or the field under it."""
-        self._pool.update(x, y)
-        self._switch.update(x, y)
+        self._switch.update(x, y, self._pool, self._pool.update(x, y))
 
     def _task_mirror(self) -> tuple[np.ndarray, np.ndarray]:
         # the speed command stays, the yaw-rate command changes sign; the scan's grid (x outer, y

@@ -210,18 +210,22 @@ def robot_cases() -> tuple[list[Case], "RobotParams"]:  # noqa: F821
     # Traverse's ground: the map's 0.1 m heightfield and its box pool, placed for the tile
     import numpy as np_
 
-    from wheelleg.envs.robot.terrain_map import BoxPool, TerrainMapParams, generate
+    from wheelleg.envs.robot.terrain_map import BoxPool, GroundSwitch, TerrainMapParams, generate
     mp = TerrainMapParams()
     tmap = generate(mp, np_.random.default_rng(0))
     on_map = RobotModel.build(terrain=Terrain(surface=tmap), terrain_map=mp)
     pool = BoxPool(on_map.model, tmap)
+    switch = GroundSwitch(on_map.model, tmap)
 
-    def reset_map(type_name, drive):
+    def reset_map(type_name, drive, plane=False):
+        """The robot at the centre of the level-5 tile; ``plane``: with Traverse's GroundSwitch
+        (the plane standing in for a flat field or a covering box), else the field and every box."""
         cx, cy = tmap.tile_center(5, type_name)
         ids = [on_map.model.actuator("front_diff").id, on_map.model.actuator("rear_diff").id]
 
         def reset(d):
-            pool.update(cx, cy)
+            switch.enabled = plane
+            switch.update(cx, cy, pool, pool.update(cx, cy))
             on_map.set_stance(d, alpha, trunk_xyz=(cx, cy, P.nominal_ride_height + tmap.start_height(5, type_name)))
             for a in ids:
                 d.ctrl[a] = drive
@@ -236,6 +240,9 @@ def robot_cases() -> tuple[list[Case], "RobotParams"]:  # noqa: F821
         Case("robot map flat tile", on_map.model, reset_map("flat", 0.0), check_robot(on_map), extra=dict(rm=on_map)),
         Case("robot map slope (drive)", on_map.model, reset_map("slope_up", DIFF_SPEED), check_robot(on_map),
              extra=dict(rm=on_map)),
+        *(Case(f"robot map {t}{' (plane)' if plane else ''}", on_map.model, reset_map(t, 0.0, plane),
+               check_robot(on_map), extra=dict(rm=on_map))
+          for t in ("ditch", "stairs_up") for plane in (False, True)),
     ]
     for c in cases:
         c.extra["initial"] = initial_contacts(c.extra["rm"], c.reset)

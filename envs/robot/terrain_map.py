@@ -866,20 +866,20 @@ class GroundSwitch:
         """Read the map whose field the model holds (:func:`apply_map`); the next :meth:`update` decides anew."""
         self.map = check_type("terrain_map", terrain_map, TerrainMap)
         p = terrain_map.params
-        (self._w, self._d), (nrow, ncol) = p.extent, p.grid_shape
-        self._dx, self._dy = self._w / (ncol - 1), self._d / (nrow - 1)
+        (w, d), (nrow, ncol) = p.extent, p.grid_shape
+        self._nodes = (w / 2, d / 2, w / (ncol - 1), d / (nrow - 1), nrow - 1, ncol - 1)
         self.on_plane: bool | None = None
         """Whether the robot collides with the plane (not the field); None before the first update."""
 
     def _node_span(self, x: float, y: float):
         """(first row, last row, first col, last col) of the field nodes of the cells within
         ``reach`` of (x, y) along x and y, or None off the field."""
-        nrow, ncol = self.map.heights.shape
+        hw, hd, dx, dy, last_row, last_col = self._nodes
         r = self.reach
-        c0 = max(int(math.floor((x - r + self._w / 2) / self._dx)), 0)
-        c1 = min(int(math.ceil((x + r + self._w / 2) / self._dx)), ncol - 1)
-        r0 = max(int(math.floor((y - r + self._d / 2) / self._dy)), 0)
-        r1 = min(int(math.ceil((y + r + self._d / 2) / self._dy)), nrow - 1)
+        c0 = max(int(math.floor((x - r + hw) / dx)), 0)
+        c1 = min(int(math.ceil((x + r + hw) / dx)), last_col)
+        r0 = max(int(math.floor((y - r + hd) / dy)), 0)
+        r1 = min(int(math.ceil((y + r + hd) / dy)), last_row)
         return None if c0 > c1 or r0 > r1 else (r0, r1, c0, c1)
 
     def field_range(self, x: float, y: float) -> tuple[float, float]:
@@ -988,6 +988,9 @@ class BoxPool:
         self.active = np.zeros((0, len(BOX_COLUMNS)))
         self._tiles: tuple[int, ...] | None = None
         self._last_span = None
+        # read once: the parameters' properties are computed on every access, and _span runs each step
+        (tw, td), t = p.tiles_extent, p.tile_size
+        self._grid = (tw / 2, td / 2, t, p.pool_radius, len(p.types) - 1, p.levels - 1)
 
     def reset(self) -> None:
         """Forget the placement: the next :meth:`update` places the boxes anew (after a map change)."""
@@ -1005,12 +1008,9 @@ class BoxPool:
 
     def _span(self, x: float, y: float) -> tuple[int, int, int, int]:
         """(first col, last col, first row, last row) of the tiles within ``pool_radius`` of (x, y)."""
-        p = self.map.params
-        w, dep, t, r = *p.tiles_extent, p.tile_size, p.pool_radius
-        return (max(int(math.floor((x - r + w / 2) / t)), 0),
-                min(int(math.floor((x + r + w / 2) / t)), len(p.types) - 1),
-                max(int(math.floor((y - r + dep / 2) / t)), 0),
-                min(int(math.floor((y + r + dep / 2) / t)), p.levels - 1))
+        hw, hd, t, r, last_col, last_row = self._grid
+        return (max(int(math.floor((x - r + hw) / t)), 0), min(int(math.floor((x + r + hw) / t)), last_col),
+                max(int(math.floor((y - r + hd) / t)), 0), min(int(math.floor((y + r + hd) / t)), last_row))
 
     def near_tiles(self, x: float, y: float) -> tuple[int, ...]:
         """Indices (level-major) of the tiles within ``pool_radius`` of (x, y) along x and y."""

@@ -10,7 +10,7 @@ import torch as th
 
 import wheelleg  # noqa: F401
 from wheelleg.envs.robot.mirror import Mirror
-from wheelleg.training.caps import CapsPPO, TorchMirror, caps_terms, mirrored_buffer, symmetry_loss
+from wheelleg.training.caps import MIRROR_MAX_GAP, CapsPPO, TorchMirror, caps_terms, mirrored_buffer, symmetry_loss
 
 
 def _model(**caps):
@@ -222,8 +222,8 @@ def test_the_mirrored_buffer_holds_the_rollout_and_its_mirror_image():
     obs = np.array([probe.reset(seed=k)[0] for k in range(n_steps * n_envs)]).reshape(n_steps, n_envs, -1)
     obs += rng.normal(0.0, 0.3, obs.shape)  # off the start pose, so that the mirror moves things
     for t in range(n_steps):
-        buf.add(obs[t], rng.uniform(-1.5, 1.5, (n_envs, 10)), rng.normal(size=n_envs), rng.random(n_envs) < 0.1,
-                th.as_tensor(rng.normal(size=n_envs)), th.as_tensor(rng.normal(size=n_envs)))
+        buf.add(obs[t], rng.normal(0.0, 0.3, (n_envs, 10)), rng.normal(size=n_envs), rng.random(n_envs) < 0.1,
+                th.as_tensor(rng.normal(size=n_envs)), th.as_tensor(rng.normal(-9.5, 0.5, size=n_envs)))
     buf.compute_returns_and_advantage(th.as_tensor(rng.normal(size=n_envs)), np.zeros(n_envs))
     out = mirrored_buffer(buf, model.torch_mirror(), model.policy)
 
@@ -244,7 +244,44 @@ def test_the_mirrored_buffer_holds_the_rollout_and_its_mirror_image():
     log_density = (-0.5 * ((image_act - mean) / std) ** 2 - np.log(std) - 0.5 * np.log(2 * np.pi)).sum(axis=1)
     assert np.allclose(out.log_probs[:, n_envs:].reshape(-1), log_density, rtol=1e-4, atol=1e-3)
     assert np.allclose(out.values[:, n_envs:].reshape(-1), values, atol=1e-5)
-    assert out.mirror_gap == pytest.approx(np.mean(log_density - buf.log_probs.reshape(-1)), rel=1e-4)
+    gap = log_density - buf.log_probs.reshape(-1)
+    assert np.all(gap > -MIRROR_MAX_GAP) and out.mirror_far == 0.0  # this rollout's image is all near
+    assert out.mirror_gap == pytest.approx(np.mean(gap), rel=1e-4)
+
+
+def test_an_image_far_out_in_the_tail_is_left_out_and_its_own_sample_stands_in():
+    """Image actions many standard deviations from the policy's mean at the mirrored state (here:
+    actions of +-6 for a mean near 0 and a std of 1) are replaced by their own samples, the rest
+    mirrored; which ones, by the Gaussian's log-density written out."""
+    from stable_baselines3.common.buffers import RolloutBuffer
+
+    model = _turn_model()
+    env = model.env
+    n_steps, n_envs = 8, 2
+    buf = RolloutBuffer(n_steps, env.observation_space, env.action_space, device="cpu", n_envs=n_envs)
+    rng = np.random.default_rng(1)
+    probe = gym.make("WheelLeg/Turn-v0", randomize=False)
+    obs = np.array([probe.reset(seed=k)[0] for k in range(n_steps * n_envs)]).reshape(n_steps, n_envs, -1)
+    actions = rng.normal(0.0, 0.5, (n_steps, n_envs, 10))
+    actions[::2] = 6.0 * np.sign(actions[::2])  # every other step: far in the tail, on both sides
+    for t in range(n_steps):
+        buf.add(obs[t], actions[t], rng.normal(size=n_envs), np.zeros(n_envs, bool),
+                th.as_tensor(rng.normal(size=n_envs)), th.full((n_envs,), -12.0))  # the own samples' log-probs
+    buf.compute_returns_and_advantage(th.zeros(n_envs), np.zeros(n_envs))
+    mirror = model.env.get_attr("mirror")[0]
+    image_obs, image_act = mirror.observation(obs.reshape(-1, obs.shape[-1])), mirror.action(actions.reshape(-1, 10))
+    with th.no_grad():
+        mean = model.mean_action(th.as_tensor(image_obs, dtype=th.float32)).numpy()
+    std = np.exp(model.policy.log_std.detach().numpy())
+    log_density = (-0.5 * ((image_act - mean) / std) ** 2 - np.log(std) - 0.5 * np.log(2 * np.pi)).sum(axis=1)
+    far = log_density < -12.0 - MIRROR_MAX_GAP
+    assert far.any() and not far.all()
+    out = mirrored_buffer(buf, model.torch_mirror(), model.policy)
+    got_act = out.actions[:, n_envs:].reshape(-1, 10)
+    assert np.allclose(got_act[far], actions.reshape(-1, 10)[far])
+    assert np.allclose(got_act[~far], image_act[~far], atol=1e-6)
+    assert np.allclose(out.log_probs[:, n_envs:].reshape(-1)[far], -12.0)
+    assert out.mirror_far == pytest.approx(far.mean())
 
 
 def test_mirrored_rollouts_make_the_turn_policy_nearer_its_own_mirror_image():

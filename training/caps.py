@@ -40,9 +40,8 @@ Considerations for Learning Task Symmetric Robot Policies", ICRA 2024):
   update stays. A policy that turns left well is shown its own left turns as right ones; nothing
   pulls it onto its mirror image where that costs return, as the loss does. The image is
   off-policy by as much as the policy is asymmetric (``train/mirror_gap``: its mean
-  log-probability less the rollout's own): from a fresh, near-symmetric policy it stays near; on
-  0.6's Turn policy (left 1.1 rad/s, right 0.39) the PPO ratios of image samples far out in the
-  Gaussian's tail overflowed, and the policy's mean went NaN within 0.13 M steps (``runs/tu15``).
+  log-probability less the rollout's own), and an image sample far out in the Gaussian's tail is
+  left out (:data:`MIRROR_MAX_GAP`; ``train/mirror_far`` is their share).
 
 Unlike an ``action_rate`` reward, these act on the mean directly: a reward on the sampled action
 also charges the exploration noise (2σ² per entry whatever the mean does), which mostly teaches
@@ -69,6 +68,12 @@ DEFAULTS = {"temporal": 0.3, "spatial": 0.3, "sigma": 0.05, "bound": 0.0, "bound
             "mirror_rollouts": False}
 """The weights of a config's ``caps`` section where it leaves a key out (λ_T, λ_S, σ_S, λ_B, b, λ_M,
 and whether the rollouts are mirrored)."""
+MIRROR_MAX_GAP = 5.0
+"""An image sample whose log-probability under the policy is more than this below its own sample's
+(nats) is left out of the update (its own sample stands in for it): far out in the Gaussian's tail,
+a small step of the mean moves its PPO ratio by orders of magnitude. Without the cut, runs from
+scratch on Turn (``runs/tu16``) and from 0.6's Turn policy (``runs/tu15``) overflowed the ratio
+and the mean action went NaN after 0.6 M and 0.13 M steps."""
 NORM_EPS = 1e-12
 """Added under the square root of the L2 norms: ``||0||`` has no gradient."""
 
@@ -132,8 +137,10 @@ def symmetry_loss(mean_action, s: th.Tensor, mirror: TorchMirror, mu: th.Tensor 
 def mirrored_buffer(buffer, mirror: TorchMirror, policy):
     """A RolloutBuffer of twice the envs: ``buffer``'s own, then its mirror image (observations
     ``M_s s``, actions ``M_a a``, the same advantages, returns and episode starts), with the mirror
-    half's values and log-probabilities those of ``policy`` now (``evaluate_actions``). ``buffer``
-    is a full SB3 RolloutBuffer of Box observations, not yet flattened by ``get()``."""
+    half's values and log-probabilities those of ``policy`` now (``evaluate_actions``); where an
+    image's log-probability is more than :data:`MIRROR_MAX_GAP` below its own sample's, the own
+    sample stands in for it. ``buffer`` is a full SB3 RolloutBuffer of Box observations, not yet
+    flattened by ``get()``."""
     from stable_baselines3.common.buffers import RolloutBuffer
 
     n_steps, n_envs = buffer.buffer_size, buffer.n_envs
@@ -146,22 +153,30 @@ def mirrored_buffer(buffer, mirror: TorchMirror, policy):
     with th.no_grad():
         obs_m, act_m = mirror.observation(flat(buffer.observations)), mirror.action(flat(buffer.actions))
         values, log_prob, _ = policy.evaluate_actions(obs_m, act_m)
-    gap = log_prob.flatten().cpu().numpy() - buffer.log_probs.reshape(-1)
+    obs_m, act_m = obs_m.cpu().numpy(), act_m.cpu().numpy()
+    values, log_prob = values.flatten().cpu().numpy(), log_prob.flatten().cpu().numpy()
+    own_lp = buffer.log_probs.reshape(-1)
+    gap = log_prob - own_lp
+    far = ~(gap >= -MIRROR_MAX_GAP)  # (a NaN gap is far too)
+    obs_m[far] = buffer.observations.reshape(n_steps * n_envs, -1)[far]
+    act_m[far] = buffer.actions.reshape(n_steps * n_envs, -1)[far]
+    values[far], log_prob[far] = buffer.values.reshape(-1)[far], own_lp[far]
 
     def both(own, image):
         return np.concatenate([own, np.asarray(image, dtype=own.dtype).reshape(own.shape)], axis=1)
 
-    out.observations = both(buffer.observations, obs_m.cpu().numpy())
-    out.actions = both(buffer.actions, act_m.cpu().numpy())
-    out.values = both(buffer.values, values.flatten().cpu().numpy())
-    out.log_probs = both(buffer.log_probs, log_prob.flatten().cpu().numpy())
+    out.observations = both(buffer.observations, obs_m)
+    out.actions = both(buffer.actions, act_m)
+    out.values = both(buffer.values, values)
+    out.log_probs = both(buffer.log_probs, log_prob)
     for name in ("rewards", "advantages", "returns", "episode_starts"):
         setattr(out, name, both(getattr(buffer, name), getattr(buffer, name)))
     out.pos, out.full = n_steps, True
-    out.mirror_gap = float(np.mean(gap))
-    """The image's mean log-probability under the policy less the rollout's own, nats: 0 for a
-    policy that is its own mirror image, and far below 0 where the image is far off-policy (a
-    pretrained asymmetric policy: its PPO ratios then overflow, see the module docstring)."""
+    out.mirror_gap = float(np.mean(gap[~far])) if not far.all() else float("nan")
+    """The kept image's mean log-probability under the policy less the rollout's own, nats: 0 for a
+    policy that is its own mirror image, below 0 as far as the image is off-policy."""
+    out.mirror_far = float(np.mean(far))
+    """The share of image samples left out (more than :data:`MIRROR_MAX_GAP` below their own)."""
     return out
 
 
@@ -295,6 +310,7 @@ class CapsPPO(PPO):
         own, batch_size = self.rollout_buffer, self.batch_size
         self.rollout_buffer = mirrored_buffer(own, self.torch_mirror(), self.policy)
         self.logger.record("train/mirror_gap", self.rollout_buffer.mirror_gap)
+        self.logger.record("train/mirror_far", self.rollout_buffer.mirror_far)
         self.batch_size = 2 * batch_size
         try:
             self._train()

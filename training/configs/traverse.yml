@@ -40,8 +40,13 @@ env_kwargs:
 # -70 dominated by the costs of its jerky early legs, while the baseline (legs at the stance,
 # wheels and steering on the command) earns a positive return on level 0 and crosses most of
 # the map. 100 k recorded steps, the actor held while the critic learns the clone's returns for
-# 200 k, the clone's noise at std 0.2
-warm_start: {policy: command_drive, steps: 100000, epochs: 10, log_std: -1.6, critic_steps: 200000}
+# 200 k, the clone's noise at std 0.05 (exp(-3)). At the std 0.2 of earlier runs the noise, not the
+# mean, was what the charges saw: the clone on level 5 was at the envelope in 96 % of its steps with
+# it, 18 % without, 22 % at std 0.05 (docs/noise_cost.py, the README), and the workers' mean level
+# fell from 5-7 to 0 by 0.7 M steps (runs/traverse_s1); at std 0.05 (runs/traverse_s2, the same
+# seed) it stayed at 1.5-7.5 over 0.6-1.0 M steps, 5.2 on average (s1: 0.25), the return 33.6 on
+# average (s1: 10.6; both over the rollouts logged in progress.csv)
+warm_start: {policy: command_drive, steps: 100000, epochs: 10, log_std: -3.0, critic_steps: 200000}
 # PPO from the clone drifted off it once the actor was free (runs/traverse_ws1, lr 3e-4, no
 # CAPS): the workers' mean level fell from about 5 at 0.25 M steps to 0.25 at 0.6 M, its swings
 # grew from the baseline's mean |a| 0.45 to 0.8, and a RUPU drive was at its envelope in 27 % of

@@ -37,6 +37,18 @@ env_kwargs:
   reward_weights: {success: 10.0, effort: -0.5, action_rate: -0.5, action_smoothness: -0.25,
                    motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.5, motor_saturation: -5.0,
                    action_bound: -20.0, early_end: -6.0}
+  # a 4 Hz low-pass between policy and robot (as Turn's and Traverse's): without it the exploration
+  # noise (white, 50 Hz, std 0.19 at the end of 0.6's run) put a leg motor at its envelope in 99.9 %
+  # of the training's steps, 2.4 % with the mean action (docs/noise_cost.py), so the envelope
+  # charge the training paid was the noise's
+  action_filter_hz: 4.0
+  # the episode ends at success, as Turn's: running on for the rest of its 10 s, 0.6's policy spun
+  # on the top on two diagonal wheels after its climb, and the whole-episode means diluted a climb
+  # at the envelope in 9.6 % of its steps to 2.5 % (docs/phase_metrics.py); with the filter and
+  # running on (runs/sc18) the policy wandered off the top after climbing and the curriculum stood
+  # at 0.16-0.18 m over 0.6-1.4 M steps, where ending at success (runs/sc19, the same seed)
+  # reached its top, 0.22 m, by 0.4 M steps
+  end_on_success: true
   randomize: true
 # CAPS temporal and spatial losses on the mean action (training/caps.py); null: plain PPO. Its
 # bound loss (on the mean's excess over 0.9) is off: from 1.5 M steps on (bound 0.5) it took the

@@ -47,7 +47,12 @@ env_kwargs:
   # at the envelope in 9.6 % of its steps to 2.5 % (docs/phase_metrics.py); with the filter and
   # running on (runs/sc18) the policy wandered off the top after climbing and the curriculum stood
   # at 0.16-0.18 m over 0.6-1.4 M steps, where ending at success (runs/sc19, the same seed)
-  # reached its top, 0.22 m, by 0.4 M steps
+  # reached its top, 0.22 m, by 0.4 M steps, and every checkpoint from 0.4 M to 2.0 M climbed 0.20 m
+  # in 10 of 10 episodes (python -m wheelleg.training.bars runs/sc19 --checkpoints --episodes 10).
+  # But the climb is hasty (the charges stop at the end): a leg motor at its envelope in 21-52 % of
+  # the steps, the trunk at 2.3-3.5 rad/s, and from 0.9 M 6-20 % of the entries saturated; three
+  # times the envelope and trunk-rate charges and twice the impact one (runs/sc20) made it no
+  # gentler (1.1 M steps: trunk 4.3 rad/s, envelope 26 %). No checkpoint passed every bar
   end_on_success: true
   randomize: true
 # CAPS temporal and spatial losses on the mean action (training/caps.py); null: plain PPO. Its

@@ -21,6 +21,7 @@ import torch as th
 import wheelleg  # noqa: F401 - registers the ids
 from wheelleg.training.caps import TorchMirror, symmetry_loss
 from wheelleg.training.evaluate import load_policy
+from wheelleg.training.validation import int_flag, seed_flag
 
 
 def asymmetry(policy_dir: str, steps: int, seed: int) -> tuple[float, np.ndarray]:
@@ -50,11 +51,9 @@ def asymmetry(policy_dir: str, steps: int, seed: int) -> tuple[float, np.ndarray
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("policies", nargs="+", help="policy folders or checkpoints")
-    parser.add_argument("--steps", type=int, default=300)
-    parser.add_argument("--seed", type=int, default=5)
+    parser.add_argument("--steps", type=int_flag(1), default=300)
+    parser.add_argument("--seed", type=seed_flag, default=5)
     args = parser.parse_args(argv)
-    if args.steps < 1:
-        parser.error(f"--steps must be >= 1, got {args.steps}")
     for p in args.policies:
         gap, std = asymmetry(p, args.steps, args.seed)
         print(f"{p}: asymmetry {gap:.3f}; std per entry " + " ".join(f"{x:.3f}" for x in std))

@@ -13,7 +13,6 @@ of each row starts from seed ``--seed`` + i, so the rows meet the same tiles and
 from __future__ import annotations
 
 import argparse
-import json
 
 import numpy as np
 import torch as th
@@ -21,6 +20,7 @@ import torch as th
 import wheelleg  # noqa: F401 - registers the ids
 from wheelleg.training.evaluate import load_policy
 from wheelleg.training.metrics import effort_at_limit_frac
+from wheelleg.training.validation import int_flag, json_object_flag, seed_flag
 
 
 def noise_row(policy_dir: str, env_kwargs: dict, log_std, episodes: int, seed: int) -> dict:
@@ -53,21 +53,13 @@ def noise_row(policy_dir: str, env_kwargs: dict, log_std, episodes: int, seed: i
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("policy", help="a policy folder or checkpoint")
-    parser.add_argument("--env-kwargs", default="{}", help="JSON object of env kwargs on top of the policy's")
+    parser.add_argument("--env-kwargs", type=json_object_flag, default={}, help="JSON object of env kwargs on top of the policy's")
     parser.add_argument("--randomize", action="store_true", help="randomised robots (the training's), else nominal")
     parser.add_argument("--log-std", type=float, nargs="+", default=[-1.6, -2.3, -3.0])
-    parser.add_argument("--episodes", type=int, default=6)
-    parser.add_argument("--seed", type=int, default=3000)
+    parser.add_argument("--episodes", type=int_flag(1), default=6)
+    parser.add_argument("--seed", type=seed_flag, default=3000)
     args = parser.parse_args(argv)
-    if args.episodes < 1:
-        parser.error(f"--episodes must be >= 1, got {args.episodes}")
-    try:
-        extra = json.loads(args.env_kwargs)
-    except json.JSONDecodeError as exc:
-        parser.error(f"--env-kwargs: not JSON ({exc})")
-    if not isinstance(extra, dict):
-        parser.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
-    kwargs = {**extra, "randomize": args.randomize}
+    kwargs = {**args.env_kwargs, "randomize": args.randomize}
     print(f"{args.policy}, {args.episodes} episodes from seed {args.seed}, {'randomised' if args.randomize else 'nominal'}")
     print(f"  {'actions':>18s} {'return':>8s} {'at envelope':>12s} {'length':>7s}")
     own = load_policy(args.policy, kwargs)[0].log_std.detach().numpy()

@@ -16,7 +16,6 @@ peaks. Episodes without a success are all task. The nominal robot unless ``--env
 from __future__ import annotations
 
 import argparse
-import json
 
 import gymnasium as gym
 import numpy as np
@@ -24,6 +23,7 @@ import numpy as np
 import wheelleg  # noqa: F401 - registers the ids
 from wheelleg.training.evaluate import policy_callable
 from wheelleg.training.metrics import MotionMetrics, mean_ignoring_none
+from wheelleg.training.validation import int_flag, json_object_flag, seed_flag
 
 SHOWN = ("effort_at_limit_frac", "action_saturation_frac", "action_change_mean", "action_hf_share",
          "peak_wheel_force_weights", "peak_roll_pitch_rate")
@@ -65,22 +65,14 @@ def split_metrics(policy: str, env_kwargs: dict, episodes: int, seed: int, margi
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("policy", help="a policy folder or checkpoint")
-    parser.add_argument("--env-kwargs", default="{}", help="JSON object of env kwargs on top of the policy's")
-    parser.add_argument("--episodes", type=int, default=20)
-    parser.add_argument("--seed", type=int, default=1000)
+    parser.add_argument("--env-kwargs", type=json_object_flag, default={}, help="JSON object of env kwargs on top of the policy's")
+    parser.add_argument("--episodes", type=int_flag(1), default=20)
+    parser.add_argument("--seed", type=seed_flag, default=1000)
     parser.add_argument("--margin", type=float, default=0.5, help="s after the first success still counted as the task")
     args = parser.parse_args(argv)
-    if args.episodes < 1:
-        parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if not args.margin >= 0:
         parser.error(f"--margin must be >= 0 s, got {args.margin}")
-    try:
-        extra = json.loads(args.env_kwargs)
-    except json.JSONDecodeError as exc:
-        parser.error(f"--env-kwargs: not JSON ({exc})")
-    if not isinstance(extra, dict):
-        parser.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
-    parts, success, fell_after = split_metrics(args.policy, extra, args.episodes, args.seed, args.margin)
+    parts, success, fell_after = split_metrics(args.policy, args.env_kwargs, args.episodes, args.seed, args.margin)
     print(f"{args.policy}: success {success:.2f} over {args.episodes} episodes from seed {args.seed}; "
           f"{fell_after} fell after their success; the task = up to {args.margin} s after the first success")
     print(f"  {'metric':26s}" + "".join(f"{p + ' (' + str(len(parts[p])) + ')':>22s}" for p in PARTS))

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import collections
-import json
 from pathlib import Path
 
 import gymnasium as gym
@@ -23,6 +22,7 @@ import yaml
 
 import wheelleg  # noqa: F401 - registers the ids
 from wheelleg.training.evaluate import policy_callable
+from wheelleg.training.validation import int_flag, json_object_flag, seed_flag
 
 
 def components(policy: str, task: str | None, env_kwargs: dict, episodes: int, seed: int) -> dict[str, float]:
@@ -49,18 +49,11 @@ def main(argv=None) -> None:
     parser.add_argument("policy", help="a policy folder or checkpoint, or scripted:<name> with --task")
     parser.add_argument("--task", help="the task of a scripted policy")
     parser.add_argument("--config", type=Path, help="a run folder whose env kwargs a scripted policy runs with")
-    parser.add_argument("--env-kwargs", default="{}", help="JSON object of env kwargs on top")
-    parser.add_argument("--episodes", type=int, default=3)
-    parser.add_argument("--seed", type=int, default=7000)
+    parser.add_argument("--env-kwargs", type=json_object_flag, default={}, help="JSON object of env kwargs on top")
+    parser.add_argument("--episodes", type=int_flag(1), default=3)
+    parser.add_argument("--seed", type=seed_flag, default=7000)
     args = parser.parse_args(argv)
-    if args.episodes < 1:
-        parser.error(f"--episodes must be >= 1, got {args.episodes}")
-    try:
-        extra = json.loads(args.env_kwargs)
-    except json.JSONDecodeError as exc:
-        parser.error(f"--env-kwargs: not JSON ({exc})")
-    if not isinstance(extra, dict):
-        parser.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
+    extra = args.env_kwargs
     base = {}
     if args.config is not None:
         config = args.config / "config.yml"

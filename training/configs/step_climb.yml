@@ -52,7 +52,11 @@ env_kwargs:
   # But the climb is hasty (the charges stop at the end): a leg motor at its envelope in 21-52 % of
   # the steps, the trunk at 2.3-3.5 rad/s, and from 0.9 M 6-20 % of the entries saturated; three
   # times the envelope and trunk-rate charges and twice the impact one (runs/sc20) made it no
-  # gentler (1.1 M steps: trunk 4.3 rad/s, envelope 26 %). No checkpoint passed every bar
+  # gentler (1.1 M steps: trunk 4.3 rad/s, envelope 26 %). No checkpoint passed every bar. The
+  # final policy (3 M steps, 64 minutes, python -m wheelleg.training.bars runs/sc19 --episodes 100
+  # --seed 1000, and with --randomize): success 100 % nominal and 100 % randomised (0.6's: 99 %, 67 %),
+  # but the trunk at 2.99 rad/s, the envelope in 8.4 % of the steps, 14.7 % of the entries saturated
+  # and wheels at 2.10 / 4.09 weights: 4 of 9 nominal bars
   end_on_success: true
   randomize: true
 # CAPS temporal and spatial losses on the mean action (training/caps.py); null: plain PPO. Its

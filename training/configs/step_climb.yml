@@ -56,7 +56,10 @@ env_kwargs:
   # final policy (3 M steps, 64 minutes, python -m wheelleg.training.bars runs/sc19 --episodes 100
   # --seed 1000, and with --randomize): success 100 % nominal and 100 % randomised (0.6's: 99 %, 67 %),
   # but the trunk at 2.99 rad/s, the envelope in 8.4 % of the steps, 14.7 % of the entries saturated
-  # and wheels at 2.10 / 4.09 weights: 4 of 9 nominal bars
+  # and wheels at 2.10 / 4.09 weights: 4 of 9 nominal bars. A third of the success bonus (3,
+  # runs/sc21), in case the bonus's discount paid for the haste: harsher, not gentler (1.0 M steps,
+  # 10 episodes: trunk 4.45 rad/s, envelope 29.5 %, wheels 3.11 / 4.13; sc19 at 1.0 M: 2.32, 26.8 %,
+  # 2.26 / 2.85)
   end_on_success: true
   randomize: true
 # CAPS temporal and spatial losses on the mean action (training/caps.py); null: plain PPO. Its

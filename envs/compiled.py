@@ -11,6 +11,7 @@ set, clear that folder after editing a kernel.
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numba
@@ -27,8 +28,15 @@ def kernel(function):
     numpy; the kernels' callers validate their inputs before a call. The options live here, not
     in the kernel's file, so the kernel's cache is dropped when this file is newer (numba would
     keep a kernel compiled under the old ones)."""
-    drop_stale_cache(function.__code__.co_filename, __file__)
+    _drop_once(function.__code__.co_filename)
     return _njit(function)
+
+
+@functools.lru_cache(maxsize=None)
+def _drop_once(module_file: str) -> None:
+    """:func:`drop_stale_cache` of a kernel's module against this file, once per module and process
+    (a module holds up to nine kernels, and each check lists its cache folder: 0.1 ms)."""
+    drop_stale_cache(module_file, __file__)
 
 
 def drop_stale_cache(module_file: str, *dependencies: str) -> None:

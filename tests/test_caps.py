@@ -207,24 +207,49 @@ def _turn_model(**caps):
                    caps_temporal=0.0, caps_spatial=0.0, learning_rate=1e-3, **caps)
 
 
+def _start_observations(n_steps: int, n_envs: int) -> np.ndarray:
+    """Turn-v0's first observations of seeds 0, 1, ..., as a rollout (n_steps, n_envs, obs)."""
+    probe = gym.make("WheelLeg/Turn-v0", randomize=False)
+    return np.array([probe.reset(seed=k)[0] for k in range(n_steps * n_envs)]).reshape(n_steps, n_envs, -1)
+
+
+def _rollout_buffer(model, obs, actions, log_probs, rng, starts=None):
+    """An SB3 RolloutBuffer holding ``obs``, ``actions`` (n_steps, n_envs, .) and the own samples'
+    ``log_probs`` (n_steps, n_envs), with random rewards and values, its returns and advantages
+    computed."""
+    from stable_baselines3.common.buffers import RolloutBuffer
+
+    n_steps, n_envs = actions.shape[:2]
+    buf = RolloutBuffer(n_steps, model.env.observation_space, model.env.action_space, device="cpu", n_envs=n_envs)
+    starts = np.zeros((n_steps, n_envs), bool) if starts is None else starts
+    for t in range(n_steps):
+        buf.add(obs[t], actions[t], rng.normal(size=n_envs), starts[t], th.as_tensor(rng.normal(size=n_envs)),
+                th.as_tensor(log_probs[t]))
+    buf.compute_returns_and_advantage(th.as_tensor(rng.normal(size=n_envs)), np.zeros(n_envs))
+    return buf
+
+
+def _log_density(model, obs, act) -> np.ndarray:
+    """log N(act; mu(obs), sigma^2) per row, the diagonal Gaussian written out (the reference for
+    SB3's ``evaluate_actions``)."""
+    with th.no_grad():
+        mean = model.mean_action(th.as_tensor(obs, dtype=th.float32)).numpy()
+    std = np.exp(model.policy.log_std.detach().numpy())
+    return (-0.5 * ((act - mean) / std) ** 2 - np.log(std) - 0.5 * np.log(2 * np.pi)).sum(axis=1)
+
+
 def test_the_mirrored_buffer_holds_the_rollout_and_its_mirror_image():
     """Against the numpy mirror of the robot (envs/robot/mirror.py) and the diagonal Gaussian's
     log-density written out: the own half unchanged, the image half mirrored, with the same
     advantages and returns, and the policy's own log-probabilities and values of the image."""
-    from stable_baselines3.common.buffers import RolloutBuffer
-
     model = _turn_model()
-    env, mirror = model.env, model.env.get_attr("mirror")[0]
+    mirror = model.env.get_attr("mirror")[0]
     n_steps, n_envs = 16, 3
-    buf = RolloutBuffer(n_steps, env.observation_space, env.action_space, device="cpu", n_envs=n_envs)
     rng = np.random.default_rng(0)
-    probe = gym.make("WheelLeg/Turn-v0", randomize=False)
-    obs = np.array([probe.reset(seed=k)[0] for k in range(n_steps * n_envs)]).reshape(n_steps, n_envs, -1)
+    obs = _start_observations(n_steps, n_envs)
     obs += rng.normal(0.0, 0.3, obs.shape)  # off the start pose, so that the mirror moves things
-    for t in range(n_steps):
-        buf.add(obs[t], rng.normal(0.0, 0.3, (n_envs, 10)), rng.normal(size=n_envs), rng.random(n_envs) < 0.1,
-                th.as_tensor(rng.normal(size=n_envs)), th.as_tensor(rng.normal(-9.5, 0.5, size=n_envs)))
-    buf.compute_returns_and_advantage(th.as_tensor(rng.normal(size=n_envs)), np.zeros(n_envs))
+    buf = _rollout_buffer(model, obs, rng.normal(0.0, 0.3, (n_steps, n_envs, 10)),
+                          rng.normal(-9.5, 0.5, (n_steps, n_envs)), rng, starts=rng.random((n_steps, n_envs)) < 0.1)
     out = mirrored_buffer(buf, model.torch_mirror(), model.policy)
 
     assert out.n_envs == 2 * n_envs and out.full and out.pos == n_steps
@@ -238,10 +263,8 @@ def test_the_mirrored_buffer_holds_the_rollout_and_its_mirror_image():
     assert np.allclose(out.actions[:, n_envs:].reshape(-1, 10), image_act, atol=1e-6)
     assert not np.allclose(image_obs, flat_obs)  # the mirror does move them
     with th.no_grad():
-        mean = model.mean_action(th.as_tensor(image_obs, dtype=th.float32)).numpy()
         values = model.policy.predict_values(th.as_tensor(image_obs, dtype=th.float32)).numpy().ravel()
-    std = np.exp(model.policy.log_std.detach().numpy())
-    log_density = (-0.5 * ((image_act - mean) / std) ** 2 - np.log(std) - 0.5 * np.log(2 * np.pi)).sum(axis=1)
+    log_density = _log_density(model, image_obs, image_act)
     assert np.allclose(out.log_probs[:, n_envs:].reshape(-1), log_density, rtol=1e-4, atol=1e-3)
     assert np.allclose(out.values[:, n_envs:].reshape(-1), values, atol=1e-5)
     gap = log_density - buf.log_probs.reshape(-1)
@@ -253,28 +276,16 @@ def test_an_image_far_out_in_the_tail_is_left_out_and_its_own_sample_stands_in()
     """Image actions many standard deviations from the policy's mean at the mirrored state (here:
     actions of +-6 for a mean near 0 and a std of 1) are replaced by their own samples, the rest
     mirrored; which ones, by the Gaussian's log-density written out."""
-    from stable_baselines3.common.buffers import RolloutBuffer
-
     model = _turn_model()
-    env = model.env
+    mirror = model.env.get_attr("mirror")[0]
     n_steps, n_envs = 8, 2
-    buf = RolloutBuffer(n_steps, env.observation_space, env.action_space, device="cpu", n_envs=n_envs)
     rng = np.random.default_rng(1)
-    probe = gym.make("WheelLeg/Turn-v0", randomize=False)
-    obs = np.array([probe.reset(seed=k)[0] for k in range(n_steps * n_envs)]).reshape(n_steps, n_envs, -1)
+    obs = _start_observations(n_steps, n_envs)
     actions = rng.normal(0.0, 0.5, (n_steps, n_envs, 10))
     actions[::2] = 6.0 * np.sign(actions[::2])  # every other step: far in the tail, on both sides
-    for t in range(n_steps):
-        buf.add(obs[t], actions[t], rng.normal(size=n_envs), np.zeros(n_envs, bool),
-                th.as_tensor(rng.normal(size=n_envs)), th.full((n_envs,), -12.0))  # the own samples' log-probs
-    buf.compute_returns_and_advantage(th.zeros(n_envs), np.zeros(n_envs))
-    mirror = model.env.get_attr("mirror")[0]
+    buf = _rollout_buffer(model, obs, actions, np.full((n_steps, n_envs), -12.0), rng)  # the own log-probs
     image_obs, image_act = mirror.observation(obs.reshape(-1, obs.shape[-1])), mirror.action(actions.reshape(-1, 10))
-    with th.no_grad():
-        mean = model.mean_action(th.as_tensor(image_obs, dtype=th.float32)).numpy()
-    std = np.exp(model.policy.log_std.detach().numpy())
-    log_density = (-0.5 * ((image_act - mean) / std) ** 2 - np.log(std) - 0.5 * np.log(2 * np.pi)).sum(axis=1)
-    far = log_density < -12.0 - MIRROR_MAX_GAP
+    far = _log_density(model, image_obs, image_act) < -12.0 - MIRROR_MAX_GAP
     assert far.any() and not far.all()
     out = mirrored_buffer(buf, model.torch_mirror(), model.policy)
     got_act = out.actions[:, n_envs:].reshape(-1, 10)

@@ -214,9 +214,10 @@ def test_the_trunk_on_a_box_is_a_fall():
     assert fell and term
 
 
-def test_the_plane_stands_in_exactly_where_the_field_is_flat_round_the_robot():
-    """GroundSwitch's lookup against a direct reading of the field: every node within reach
-    (and of the cells the reach touches) at 0, on 4,000 random points over the whole map."""
+def test_the_field_range_round_the_robot_is_that_of_the_nodes_within_reach():
+    """GroundSwitch's lookup against a direct reading of the field: the lowest and highest node
+    within reach (and of the cells the reach touches), on 4,000 random points over the whole map;
+    where both are 0 the plane stands in at 0."""
     env = make()
     u = env.unwrapped
     switch, tmap = u.ground_switch, u.terrain_map
@@ -230,10 +231,34 @@ def test_the_plane_stands_in_exactly_where_the_field_is_flat_round_the_robot():
         # the nodes of every cell the square [x +- r] x [y +- r] touches
         cols = (xs >= xs[xs <= x - r + eps].max(initial=xs[0]) - eps) & (xs <= xs[xs >= x + r - eps].min(initial=xs[-1]) + eps)
         rows = (ys >= ys[ys <= y - r + eps].max(initial=ys[0]) - eps) & (ys <= ys[ys >= y + r - eps].min(initial=ys[-1]) + eps)
-        flat = not np.any(tmap.heights[np.ix_(rows, cols)])
-        assert switch.flat_around(x, y) == flat, (x, y)
-        answers.append(flat)
+        block = tmap.heights[np.ix_(rows, cols)]
+        assert switch.field_range(x, y) == (block.min(), block.max()), (x, y)
+        answers.append(not np.any(block))
     assert 0.2 < np.mean(answers) < 0.9  # both answers are tried
+
+
+def _drive(switch_on: bool, options: dict, action: np.ndarray, steps: int, each_step=None):
+    """(trunk path (steps, 3) m, the ids of every geom a contact touched, the env, still open) of
+    ``action`` held for ``steps`` control steps from ``reset(seed=3, options=options)`` on the
+    nominal robot, with the ground switch on or off; ``each_step(env.unwrapped)`` after every
+    step. No step may end the episode."""
+    env = make(randomize=False)
+    u = env.unwrapped
+    u.ground_switch.enabled = switch_on
+    env.reset(seed=3, options=options)
+    path, geoms = [], set()
+    for _ in range(steps):
+        _, _, term, trunc, _ = env.step(action)
+        assert not (term or trunc)
+        path.append(u.data.qpos[:3].copy())
+        geoms |= {int(g) for c in u.data.contact[:u.data.ncon] for g in (c.geom1, c.geom2)}
+        if each_step is not None:
+            each_step(u)
+    return np.array(path), geoms, env
+
+
+SLOW_DRIVE = np.array([0, 0.1, 0, -0.1, 0, -0.1, 0, 0.1, 0.15, 0.15], np.float32)
+"""Straight on at a crawl, the legs swung a little: 1.5 s of it stay on a tile's start platform."""
 
 
 @pytest.mark.parametrize("type_name", ["flat", "boxes"])
@@ -242,20 +267,13 @@ def test_the_robot_drives_alike_on_the_plane_and_on_the_flat_field(type_name):
     level 5, once with the switch (wheels touch the plane) and once on the field everywhere,
     keeps the trunk's paths within 3 cm of each other over about 2 m."""
     paths, touched = [], []
+    action = np.array([0, 0.2, 0, -0.2, 0, -0.2, 0, 0.2, 0.4, 0.4], np.float32)
     for field_only in (False, True):
-        env = make(randomize=False)
-        u = env.unwrapped
-        u.ground_switch.enabled = not field_only
-        env.reset(seed=3, options={"level": 5, "terrain_type": type_name, "command": (0.8, 0.3), "heading": 0.3})
-        action = np.array([0, 0.2, 0, -0.2, 0, -0.2, 0, 0.2, 0.4, 0.4], np.float32)
-        path, geoms = [], set()
-        for _ in range(150):
-            _, _, term, trunc, _ = env.step(action)
-            assert not (term or trunc)
-            path.append(u.data.qpos[:3].copy())
-            geoms |= {int(g) for c in u.data.contact[:u.data.ncon] for g in (c.geom1, c.geom2)}
-        paths.append(np.array(path))
-        touched.append((u.ground_switch.plane in geoms, u.ground_switch.field in geoms))
+        path, geoms, env = _drive(not field_only, {"level": 5, "terrain_type": type_name, "command": (0.8, 0.3),
+                                                   "heading": 0.3}, action, 150)
+        switch = env.unwrapped.ground_switch
+        paths.append(path)
+        touched.append((switch.plane in geoms, switch.field in geoms))
         env.close()
     assert touched[0][0] and touched[1] == (False, True)
     assert np.linalg.norm(paths[0][-1, :2] - paths[0][0, :2]) > 1.5
@@ -310,24 +328,21 @@ def test_the_robot_drives_alike_on_the_plane_and_on_the_box_it_stands_in_for(typ
 
     paths, touched = [], []
     for field_only in (False, True):
-        env = make(randomize=False)
-        u = env.unwrapped
-        switch = u.ground_switch
-        switch.enabled = not field_only
-        env.reset(seed=3, options={"level": 3, "terrain_type": type_name, "command": (0.3, 0.0), "heading": 0.0})
-        action = np.array([0, 0.1, 0, -0.1, 0, -0.1, 0, 0.1, 0.15, 0.15], np.float32)
-        path, geoms, covered = [], set(), []
-        for _ in range(75):
-            _, _, term, trunc, _ = env.step(action)
-            assert not (term or trunc)
-            path.append(u.data.qpos[:3].copy())
-            geoms |= {int(g) for c in u.data.contact[:u.data.ncon] for g in (c.geom1, c.geom2)}
+        covered = []
+
+        def check(u):
+            switch = u.ground_switch
             covered.append(switch.covered_box)
             if switch.covered_box >= 0:  # out of the physics while the plane stands in, at its top
                 row = int(np.flatnonzero(u._pool.geoms == switch.covered_box)[0])
                 assert u.model.geom_contype[switch.covered_box] == 0
                 assert _plane_z(u) == switch.plane_height == u._pool.active[row, BOX.top]
-        paths.append(np.array(path))
+
+        path, geoms, env = _drive(not field_only, {"level": 3, "terrain_type": type_name, "command": (0.3, 0.0),
+                                                   "heading": 0.0}, SLOW_DRIVE, 75, check)
+        u = env.unwrapped
+        switch = u.ground_switch
+        paths.append(path)
         touched.append(switch.plane in geoms)
         if not field_only:
             assert covered[0] >= 0
@@ -347,27 +362,20 @@ def test_the_plane_stands_in_for_a_pit_floor_at_its_depth():
     the field (the switch off)."""
     paths = []
     for field_only in (False, True):
-        env = make(randomize=False)
+        path, geoms, env = _drive(not field_only, {"level": 3, "terrain_type": "stairs_up", "command": (0.3, 0.0),
+                                                   "heading": 0.0}, SLOW_DRIVE, 75)
         u = env.unwrapped
         switch = u.ground_switch
-        switch.enabled = not field_only
-        env.reset(seed=3, options={"level": 3, "terrain_type": "stairs_up", "command": (0.3, 0.0), "heading": 0.0})
-        geomid = np.zeros(1, np.int32)  # the pit's floor under the trunk, by MuJoCo's own ray
-        x, y = u.data.qpos[:2]
+        geomid = np.zeros(1, np.int32)  # the pit's floor under the start, by MuJoCo's own ray
+        x, y = path[0, :2]
         floor = 2.0 - mujoco.mj_ray(u.model, u.data, np.array([x, y, 2.0]), np.array([0.0, 0.0, -1.0]),
                                     ground_groups(), 1, -1, geomid)
         assert geomid[0] == switch.field
-        action = np.array([0, 0.1, 0, -0.1, 0, -0.1, 0, 0.1, 0.15, 0.15], np.float32)
-        path, geoms = [], set()
-        for _ in range(75):
-            env.step(action)
-            path.append(u.data.qpos[:3].copy())
-            geoms |= {int(g) for c in u.data.contact[:u.data.ncon] for g in (c.geom1, c.geom2)}
         if not field_only:
             assert floor < -0.05 and switch.on_plane
             assert _plane_z(u) == switch.plane_height == pytest.approx(floor, abs=1e-6)
         assert (switch.plane in geoms, switch.field in geoms) == ((True, False) if not field_only else (False, True))
-        paths.append(np.array(path))
+        paths.append(path)
         env.close()
     assert np.abs(paths[0] - paths[1]).max() < 0.01
 

@@ -147,19 +147,20 @@ def mirrored_buffer(buffer, mirror: TorchMirror, policy):
     out = RolloutBuffer(n_steps, buffer.observation_space, buffer.action_space, device=buffer.device,
                         gae_lambda=buffer.gae_lambda, gamma=buffer.gamma, n_envs=2 * n_envs)
 
-    def flat(x):
-        return th.as_tensor(x.reshape(n_steps * n_envs, -1), dtype=th.float32, device=policy.device)
+    own_obs, own_act = (x.reshape(n_steps * n_envs, -1) for x in (buffer.observations, buffer.actions))
+
+    def tensor(x):
+        return th.as_tensor(x, dtype=th.float32, device=policy.device)
 
     with th.no_grad():
-        obs_m, act_m = mirror.observation(flat(buffer.observations)), mirror.action(flat(buffer.actions))
+        obs_m, act_m = mirror.observation(tensor(own_obs)), mirror.action(tensor(own_act))
         values, log_prob, _ = policy.evaluate_actions(obs_m, act_m)
     obs_m, act_m = obs_m.cpu().numpy(), act_m.cpu().numpy()
     values, log_prob = values.flatten().cpu().numpy(), log_prob.flatten().cpu().numpy()
     own_lp = buffer.log_probs.reshape(-1)
     gap = log_prob - own_lp
     far = ~(gap >= -MIRROR_MAX_GAP)  # (a NaN gap is far too)
-    obs_m[far] = buffer.observations.reshape(n_steps * n_envs, -1)[far]
-    act_m[far] = buffer.actions.reshape(n_steps * n_envs, -1)[far]
+    obs_m[far], act_m[far] = own_obs[far], own_act[far]
     values[far], log_prob[far] = buffer.values.reshape(-1)[far], own_lp[far]
 
     def both(own, image):

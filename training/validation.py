@@ -115,6 +115,12 @@ POLICY_KWARGS = ("net_arch", "log_std_init", "ortho_init", "share_features_extra
 """The ``policy_kwargs`` a run may set: those a safe policy folder records (see policy_io)."""
 
 
+def _check_bool(name, value):
+    if not isinstance(value, bool):
+        raise ConfigError(f"{name} must be true or false, got {value!r}")
+    return value
+
+
 def policy_kwargs(value) -> dict:
     """``policy_kwargs`` as a dict: a mapping, or RL Zoo's ``"dict(net_arch=...)"`` string."""
     if value in (None, "", {}):
@@ -140,8 +146,8 @@ def policy_kwargs(value) -> dict:
     if "log_std_init" in value:
         check_float("policy_kwargs.log_std_init", value["log_std_init"], -20, 5)
     for key in ("ortho_init", "share_features_extractor"):
-        if key in value and not isinstance(value[key], bool):
-            raise ConfigError(f"policy_kwargs.{key} must be true or false, got {value[key]!r}")
+        if key in value:
+            _check_bool(f"policy_kwargs.{key}", value[key])
     return dict(value)
 
 
@@ -182,12 +188,6 @@ def _curriculum(name, value):
             "increment": lambda n, v: check_float(n, v, 0, lo_open=True),
             "max_height": lambda n, v: check_float(n, v, 0, 1, lo_open=True)}
     return {**value, **_checked(value, keys, set(keys), name + ".")}
-
-
-def _check_bool(name, value):
-    if not isinstance(value, bool):
-        raise ConfigError(f"{name} must be true or false, got {value!r}")
-    return value
 
 
 def _caps(name, value):

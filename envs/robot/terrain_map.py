@@ -860,6 +860,7 @@ class GroundSwitch:
         """The plane's height now, m (0, or the top of the box it stands in for)."""
         self.covered_box = -1
         """The pool geom whose place the plane takes, or -1 (kept across maps: it is the model's state)."""
+        self._covered_bits = (0, 0)
         self.set_map(terrain_map)
 
     def set_map(self, terrain_map: TerrainMap) -> None:
@@ -888,10 +889,6 @@ class GroundSwitch:
         span = self._node_span(x, y)
         return (0.0, 0.0) if span is None else _block_range(self.map.heights, *span)
 
-    def flat_around(self, x: float, y: float) -> bool:
-        """Whether the field round (x, y) (:meth:`field_range`) is flat at 0."""
-        return self.field_range(x, y) == (0.0, 0.0)
-
     def _plan(self, x: float, y: float, pool):
         """(plane height or None for the field, pool geom the plane stands in for or -1)."""
         lo, hi = self.field_range(x, y)
@@ -911,8 +908,9 @@ class GroundSwitch:
         m, off = self.model, (0, 0)
         if self.covered_box != box or pool_changed:
             if self.covered_box >= 0 and not pool_changed:  # a placed box the plane no longer covers
-                m.geom_contype[self.covered_box], m.geom_conaffinity[self.covered_box] = pool.contype
-            if box >= 0:
+                m.geom_contype[self.covered_box], m.geom_conaffinity[self.covered_box] = self._covered_bits
+            if box >= 0:  # its own bits, kept for its return (a later call may pass no pool)
+                self._covered_bits = (int(m.geom_contype[box]), int(m.geom_conaffinity[box]))
                 m.geom_contype[box], m.geom_conaffinity[box] = off
             self.covered_box = box
         if plane and height != self.plane_height:

@@ -302,3 +302,64 @@ def test_the_wheel_speed_set_point_ramps_at_the_drives_acceleration_limit():
     a[8:] = -1.0  # and back down at the same rate
     env.step(a)
     np.testing.assert_allclose(env.data.ctrl[env.robot.act_diff], target - a_max * env.dt, rtol=1e-12)
+
+
+def test_hold_pays_stillness_on_the_top_only():
+    env = gym.make("WheelLeg/StepClimb-v0", reward_weights={"hold": 1.0}).unwrapped
+    env.reset(seed=0, options={"step_height": 0.1, "step_distance": 0.3})
+    env.data.qvel[:] = 0.0
+    env._success = False  # still before the step: nothing to hold
+    assert env._reward_hold() == 0.0
+    env._success = True
+    # trunk speed over the ground (world x, y) and yaw rate, against their 1/e scales written out
+    for vx, vy, wz, expected in ((0.0, 0.0, 0.0, 1.0), (0.06, 0.08, 0.0, math.exp(-1.0)),
+                                 (0.0, 0.0, -0.3, math.exp(-1.0)), (0.1, 0.0, 0.6, math.exp(-5.0))):
+        env.data.qvel[[0, 1, 5]] = (vx, vy, wz)
+        env.data.qvel[2:5] = (0.3, 0.5, 0.5)  # climbing, rolling and pitching are not the hold's to judge
+        assert env._reward_hold() == pytest.approx(expected, rel=1e-12)
+
+
+def test_hold_is_paid_per_second_after_a_real_success():
+    # a robot placed on the top, standing: the step's own success test, then the per-second scaling
+    env = gym.make("WheelLeg/StepClimb-v0", reward_weights={"hold": 2.0}, randomize=False)
+    u = env.unwrapped
+    env.reset(seed=0, options={"step_height": 0.05, "step_distance": 0.3})
+    _, _, _, _, info = env.step(np.zeros(10, np.float32))
+    assert not info["is_success"] and info["reward_hold"] == 0.0
+    top = u.step_edge_x + u.params.trunk.length  # the rear wheels well past the edge
+    u.robot.set_stance(u.data, u.params.stance_alpha, trunk_xyz=(top, 0.0, 0.05 + u.params.nominal_ride_height))
+    for _ in range(25):  # let it settle onto the top
+        _, _, term, _, info = env.step(np.zeros(10, np.float32))
+    assert info["is_success"] and not term
+    v = u.data.qvel
+    still = math.exp(-(v[0] ** 2 + v[1] ** 2) / 0.1**2 - (v[5] / 0.3) ** 2)
+    assert still > 0.5 and info["reward_hold"] == pytest.approx(2.0 * still * u.dt, rel=1e-9)
+
+
+def test_remaining_charges_bill_the_time_a_success_cuts_off_at_the_mean_rate():
+    weights = {"remaining_charges": -1.0, "effort": -0.5, "action_rate": -0.5, "success": 0.0}
+    env = gym.make("WheelLeg/StepClimb-v0", end_on_success=True, reward_weights=weights, randomize=False)
+    u = env.unwrapped
+    env.reset(seed=0, options={"step_height": 0.05, "step_distance": 0.3})
+    rng = np.random.default_rng(0)
+    paid = []  # what the charges cost, step by step, read off info
+    for _ in range(30):
+        _, _, term, _, info = env.step(rng.uniform(-0.3, 0.3, 10).astype(np.float32))
+        assert not term and info["reward_remaining_charges"] == 0.0  # not at a success
+        paid.append(info["reward_effort"] + info["reward_action_rate"])
+    top = u.step_edge_x + u.params.trunk.length  # the robot put on the top: the next step succeeds
+    u.robot.set_stance(u.data, u.params.stance_alpha, trunk_xyz=(top, 0.0, 0.05 + u.params.nominal_ride_height))
+    _, reward, term, _, info = env.step(np.zeros(10, np.float32))
+    assert term and info["is_success"]
+    left = env.spec.max_episode_steps - 31  # 10 s at 50 Hz, 31 steps taken
+    assert info["reward_remaining_charges"] == pytest.approx(np.mean(paid) * left, rel=1e-9)
+    assert info["reward_remaining_charges"] < 0.0
+    assert reward == pytest.approx(sum(v for k, v in info.items() if k.startswith("reward_")), rel=1e-12)
+    # without end_on_success the episode runs on and pays its charges as they come
+    env2 = gym.make("WheelLeg/StepClimb-v0", reward_weights=weights, randomize=False)
+    env2.reset(seed=0, options={"step_height": 0.05, "step_distance": 0.3})
+    u2 = env2.unwrapped
+    env2.step(np.zeros(10, np.float32))
+    u2.robot.set_stance(u2.data, u2.params.stance_alpha, trunk_xyz=(top, 0.0, 0.05 + u2.params.nominal_ride_height))
+    _, _, term, _, info = env2.step(np.zeros(10, np.float32))
+    assert info["is_success"] and not term and info["reward_remaining_charges"] == 0.0

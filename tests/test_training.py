@@ -194,6 +194,16 @@ def test_config_overrides():
     assert train._policy_kwargs("dict(log_std_init=-1.0, net_arch=dict(pi=[8], vf=[8]))")["log_std_init"] == -1.0
 
 
+def test_repeated_set_flags_all_apply():
+    # with nargs alone a second --set replaced the first, and a run started without its first override
+    args = train.make_parser().parse_args(["--set", "n_envs=3", "--set", "env_kwargs.end_on_success=false",
+                                           "env_kwargs.reward_weights.hold=2.0"])
+    config = train.apply_overrides(train.load_config("step_climb"), args.set)
+    assert config["n_envs"] == 3 and config["env_kwargs"]["end_on_success"] is False
+    assert config["env_kwargs"]["reward_weights"]["hold"] == 2.0
+    assert config["env_kwargs"]["reward_weights"]["success"] == 10.0  # the rest of the mapping kept
+
+
 def test_export_matches_predict(short_run, tmp_path):
     import gymnasium as gym
     import numpy as np

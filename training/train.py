@@ -583,7 +583,9 @@ def add_run_arguments(parser: argparse.ArgumentParser, run_dir: str) -> None:
     config and overrides, the seed and the run folder (``run_dir``: its default, for the help)."""
     parser.add_argument("--task", choices=sorted(TASKS), help="the task (default step_climb)")
     parser.add_argument("--config", help="a YAML file instead of the task's shipped config")
-    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="override config entries")
+    # "extend": a second --set adds to the first (with nargs alone the last --set replaced the others)
+    parser.add_argument("--set", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
+                        help="override config entries (dotted keys reach into mappings); repeatable")
     parser.add_argument("--seed", type=seed_flag, help=f"0..{SEED_MAX} (default 0; --resume: the run's)")
     parser.add_argument("--run-dir", help=f"output folder (default {run_dir})")
     parser.add_argument("--resume", metavar="RUN_DIR", help="continue a run from its newest complete checkpoint")

@@ -64,6 +64,8 @@ _PAIRS = {"attitude": _pair("alpha", "beta"), "attitude_cmd": _pair("alpha_cmd",
 
 def _four(x) -> np.ndarray:
     """A scalar or 4 values as a contiguous float64 array of 4."""
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (4,) and x.flags.c_contiguous:
+        return x  # the environment's own arrays, every step: no conversion to pay for
     a = np.asarray(x, dtype=float)
     if a.shape != (4,) or not a.flags.c_contiguous:
         a = np.array(np.broadcast_to(a, (4,)))
@@ -104,6 +106,9 @@ class LegCommander:
         # set-point (data.act) and rate (data.ctrl) addresses of the eight servos, screws first
         self._setpoint_adr = np.concatenate([robot.setpoint_screw, robot.setpoint_drive]).astype(np.int64)
         self._rate_adr = np.concatenate([robot.act_screw, robot.act_drive]).astype(np.int64)
+        width = len(leg_kernel.OUTPUT_FIELDS)  # the kernel's (4, width) output, row-major
+        self._ctrl_index = np.concatenate([np.arange(4) * width + leg_kernel.OUT.ctrl_screw,
+                                           np.arange(4) * width + leg_kernel.OUT.ctrl_drive])
         self._bound = None  # (data, its arrays the kernel reads): MjData hands out a new view per access
         self.motors = MotorBank(robot)
         """The ten motors: their envelope inside every physics substep (:meth:`advance`), their temperatures."""
@@ -146,7 +151,7 @@ class LegCommander:
             raise ValueError("leg pose is singular for the dynamics (B1 force not determined)")
         c = k.OUT
         self._ctrl_from = self._ctrl_to  # the previous set-point, without its lead
-        self._ctrl_to = np.concatenate([out[:, c.ctrl_screw], out[:, c.ctrl_drive]])
+        self._ctrl_to = out.ravel()[self._ctrl_index]  # screws, then drives
         return LegReport(attitude=out[:, _PAIRS["attitude"]], attitude_cmd=out[:, _PAIRS["attitude_cmd"]],
                          actuator_force=out[:, _PAIRS["actuator_force"]],
                          actuator_force_model=out[:, _PAIRS["actuator_force_model"]],

@@ -48,6 +48,9 @@ MOTOR_DTYPE = np.dtype([(name, np.float64) for name in MOTOR_FIELDS])
 
 _STATE_COLUMNS = ("temperature", "lo", "hi", "speed", "work", "energy", "load", "substeps")
 STATE = namedtuple("MotorStateColumn", _STATE_COLUMNS)(*range(len(_STATE_COLUMNS)))
+READING = namedtuple("MotorReading", ("temperature", "power_mech", "power_elec", "load"))(0, 1, 2, 3)
+"""The rows of :meth:`MotorBank.readings`."""
+_READING_COLUMNS = np.array([STATE.temperature, STATE.work, STATE.energy, STATE.load])  # in READING's order
 """Columns of the (10, len(STATE)) motor state, by name: winding temperature (°C); the force
 bounds of the coming substep and the joint speed they were set for; over the current control step
 the signed mechanical work (J), the electrical energy (J), the largest load (|F| over the bound in
@@ -169,6 +172,7 @@ class MotorBank:
         self.names = motor_names(robot.params.LEG_NAMES)
         self.table = motor_table(robot)
         self.state = np.zeros((len(self.table), len(STATE)))
+        self._dt = self.model.opt.timestep
         self._bound = None
         self.reset()
 
@@ -188,7 +192,7 @@ class MotorBank:
         speed. ``continue_period``: add to the accounts of the period begun by the previous call (a
         control period split in two, as action latency does) instead of starting a new one."""
         m, st, table = self.model, self.state, self.table
-        dt = m.opt.timestep
+        self._dt = dt = m.opt.timestep
         if not continue_period:
             st[:, STATE.work:] = 0.0
         if self._bound is None or self._bound[0] is not data:  # MjData hands out a new view per access
@@ -201,17 +205,28 @@ class MotorBank:
 
     def _period(self) -> float:
         """Length of the last control period, s: the substeps accounted in it."""
-        return self.state[0, STATE.substeps] * self.model.opt.timestep
+        return self.state[0, STATE.substeps] * self._dt  # the substeps' own length (model.opt is a slow read)
 
     def power_mech(self) -> np.ndarray:
         """(10,) mean mechanical power over the last control period, W (force × speed, signed)."""
-        period = self._period()
-        return self.state[:, STATE.work] / period if period else np.zeros(len(self.table))
+        return self.readings()[READING.power_mech]
 
     def power_elec(self) -> np.ndarray:
         """(10,) mean electrical power drawn from the battery over the last control period, W (>= 0)."""
+        return self.readings()[READING.power_elec]
+
+    def readings(self) -> np.ndarray:
+        """(4, 10) fresh array, rows by :data:`READING`: winding temperatures (°C), mean mechanical
+        and electrical power over the last control period (W; 0 before the first), and load (see
+        :meth:`load`). One gather for what every step's ``info`` reports."""
+        r = self.state.T[_READING_COLUMNS]
         period = self._period()
-        return self.state[:, STATE.energy] / period if period else np.zeros(len(self.table))
+        power = slice(READING.power_mech, READING.power_elec + 1)
+        if period:
+            r[power] /= period
+        else:
+            r[power] = 0.0
+        return r
 
     def load(self) -> np.ndarray:
         """(10,) largest |force| over the available force in its direction in the last control period."""

@@ -809,8 +809,16 @@ def covering_box(boxes, x, y, r):
 
 
 @kernel
-def _block_range(heights, r0, r1, c0, c1):
-    """(lowest, highest) of ``heights[r0:r1 + 1, c0:c1 + 1]``."""
+def _field_range(heights, hw, hd, dx, dy, last_row, last_col, r, x, y):
+    """(lowest, highest) of the field's nodes ``heights`` (rows along y, spacing ``dy``; columns
+    along x, ``dx``; the field centred, half extents ``hw``, ``hd``) of the cells within ``r`` of
+    (x, y) along x and y, m; (0, 0) off the field."""
+    c0 = max(int(math.floor((x - r + hw) / dx)), 0)
+    c1 = min(int(math.ceil((x + r + hw) / dx)), last_col)
+    r0 = max(int(math.floor((y - r + hd) / dy)), 0)
+    r1 = min(int(math.ceil((y + r + hd) / dy)), last_row)
+    if c0 > c1 or r0 > r1:
+        return 0.0, 0.0
     lo, hi = np.inf, -np.inf
     for i in range(r0, r1 + 1):
         for j in range(c0, c1 + 1):
@@ -872,22 +880,11 @@ class GroundSwitch:
         self.on_plane: bool | None = None
         """Whether the robot collides with the plane (not the field); None before the first update."""
 
-    def _node_span(self, x: float, y: float):
-        """(first row, last row, first col, last col) of the field nodes of the cells within
-        ``reach`` of (x, y) along x and y, or None off the field."""
-        hw, hd, dx, dy, last_row, last_col = self._nodes
-        r = self.reach
-        c0 = max(int(math.floor((x - r + hw) / dx)), 0)
-        c1 = min(int(math.ceil((x + r + hw) / dx)), last_col)
-        r0 = max(int(math.floor((y - r + hd) / dy)), 0)
-        r1 = min(int(math.ceil((y + r + hd) / dy)), last_row)
-        return None if c0 > c1 or r0 > r1 else (r0, r1, c0, c1)
-
     def field_range(self, x: float, y: float) -> tuple[float, float]:
         """(lowest, highest) field node within ``reach`` of (x, y) along x and y, with the nodes of
         the cells that reach touches, m; (0, 0) off the field (the plane's ground there)."""
-        span = self._node_span(x, y)
-        return (0.0, 0.0) if span is None else _block_range(self.map.heights, *span)
+        hw, hd, dx, dy, last_row, last_col = self._nodes
+        return _field_range(self.map.heights, hw, hd, dx, dy, last_row, last_col, self.reach, x, y)
 
     def _plan(self, x: float, y: float, pool):
         """(plane height or None for the field, pool geom the plane stands in for or -1)."""

@@ -25,6 +25,12 @@ the signed weight carries the sign (penalties have negative weights). The terms 
   the squared rate barely sees (a 0.1 s peak is 0.5 % of an episode);
 * ``motor_saturation`` (default 0): the share of the leg motors at their envelope, per second;
 * ``action_bound`` (default 0): mean squared excess of the raw action over ``action_bound``, per second;
+* ``remaining_charges`` (default 0): on the step a success ends the episode (``end_on_success``),
+  the charges the rest of the time limit would cost at the episode's mean rate so far: minus the
+  regularisation terms paid over the earlier steps, per step, times the steps left (>= 0 for
+  charges with negative weights; weight -1 pays them). Ended at success, an episode's charges stop,
+  so a climb paid for haste (runs/sc19: the envelope in 21-52 % of the climb's steps); with this
+  term the episode costs its mean charge rate over the whole time limit, however soon it ends.
 * ``early_end`` (default 0): on a fall, the seconds of the episode's time limit it cuts off. With
   charges per second in the reward, a fall that ends the episode early also ends its charges: a
   weight at least the charges' rate keeps falling from being the cheap way out (a training
@@ -103,7 +109,7 @@ from gymnasium import spaces
 from wheelleg.envs.compiled import kernel
 from wheelleg.envs.control.commander import LegCommander, LegReport
 from wheelleg.envs.robot.model import RobotModel, yaw_of_quat
-from wheelleg.envs.robot.motors import AT_LIMIT, LEG_MOTORS
+from wheelleg.envs.robot.motors import AT_LIMIT, LEG_MOTORS, READING as MOTOR
 from wheelleg.envs.robot.params import RobotParams, check_bool, check_choice, check_int, check_real, check_type
 from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT, TERRAIN_LOOKAHEAD_M  # noqa: F401
 from wheelleg.envs.robot import sensing
@@ -161,6 +167,24 @@ def _map_action(action, scale, side, clipped, alpha, beta, ctrl, diff_adr):
     for k in range(2):
         ctrl[diff_adr[k]] = clipped[8 + k] * s.wheel_speed_max
     return n
+
+
+@kernel
+def _ramp_limit(ctrl, adr, previous, step):
+    """Hold each ``ctrl[adr[k]]`` within ``step`` of ``previous[k]`` (the drives' acceleration limit)."""
+    for k in range(adr.shape[0]):
+        ctrl[adr[k]] = min(max(ctrl[adr[k]], previous[k] - step), previous[k] + step)
+
+
+@kernel
+def _finite_sum(a, b):
+    """Whether every entry of ``a`` and ``b`` is finite (one pass, no temporaries)."""
+    total = 0.0
+    for x in a:
+        total += x
+    for x in b:
+        total += x
+    return math.isfinite(total)
 
 
 @kernel
@@ -268,7 +292,8 @@ class WheelLegEnv(gym.Env):
     default_reward_weights: Mapping[str, float] = MappingProxyType(
         {"success": 20.0, "fall": -10.0, "effort": -0.1, "action_rate": -0.05,
          "action_smoothness": 0.0, "motor_power": 0.0, "wheel_impact": 0.0, "roll_pitch_rate": 0.0,
-         "roll_pitch_excess": 0.0, "motor_saturation": 0.0, "action_bound": 0.0, "early_end": 0.0})
+         "roll_pitch_excess": 0.0, "motor_saturation": 0.0, "action_bound": 0.0, "early_end": 0.0,
+         "remaining_charges": 0.0})
     """Term name -> default weight. A task puts its own terms first: the reward is summed in this
     order. The regularisation terms (``action_smoothness``, ``motor_power``, ``wheel_impact``,
     ``roll_pitch_rate``, ``roll_pitch_excess``, ``motor_saturation``, ``action_bound``) are off by default; the training configs set them."""
@@ -391,7 +416,10 @@ class WheelLegEnv(gym.Env):
         self._success = self._fell = self._succeeded_before = False
         self._raw_action = np.zeros(10)
         self._steps_taken = 0
+        self._charges_paid, self._charged_steps = 0.0, 0
+        self._charge_keys = frozenset(f"reward_{t}" for t in self.regularisation_terms)
         self._last_obs = np.zeros(n)
+        self._obs_size = n
         self._bind_views()
         self._reset_needed = "step() before the first reset()"
         """Why step() must wait for a reset ("" while an episode runs): one flag, tested per step."""
@@ -403,7 +431,8 @@ class WheelLegEnv(gym.Env):
 
     def _bind_views(self) -> None:
         """The views into MjData read per step (MjData's arrays stay where they are); a copy makes its own."""
-        self._ctrl = self.data.ctrl
+        d = self.data
+        self._ctrl, self._qpos, self._qvel = d.ctrl, d.qpos, d.qvel
         # live views of MjData's warning counters (mj_resetData zeroes them)
         self._bad_state_warnings = [self.data.warning[int(w)] for w in (
             mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)]
@@ -526,6 +555,14 @@ class WheelLegEnv(gym.Env):
             return 0.0
         return max(self._time_limit_s() - self._steps_taken * self.dt, 0.0)
 
+    def _reward_remaining_charges(self) -> float:
+        """At a success that ends the episode: minus the mean regularisation charge paid per step
+        before this one, times the steps left to the time limit (0 on any other step)."""
+        if not (self._success and self.end_on_success and not self._succeeded_before) or not self._charged_steps:
+            return 0.0
+        left = max(self._time_limit_s() / self.dt - self._steps_taken, 0.0)
+        return -self._charges_paid / self._charged_steps * left
+
     def _time_limit_s(self) -> float:
         """The episode's time limit, s: the registration's ``max_episode_steps`` (``gym.make`` sets
         ``spec``), else the task's :class:`~wheelleg.envs.tasks.registry.TaskSpec`; 0 if neither."""
@@ -594,12 +631,17 @@ class WheelLegEnv(gym.Env):
         """Sum the weighted terms into the reward, each into ``info["reward_<name>"]``."""
         info.update(self._reward_zeros)
         reward, dt = 0.0, self.dt
+        charges = 0.0
         for key, weight, term, rate in self._reward_terms:
             value = weight * term(self)
             if rate:
                 value *= dt
             info[key] = value
             reward += value
+            if key in self._charge_keys:
+                charges += value
+        self._charges_paid += charges  # after the terms: remaining_charges reads the earlier steps'
+        self._charged_steps += 1
         return float(reward)
 
     def set_regularisation_scale(self, scale: float, held: tuple[str, ...] | list[str] = ()) -> None:
@@ -662,6 +704,7 @@ class WheelLegEnv(gym.Env):
         self._success = self._fell = self._succeeded_before = False
         self._raw_action = np.zeros(10)
         self._steps_taken = 0
+        self._charges_paid, self._charged_steps = 0.0, 0
         self._start_xy = self.data.qpos[:2].copy()
         self._start_yaw = yaw_of_quat(self.data.qpos[3:7])
         self._yaw_unwrapped = self._start_yaw
@@ -693,8 +736,7 @@ class WheelLegEnv(gym.Env):
         if self._filter_gain != 1.0:  # the robot gets the filtered action: map that one instead
             self._applied = applied = self._applied + self._filter_gain * (a - self._applied)
             _map_action(applied, self._action_scale, self._side, np.empty(10), alpha, beta, self._ctrl, self._diff_adr)
-        self._ctrl[self._diff_adr] = np.clip(self._ctrl[self._diff_adr], previous - self._wheel_step,
-                                             previous + self._wheel_step)
+        _ramp_limit(self._ctrl, self._diff_adr, previous, self._wheel_step)
         if self._randomizer is not None:
             self._randomizer.push(d, self.np_random)
         report = self.commander.command(d, alpha, beta)
@@ -708,7 +750,7 @@ class WheelLegEnv(gym.Env):
         # on a bad qpos, qvel or qacc MuJoCo resets the state itself and counts a warning; the
         # sum catches a non-finite state left by the last substep
         diverged = (diverged or any(w.number for w in self._bad_state_warnings)
-                    or not math.isfinite(d.qpos.sum() + d.qvel.sum()))
+                    or not _finite_sum(self._qpos, self._qvel))
         self._last_report = report
         if diverged:
             # keep the last good observation; the episode ends here
@@ -728,7 +770,7 @@ class WheelLegEnv(gym.Env):
         self._success = success = not fell and bool(self._is_success())
         terminated = fell or (success and self.end_on_success) or self._out_of_bounds()
         self._action = a
-        info = self._info_base(report, clipped)
+        info = self._info_base(report, clipped, self._yaw)
         info["is_success"] = success
         reward = self._sum_rewards(info)
         info.update(self._task_info())
@@ -753,7 +795,7 @@ class WheelLegEnv(gym.Env):
 
     # ------------------------------------------------------------------ sensing
     def _observation(self, action: np.ndarray | None = None) -> np.ndarray:
-        obs = np.empty(self.observation_space.shape[0])
+        obs = np.empty(self._obs_size)
         sensing.base_observation(obs, self.data, self.robot.trunk_body, self._obs_indices, self._side,
                                  self._effort_scale, self._prev_action if action is None else action, self._ground(),
                                  self._yaw_unwrapped if self.terrain_ahead_along_heading else None)
@@ -779,12 +821,13 @@ class WheelLegEnv(gym.Env):
 
     def _trunk_yaw_rate(self) -> float:
         """The trunk's yaw rate, rad/s: its angular velocity's world z component."""
-        R, w = self.data.xmat[self.robot.trunk_body], self.data.qvel[3:6]  # R row-major, trunk -> world
-        return float(R[6] * w[0] + R[7] * w[1] + R[8] * w[2])
+        R = self.data.xmat[self.robot.trunk_body, 6:9].tolist()  # R's last row (row-major, trunk -> world)
+        w = self._qvel[3:6].tolist()
+        return R[0] * w[0] + R[1] * w[1] + R[2] * w[2]
 
     def _track_yaw(self) -> None:
-        yaw = yaw_of_quat(self.data.qpos[3:7])
-        step = (yaw - self._yaw_unwrapped + np.pi) % (2 * np.pi) - np.pi
+        self._yaw = yaw = yaw_of_quat(self._qpos[3:7])  # the heading, for info too
+        step = (yaw - self._yaw_unwrapped + math.pi) % (2 * math.pi) - math.pi
         self._yaw_unwrapped += step
 
     @property
@@ -798,32 +841,37 @@ class WheelLegEnv(gym.Env):
             return True
         ncon = d.ncon
         if ncon:  # the trunk box touching the ground is a fall (resting on a step's edge is not)
-            return _touching(d.contact.geom, d.contact.pos, ncon, r.trunk_geom, self._fall_geoms)
+            c = d.contact  # a new view per access
+            return _touching(c.geom, c.pos, ncon, r.trunk_geom, self._fall_geoms)
         return False
 
-    def _info_base(self, report: LegReport | None, clipped: int) -> dict[str, Any]:
+    def _info_base(self, report: LegReport | None, clipped: int, yaw: float | None = None) -> dict[str, Any]:
+        """The ``info`` every step returns; ``yaw``: the heading already read this step (rad), if any."""
         d, motors = self.data, self.commander.motors
-        zeros = np.zeros((4, 2))
         if report is None:
+            zeros = np.zeros((4, 2))
             att = np.stack([d.qpos[self.robot.qpos_alpha], d.qpos[self.robot.qpos_beta]], axis=-1)
             report = LegReport(att, att.copy(), zeros, zeros, np.ones(4), np.zeros(4, bool))
+        readings = motors.readings()
+        xyz = d.qpos[:3].tolist()
+        sensing.wheel_normal_forces(self.model, d, self._wheel_geoms, self._wheel_force)
         return {
             "attitude": report.attitude,
             "attitude_cmd": report.attitude_cmd,
             "actuator_force": report.actuator_force,
             "actuator_force_model": report.actuator_force_model,
-            "x_position": float(d.qpos[0]),
-            "y_position": float(d.qpos[1]),
-            "z_position": float(d.qpos[2]),
-            "yaw": yaw_of_quat(d.qpos[3:7]),
+            "x_position": xyz[0],
+            "y_position": xyz[1],
+            "z_position": xyz[2],
+            "yaw": yaw_of_quat(d.qpos[3:7]) if yaw is None else yaw,
             "action_clipped": clipped,
             "diverged": False,
             "is_success": False,
-            "motor_temperature": motors.temperature,
-            "motor_power_mech": motors.power_mech(),
-            "motor_power_elec": motors.power_elec(),
-            "motor_load": motors.load(),
-            "wheel_normal_force": sensing.wheel_normal_forces(self.model, d, self._wheel_geoms, self._wheel_force).copy(),
+            "motor_temperature": readings[MOTOR.temperature],
+            "motor_power_mech": readings[MOTOR.power_mech],
+            "motor_power_elec": readings[MOTOR.power_elec],
+            "motor_load": readings[MOTOR.load],
+            "wheel_normal_force": self._wheel_force.copy(),
             "trunk_angular_velocity": d.qvel[3:6].copy(),
         }
 
@@ -865,7 +913,7 @@ class WheelLegEnv(gym.Env):
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         # views into MjData and a GL context cannot be copied; __setstate__ makes the views anew
-        del state["_ctrl"], state["_bad_state_warnings"]
+        del state["_ctrl"], state["_qpos"], state["_qvel"], state["_bad_state_warnings"]
         state["_renderer"] = None
         commander = state["commander"] = copy.copy(self.commander)
         commander._bound = None  # its cached views of MjData: it rebinds to the data it is given

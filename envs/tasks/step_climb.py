@@ -32,6 +32,10 @@ name in the ``reward_weights`` kwarg, defaults in :attr:`StepClimbEnv.default_re
   second;
 * ``climb`` (default 20): the rise of the lowest wheel centre above its highest value so far (m),
   so it pays once for each height gained, at most ``max_climb_rate`` × dt a step;
+* ``hold`` (default 0): while the robot stands on the top after its success, its stillness per
+  second, exp(-(|v_xy| / HOLD_SPEED)² - (ω_z / HOLD_YAW_RATE)²) of the trunk's horizontal speed
+  (world frame) and yaw rate: a task for the rest of the episode, so that it runs on without the
+  policy wandering off the top, and ending sooner saves no charges;
 * ``success`` (20), ``fall`` (-10), ``effort`` (-0.1), ``action_rate`` (-0.05): the terms of every
   task, :mod:`wheelleg.envs.tasks.base`.
 """
@@ -61,6 +65,13 @@ underside sliding over the step's corner touches at the edge line (x = edge, wit
 trunk lying on the top touches beyond it. Until 0.6 only the floor counted, and a policy learned
 to lift two diagonal wheels after its success and park its belly on the step, 7 s of every
 episode (runs/sc12, 2.4 M steps), which cost less effort than standing."""
+
+
+HOLD_SPEED = 0.1
+"""Trunk speed over the ground at which ``hold`` pays 1/e, m/s: a slow roll is not a stop."""
+HOLD_YAW_RATE = 0.3
+"""Yaw rate at which ``hold`` pays 1/e, rad/s: 0.6's policy spun on the top at 2.4 rad/s after
+its climb, on two diagonal wheels."""
 
 
 def max_step_height(params: RobotParams) -> float:
@@ -124,7 +135,8 @@ class StepClimbEnv(WheelLegEnv):
 
     reset_options = ("step_height_range", "step_height", "step_distance")
 
-    default_reward_weights = MappingProxyType({"progress": 1.0, "climb": 20.0, **WheelLegEnv.default_reward_weights})
+    default_reward_weights = MappingProxyType({"progress": 1.0, "climb": 20.0, "hold": 0.0,
+                                              **WheelLegEnv.default_reward_weights})
 
     def __init__(
         self,
@@ -206,8 +218,13 @@ class StepClimbEnv(WheelLegEnv):
 
     def _fallen(self) -> bool:
         d = self.data
-        return super()._fallen() or (d.ncon > 0 and _touching(d.contact.geom, d.contact.pos, d.ncon, self.robot.trunk_geom,
-                                                             self._step_geoms, self.step_edge_x + EDGE_CONTACT_X))
+        if super()._fallen():
+            return True
+        ncon = d.ncon
+        if not ncon:
+            return False
+        c = d.contact  # a new view per access
+        return _touching(c.geom, c.pos, ncon, self.robot.trunk_geom, self._step_geoms, self.step_edge_x + EDGE_CONTACT_X)
 
     @per_second
     def _reward_progress(self) -> float:
@@ -215,6 +232,13 @@ class StepClimbEnv(WheelLegEnv):
 
     def _reward_climb(self) -> float:
         return self._climbed
+
+    @per_second
+    def _reward_hold(self) -> float:
+        if not self._success:  # on the top now; a fall is never a success
+            return 0.0
+        v = self.data.qvel
+        return math.exp(-(v[0] * v[0] + v[1] * v[1]) / HOLD_SPEED**2 - (v[5] / HOLD_YAW_RATE) ** 2)
 
     def _task_info(self) -> dict[str, Any]:
         return {"step_height_m": self.step_height, "step_height_wheel_radii": self.step_height / self.wheel_radius}

@@ -157,7 +157,6 @@ class TraverseEnv(WheelLegEnv):
         self._ideal = None
         self._crossed = False
         self._fixed_command = None
-        self._scan = np.empty(SCAN_SIZE)
         self._upload = False  # a redrawn map's field is still to reach the renderer
 
     # ------------------------------------------------------------------ terrain
@@ -300,28 +299,34 @@ class TraverseEnv(WheelLegEnv):
 
     def _command(self) -> np.ndarray:
         q = self.data.qpos
-        ground_scan(self._pool.active, *self.terrain.surface_arrays, float(q[0]), float(q[1]), self._yaw_unwrapped,
-                    SCAN_POINTS, self._scan)
-        return np.concatenate([self._command_now, self._scan - q[2]])
+        out = np.empty(2 + SCAN_SIZE)
+        out[:2] = self._command_now
+        scan = out[2:]  # written in place: the scan, then made relative to the trunk's height
+        x, y, z = q[:3].tolist()
+        ground_scan(self._pool.active, *self.terrain.surface_arrays, x, y, self._yaw_unwrapped, SCAN_POINTS, scan)
+        scan -= z
+        return out
 
     def _update_task_state(self) -> None:
+        # Python floats throughout: numpy's scalar arithmetic costs several times as much, per step
         now = self._steps_taken * self.dt
-        x0, y0 = float(self._start_xy[0]), float(self._start_xy[1])
+        x0, y0 = self._start_xy.tolist()
         ix, iy, iyaw = (x0, y0, self._start_yaw) if self._ideal is None else self._ideal
-        v, w = float(self._command_now[0]), float(self._command_now[1])
+        v, w = self._command_now.tolist()
         iyaw += w * self.dt
         self._ideal = (ix + v * math.cos(iyaw) * self.dt, iy + v * math.sin(iyaw) * self.dt, iyaw)
         commanded = math.hypot(self._ideal[0] - x0, self._ideal[1] - y0)
-        q, v = self.data.qpos, self.data.qvel
+        x, y = self._qpos[:2].tolist()
+        vx, vy = self._qvel[:2].tolist()
         yaw = self._yaw_unwrapped
-        self._forward_speed = float(v[0] * math.cos(yaw) + v[1] * math.sin(yaw))
+        self._forward_speed = vx * math.cos(yaw) + vy * math.sin(yaw)
         self._yaw_rate_now = self._trunk_yaw_rate()
-        self._speed_error = self._forward_speed - float(self._command_now[0])
-        self._yaw_rate_error = self._yaw_rate_now - float(self._command_now[1])
+        self._speed_error = self._forward_speed - v
+        self._yaw_rate_error = self._yaw_rate_now - w
         cx, cy = self._tile.center
-        self._distance_m = math.hypot(q[0] - self._start_xy[0], q[1] - self._start_xy[1])
+        self._distance_m = math.hypot(x - x0, y - y0)
         if not self._crossed and not self._fell and now <= self.crossing_time_s:
-            self._crossed = max(abs(q[0] - cx), abs(q[1] - cy)) >= self.map_params.edge
+            self._crossed = max(abs(x - cx), abs(y - cy)) >= self.map_params.edge
         self._episode = (self._distance_m, commanded)
         self._tracked = self._command_now  # what this step is rewarded against
         if self._steps_taken == self._next_draw:  # the command of the next step (its observation comes first)

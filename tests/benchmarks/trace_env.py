@@ -1,5 +1,6 @@
 """Record (or compare) a seeded trace of every registered task: observations, rewards and every
-``reward_<name>`` of ``info`` over N steps of seeded random actions.
+numeric entry of ``info`` (the ``reward_<name>`` terms, the motor and wheel readings the motion
+metrics use) over N steps of seeded random actions, nominal and randomised.
 
     python tests/benchmarks/trace_env.py --steps 600 --out trace.npz         # record
     python tests/benchmarks/trace_env.py --steps 600 --compare trace.npz     # compare, print max |diff|
@@ -15,11 +16,11 @@ import argparse
 import gymnasium as gym
 import numpy as np
 
-IDS = ("WheelLeg/StepClimb-v0", "WheelLeg/Turn-v0")
+IDS = ("WheelLeg/StepClimb-v0", "WheelLeg/Turn-v0", "WheelLeg/Traverse-v0")
 
 
-def trace(env_id: str, steps: int, seed: int = 123) -> dict[str, np.ndarray]:
-    env = gym.make(f"wheelleg:{env_id}")
+def trace(env_id: str, steps: int, seed: int = 123, **kwargs) -> dict[str, np.ndarray]:
+    env = gym.make(f"wheelleg:{env_id}", **kwargs)
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
     out: dict[str, list] = {"obs": [obs], "reward": [], "terminated": []}
@@ -31,14 +32,15 @@ def trace(env_id: str, steps: int, seed: int = 123) -> dict[str, np.ndarray]:
         out["reward"].append(r)
         out["terminated"].append(term or trunc)
         for k, v in info.items():
-            if k.startswith("reward_"):
-                out.setdefault(k, []).append(v)
+            if isinstance(v, (bool, int, float, np.ndarray, np.number)):  # not the terrain's name
+                out.setdefault(f"info_{k}", []).append(np.asarray(v, dtype=float))
         if term or trunc:
             episode += 1
             obs, _ = env.reset(seed=seed + episode)
             out["obs"].append(obs)
     env.close()
-    return {k: np.asarray(v, dtype=float) for k, v in out.items()}
+    # an entry missing from some steps (the episode-end ones) is kept as the steps that had it
+    return {k: np.asarray(v, dtype=float) for k, v in out.items() if len({np.shape(x) for x in v}) <= 1}
 
 
 def main() -> None:
@@ -49,8 +51,9 @@ def main() -> None:
     args = p.parse_args()
     result = {}
     for env_id in IDS:
-        for k, v in trace(env_id, args.steps).items():
-            result[f"{env_id}:{k}"] = v
+        for label, kwargs in (("", {}), (" randomized", {"randomize": True})):
+            for k, v in trace(env_id, args.steps, **kwargs).items():
+                result[f"{env_id}{label}:{k}"] = v
     if args.out:
         np.savez(args.out, **result)
         print(f"wrote {args.out}")

@@ -28,9 +28,9 @@ the signed weight carries the sign (penalties have negative weights). The terms 
 * ``remaining_charges`` (default 0): on the step a success ends the episode (``end_on_success``),
   the charges the rest of the time limit would cost at the episode's mean rate so far: minus the
   regularisation terms paid over the earlier steps, per step, times the steps left (>= 0 for
-  charges with negative weights; weight -1 pays them). Ended at success, an episode's charges stop,
-  so a climb paid for haste (runs/sc19: the envelope in 21-52 % of the climb's steps); with this
-  term the episode costs its mean charge rate over the whole time limit, however soon it ends.
+  charges with negative weights; weight -1 pays them). Meant to stop an end at success from paying
+  for haste; measured, it pays for standing still instead, the climb's rate being far above a
+  standing robot's (runs/sc23: the training success from 0.85-1.0 to 0.01 in 1 M steps; README);
 * ``early_end`` (default 0): on a fall, the seconds of the episode's time limit it cuts off. With
   charges per second in the reward, a fall that ends the episode early also ends its charges: a
   weight at least the charges' rate keeps falling from being the cheap way out (a training

@@ -35,7 +35,8 @@ name in the ``reward_weights`` kwarg, defaults in :attr:`StepClimbEnv.default_re
 * ``hold`` (default 0): while the robot stands on the top after its success, its stillness per
   second, exp(-(|v_xy| / HOLD_SPEED)² - (ω_z / HOLD_YAW_RATE)²) of the trunk's horizontal speed
   (world frame) and yaw rate: a task for the rest of the episode, so that it runs on without the
-  policy wandering off the top, and ending sooner saves no charges;
+  policy wandering off the top, and ending sooner saves no charges (measured at 2.0, runs/sc22:
+  the training success fell from 0.89 to 0.19-0.33 as the cost curriculum rose; README);
 * ``success`` (20), ``fall`` (-10), ``effort`` (-0.1), ``action_rate`` (-0.05): the terms of every
   task, :mod:`wheelleg.envs.tasks.base`.
 """

@@ -48,13 +48,13 @@ MOTOR_DTYPE = np.dtype([(name, np.float64) for name in MOTOR_FIELDS])
 
 _STATE_COLUMNS = ("temperature", "lo", "hi", "speed", "work", "energy", "load", "substeps")
 STATE = namedtuple("MotorStateColumn", _STATE_COLUMNS)(*range(len(_STATE_COLUMNS)))
-READING = namedtuple("MotorReading", ("temperature", "power_mech", "power_elec", "load"))(0, 1, 2, 3)
-"""The rows of :meth:`MotorBank.readings`."""
-_READING_COLUMNS = np.array([STATE.temperature, STATE.work, STATE.energy, STATE.load])  # in READING's order
 """Columns of the (10, len(STATE)) motor state, by name: winding temperature (°C); the force
 bounds of the coming substep and the joint speed they were set for; over the current control step
 the signed mechanical work (J), the electrical energy (J), the largest load (|F| over the bound in
 its direction) and the substeps counted."""
+READING = namedtuple("MotorReading", ("temperature", "power_mech", "power_elec", "load"))(0, 1, 2, 3)
+"""The rows of :meth:`MotorBank.readings`."""
+_READING_COLUMNS = np.array([STATE.temperature, STATE.work, STATE.energy, STATE.load])  # in READING's order
 
 
 LEG_MOTORS = 8

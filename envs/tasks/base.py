@@ -337,7 +337,7 @@ class WheelLegEnv(gym.Env):
         self.regularisation_scale = 1.0
         """The factor on the :attr:`regularisation_terms`' weights (:meth:`set_regularisation_scale`)."""
         self._held: frozenset[str] = frozenset()
-        self._reward_terms = term_table(type(self), self.reward_weights)
+        self._set_terms(self.reward_weights)
         self._reward_zeros = {f"reward_{name}": 0.0 for name in self.reward_weights}
         if render_mode is not None:
             check_choice("render_mode", render_mode, self.metadata["render_modes"])
@@ -640,8 +640,9 @@ class WheelLegEnv(gym.Env):
             reward += value
             if key in self._charge_keys:
                 charges += value
-        self._charges_paid += charges  # after the terms: remaining_charges reads the earlier steps'
-        self._charged_steps += 1
+        if self._counts_charges:  # only remaining_charges reads them
+            self._charges_paid += charges  # after the terms: remaining_charges reads the earlier steps'
+            self._charged_steps += 1
         return float(reward)
 
     def set_regularisation_scale(self, scale: float, held: tuple[str, ...] | list[str] = ()) -> None:
@@ -672,7 +673,13 @@ class WheelLegEnv(gym.Env):
         scale, held = self.regularisation_scale, self._held
         weights = {name: (0.0 if name in held else w * scale) if name in self.regularisation_terms else w
                    for name, w in self.reward_weights.items()}
+        self._set_terms(weights)
+
+    def _set_terms(self, weights: Mapping[str, float]) -> None:
+        """The table of the terms paid (nonzero weights) and whether the charges are counted for
+        ``remaining_charges`` (only when it is paid: a sum per step otherwise thrown away)."""
         self._reward_terms = term_table(type(self), weights)
+        self._counts_charges = any(k == "reward_remaining_charges" for k, *_ in self._reward_terms)
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):

@@ -74,6 +74,9 @@ _BASE_KWARGS = [
     ("action_bound", V, [0.0, -0.5, 1.5, nan]), ("action_bound", T, ["0.9"]),
     ("end_on_success", T, ["yes", 1]),
     ("randomize", T, ["yes", 1, [("friction", (0.4, 1.0))]]),
+    ("constraints", T, ["roll_pitch_rate", [("wheel_force", {})]]),
+    ("constraints", V, [{"trunk_rate": {"limit": 1.0, "span": 1.0, "p_max": 0.1}},
+                        {"wheel_force": {"limit": 1.0, "span": -1.0, "p_max": 0.1}}]),
 ]
 ENV_KWARG_ROWS = [row(cls, exc, **{key: value}) for cls in ENV_CLASSES for key, exc, values in _BASE_KWARGS
                   for value in values]
@@ -384,7 +387,7 @@ def test_headless_render_picks_egl_or_says_what_to_set():
         assert line.startswith("ERROR") and "MUJOCO_GL" in line and "egl" in line
 
 
-INPUTS_TRIED = 628
+INPUTS_TRIED = 640
 """The number of bad inputs in :data:`ROWS` (the README cites it); test_inputs_tried keeps it true."""
 
 

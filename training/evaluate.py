@@ -64,6 +64,10 @@ REDUCE = {"last": lambda v: v[-1], "mean": np.mean, "mean_abs": lambda v: np.mea
 """The reductions of :data:`wheelleg.envs.tasks.registry.REDUCTIONS`: a list of per-step values -> one number."""
 
 
+MEASURED_KWARGS = {"constraints": None}
+"""Env kwargs a policy is measured with whatever its config says: constraints as terminations
+(:mod:`wheelleg.envs.tasks.constraints`) are a training signal, and an episode they end at random
+would count as a failure that the robot did not make."""
 WORST_KEYS = ("peak_wheel_force_weights", "peak_roll_pitch_rate", "max_motor_temperature_c", "effort_at_limit_frac")
 """Motion metrics the summary also gives for the worst episode, as ``<key>_worst`` (the largest value)."""
 
@@ -170,7 +174,7 @@ def load_policy(policy_dir: str | os.PathLike, env_kwargs: dict[str, Any] | None
     if not isinstance(config, dict) or "env_id" not in config:
         raise PolicyFormatError(f"{files.config} is not a policy config (a mapping with env_id)")
     # the environment the training ended on: env_kwargs with its env_schedule's stages
-    kwargs = {**final_env_kwargs(config), **(env_kwargs or {})}
+    kwargs = {**final_env_kwargs(config), **MEASURED_KWARGS, **(env_kwargs or {})}
     now = env_signature(config["env_id"], kwargs)
     for key in ("wheelleg_version", "observation_shape", "action_shape"):
         if key in config and config[key] != now[key]:

@@ -526,7 +526,7 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from wheelleg.training.evaluate import eval_vec_env, evaluate_dir
+    from wheelleg.training.evaluate import MEASURED_KWARGS, eval_vec_env, evaluate_dir
 
     env_id, env_kwargs = config["env_id"], dict(config.get("env_kwargs") or {})
     logger = configure(str(run_dir), ["stdout", "tensorboard"])
@@ -535,7 +535,7 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
 
     def eval_env_fn():
         # EvalCallback copies the training statistics into a VecNormalize at the same place
-        env = eval_vec_env(make_env_fn(env_id, env_kwargs, 0, seed + EVAL_SEED))
+        env = eval_vec_env(make_env_fn(env_id, {**env_kwargs, **MEASURED_KWARGS}, 0, seed + EVAL_SEED))
         return VecNormalize(env, training=False, norm_reward=False) if model.get_vec_normalize_env() else env
 
     checkpoint, curriculum, env_state, stages, ramp, evaluate, hold = _callbacks(config, run_dir, model, eval_env_fn)

@@ -115,6 +115,7 @@ from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT, TERRA
 from wheelleg.envs.robot import sensing
 from wheelleg.envs.robot.mirror import Mirror, whole_mirror
 from wheelleg.envs.robot.terrain import Terrain, apply_terrain
+from wheelleg.envs.tasks.constraints import parse_constraints, termination_probability
 from wheelleg.envs.tasks.randomize import Randomization, Randomizer
 from wheelleg.envs.tasks.registry import TASKS
 from wheelleg.envs.tasks.rewards import merge_weights, per_second, reject_removed_kwargs, term_table
@@ -262,6 +263,12 @@ class WheelLegEnv(gym.Env):
         randomize: domain randomisation (:mod:`~wheelleg.envs.tasks.randomize`): True for the
             defaults, a dict of :class:`~wheelleg.envs.tasks.randomize.Randomization` fields to
             change, None/False off (the default). Every draw comes from the episode's seed.
+        constraints: constraints as terminations (:mod:`~wheelleg.envs.tasks.constraints`): name
+            (``roll_pitch_rate``, ``wheel_force``, ``motor_load``) -> ``{"limit", "span",
+            "p_max"}``; a step past a limit ends the episode at random (``info["constraint_end"]``,
+            ``early_end`` pays the seconds it cuts off, as a fall's), its probability scaled by
+            the regularisation scale. None (the default): none. Training only: ``training.evaluate``
+            turns them off.
         default_camera_config, render_mode, width, height, camera_id, camera_name, visual_options:
             as in Gymnasium's MuJoCo environments; the default camera follows the trunk.
             [``default_camera_config``: a mapping of ``mujoco.MjvCamera`` fields, a tracked body
@@ -322,6 +329,7 @@ class WheelLegEnv(gym.Env):
         action_bound: float = 0.95,
         end_on_success: bool = False,
         randomize: bool | Mapping[str, Any] | None = None,
+        constraints: Mapping[str, Mapping[str, float]] | None = None,
         default_camera_config: dict[str, Any] | None = None,
         render_mode: str | None = None,
         width: int = 640,
@@ -374,6 +382,10 @@ class WheelLegEnv(gym.Env):
                                                 low_open=True, unit="rad/s")
         self.action_bound = check_real("action_bound", action_bound, 0.0, 1.0, low_open=True, unit="action units")
         self.end_on_success = check_bool("end_on_success", end_on_success)
+        self.constraints = parse_constraints(constraints)
+        """Constraint name -> :class:`~wheelleg.envs.tasks.constraints.Constraint` (empty: none)."""
+        self._constraint_rng = None
+        self._constraint_end = False
         self.randomization = Randomization.from_option(randomize)
         """The domain randomisation in force (None: off)."""
         self._randomizer = None if self.randomization is None else \
@@ -550,8 +562,9 @@ class WheelLegEnv(gym.Env):
         return float(self._fell)
 
     def _reward_early_end(self) -> float:
-        """Seconds left to the time limit when a fall ends the episode, s (0 on any other step)."""
-        if not self._reward_fall():
+        """Seconds left to the time limit when a fall or a constraint ends the episode, s (0 on any
+        other step)."""
+        if not (self._fell or self._constraint_end):
             return 0.0
         return max(self._time_limit_s() - self._steps_taken * self.dt, 0.0)
 
@@ -712,6 +725,9 @@ class WheelLegEnv(gym.Env):
         self._raw_action = np.zeros(10)
         self._steps_taken = 0
         self._charges_paid, self._charged_steps = 0.0, 0
+        self._constraint_end = False
+        if self.constraints:  # its own stream: the robot's and the pushes' draws stay as without constraints
+            self._constraint_rng = np.random.default_rng(int(self.np_random.integers(2**63)))
         self._start_xy = self.data.qpos[:2].copy()
         self._start_yaw = yaw_of_quat(self.data.qpos[3:7])
         self._yaw_unwrapped = self._start_yaw
@@ -779,6 +795,10 @@ class WheelLegEnv(gym.Env):
         self._action = a
         info = self._info_base(report, clipped, self._yaw)
         info["is_success"] = success
+        if self.constraints:
+            info["constraint_p"], info["constraint_end"] = 0.0, ""
+            self._constraint_end = ended = not terminated and self._constraint_draw(info)
+            terminated = terminated or ended
         reward = self._sum_rewards(info)
         info.update(self._task_info())
         info["fell"] = fell
@@ -787,12 +807,29 @@ class WheelLegEnv(gym.Env):
         self._succeeded_before = self._succeeded_before or success
         self._last_obs = obs
         if terminated:
-            why = "fall" if fell else "success" if success and self.end_on_success else "left the terrain"
+            why = ("fall" if fell else "success" if success and self.end_on_success
+                   else f"constraint {info['constraint_end']}" if self._constraint_end else "left the terrain")
             self._reset_needed = f"the episode ended ({why})"
         self._account(t0, t1, t2)
         if self.render_mode == "human":
             self.render()
         return obs, reward, terminated, False, info
+
+    def _constraint_measures(self, info: dict[str, Any]) -> dict[str, float]:
+        """The step's measures the constraints read (:data:`~wheelleg.envs.tasks.constraints.MEASURES`)."""
+        w = self._qvel
+        return {"roll_pitch_rate": math.hypot(w[3], w[4]),
+                "wheel_force": float(self._wheel_force.max()) / self.robot_weight_n,
+                "motor_load": float(info["motor_load"][:LEG_MOTORS].max())}
+
+    def _constraint_draw(self, info: dict[str, Any]) -> bool:
+        """Whether a constraint ends the episode at this step; puts the step's termination
+        probability in ``info["constraint_p"]`` and the ending constraint's name (or "") in
+        ``info["constraint_end"]``."""
+        p, which = termination_probability(self.constraints, self._constraint_measures(info), self.regularisation_scale)
+        ended = p > 0.0 and self._constraint_rng.random() < p
+        info["constraint_p"], info["constraint_end"] = p, which if ended else ""
+        return ended
 
     def _account(self, t0, t1, t2):
         t3 = time.perf_counter()

@@ -239,13 +239,66 @@ class CommandDrive(FixedActionPolicy):
         return a
 
 
+class KTurn(FixedActionPolicy):
+    """A three-point-turn shuffle on Turn-v0: :class:`FourWheelSteer`'s four-wheel steer at
+    ``swing`` rad, driving forward at ``wheel_speed`` rad/s until the trunk is ``reach`` m ahead of
+    its start (along its heading), then backward with the opposite steer until it is ``reach`` m
+    behind, and so on: reversing with the steer reversed turns the trunk the same way, so the
+    heading keeps turning while the trunk stays near its start. Each action entry moves at most
+    ``slew`` a step; within ``done_tol`` rad of the commanded yaw it stops (the zero action).
+
+    Why: the open differentials split a carrier's torque equally between its two wheels, so they
+    cannot drive the two wheels of an axle opposite ways, and the tightest steady circle at the
+    steering lock (0.7 rad) has a trunk-path radius of 0.31 m (:func:`steering_turn`), five times
+    the Turn bar's 0.06 m. Shuttling on short arcs keeps the path within a few centimetres: this
+    baseline meets Turn's bars with smooth actions (README, "Scripted baselines"), where the
+    learned policies flailed their legs to pivot. ``swing`` is 0.8 of the lock: no action entry
+    saturates, and the steering flips load the wheels less (at 0.9 of the lock the mean peak wheel
+    force was 1.92 robot weights against the bar's 2.0; at 0.8, 1.33). Reads the yaw still to go and the start point in
+    the heading frame (the command entries after the base observation); it keeps per-env state
+    (the direction and its last action), reset by ``episode_start``.
+    """
+
+    def __init__(self, swing: float = 0.56, wheel_speed: float = 4.0, reach: float = 0.02, slew: float = 0.15,
+                 done_tol: float = 0.05, params: RobotParams | None = None):
+        super().__init__(np.zeros(10))
+        P = params or RobotParams()
+        self.swing, self.reach, self.slew, self.done_tol = float(swing), float(reach), float(slew), float(done_tol)
+        self.beta_limits = P.leg.beta_limits
+        self.wheel_action = wheel_speed / P.actuators.wheel_speed_max
+        self._state: dict[int, tuple[float, np.ndarray]] = {}
+
+    def _target(self, togo: float, direction: float) -> np.ndarray:
+        a = np.zeros(10)
+        if abs(togo) < self.done_tol:
+            return a
+        # FourWheelSteer's convention: driving forward, s > 0 turns right
+        s = (-self.swing if togo > 0 else self.swing) * direction
+        a[[1, 3, 5, 7]] = [_swing_action(x, self.beta_limits) for x in (s, -s, -s, s)]
+        a[8:] = direction * self.wheel_action
+        return a
+
+    def action_for(self, obs: np.ndarray, index: int, start: bool) -> np.ndarray:
+        from wheelleg.envs.robot.sensing import BASE_OBS_SIZE
+
+        togo, ahead = float(obs[BASE_OBS_SIZE]), -float(obs[BASE_OBS_SIZE + 1])  # the start is -ahead in front
+        direction, last = (1.0, np.zeros(10)) if start or index not in self._state else self._state[index]
+        if direction > 0 and ahead > self.reach:
+            direction = -1.0
+        elif direction < 0 and ahead < -self.reach:
+            direction = 1.0
+        action = last + np.clip(self._target(togo, direction) - last, -self.slew, self.slew)
+        self._state[index] = (direction, action)
+        return action.astype(np.float32)
+
+
 def _step_climb_specialist():
     from wheelleg.policies.specialist import StepClimbSpecialist
 
     return StepClimbSpecialist()
 
 
-SCRIPTED_POLICIES = {"stance_drive": StanceDrive, "four_wheel_steer": FourWheelSteer,
+SCRIPTED_POLICIES = {"stance_drive": StanceDrive, "four_wheel_steer": FourWheelSteer, "k_turn": KTurn,
                      "command_drive": CommandDrive, "step_climb_specialist": _step_climb_specialist}
 """Name (``training.evaluate scripted:<name>``) -> class of the scripted policies."""
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from wheelleg.envs.tasks.registry import MOTION_BARS, TASKS
@@ -47,3 +49,16 @@ def test_every_bar_names_a_key_of_the_evaluation_summary(task, policy):
         assert summary.get(key) is not None, key
     result = bars.check_bars(summary, spec.bars)
     assert not all(r["passed"] for r in result.values())  # the scripted baselines do not reach them
+
+
+def test_bars_of_a_scripted_baseline_need_its_task(tmp_path, capsys):
+    out = tmp_path / "bars.json"
+    bars.main(["scripted:k_turn", "--task", "turn", "--env-kwargs", '{"action_filter_hz": 4.0}', "--episodes", "2",
+               "--seed", "1000", "--json", str(out)])
+    result = json.loads(out.read_text())
+    assert set(result["bars"]) == set(TASKS["turn"].bars)
+    assert result["summary"]["env_kwargs"]["action_filter_hz"] == 4.0
+    assert result["bars"]["action_saturation_frac"]["value"] == 0.0  # 0.9 of the steering lock
+    with pytest.raises(SystemExit):
+        bars.main(["scripted:k_turn", "--episodes", "1"])
+    assert "needs --task" in capsys.readouterr().err

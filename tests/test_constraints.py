@@ -57,14 +57,14 @@ def _episode(env, seed, steps=60):
     return rewards, info, term
 
 
-def test_a_full_violation_ends_the_first_step_and_pays_early_end():
-    env = gym.make("WheelLeg/StepClimb-v0", reward_weights={"early_end": -2.0},
+def test_a_full_violation_ends_the_first_step_and_pays_the_constraint_term_only():
+    env = gym.make("WheelLeg/StepClimb-v0", reward_weights={"early_end": -2.0, "constraint": -3.0},
                    constraints={"motor_load": {**ALWAYS, "p_max": 1.0}})
     rewards, info, term = _episode(env, seed=0)
     assert len(rewards) == 1 and term and not info["fell"]
     assert info["constraint_end"] == "motor_load" and info["constraint_p"] == 1.0
-    dt = env.unwrapped.dt
-    assert info["reward_early_end"] == pytest.approx(-2.0 * (env.spec.max_episode_steps * dt - dt))
+    assert info["reward_constraint"] == -3.0
+    assert info["reward_early_end"] == 0.0  # a fall's price; a constraint end is not a fall
 
 
 def test_episode_lengths_are_geometric_in_p():

@@ -206,6 +206,56 @@ def test_four_wheel_steer_turns_the_commanded_way():
     env.close()
 
 
+def test_k_turn_shuttles_with_the_steer_reversed():
+    """Unit check of the K-turn's rule on hand-made observations (BASE_OBS_SIZE = 59: the yaw to go,
+    then the start point in the heading frame, x ahead)."""
+    from wheelleg.policies.scripted import KTurn
+
+    k = KTurn(swing=0.63, wheel_speed=4.0, reach=0.02, slew=2.0)  # slew 2: no slew, the targets themselves
+    obs = np.zeros((1, 62))
+    obs[0, 59] = 1.0  # left
+    s = 0.63 / 0.7
+    left_forward = [0, -s, 0, s, 0, s, 0, -s, 0.2, 0.2]
+    np.testing.assert_allclose(k.predict(obs, episode_start=np.array([True]))[0][0], left_forward, atol=1e-6)
+    obs[0, 60] = -0.03  # the start 3 cm behind: the trunk is past the reach ahead, so back up, steer reversed
+    back = k.predict(obs, episode_start=np.array([False]))[0][0]
+    np.testing.assert_allclose(back, [0, s, 0, -s, 0, -s, 0, s, -0.2, -0.2], atol=1e-6)
+    obs[0, 60] = 0.0  # inside the reach: it keeps backing up (hysteresis)
+    np.testing.assert_allclose(k.predict(obs, episode_start=np.array([False]))[0][0], back, atol=1e-6)
+    obs[0, 60] = 0.03  # 3 cm behind the start: forward again
+    np.testing.assert_allclose(k.predict(obs, episode_start=np.array([False]))[0][0], left_forward, atol=1e-6)
+    obs[0, 59] = 0.01  # within done_tol of the target: stop
+    np.testing.assert_allclose(k.predict(obs, episode_start=np.array([False]))[0][0], np.zeros(10), atol=1e-7)
+    slewed = KTurn(slew=0.15).predict(np.where(np.arange(62) == 59, 1.0, 0.0)[None], episode_start=np.array([True]))
+    assert np.abs(slewed[0]).max() == pytest.approx(0.15)  # one step of the slew from the zero action
+
+
+def test_k_turn_turns_on_the_spot_in_the_env():
+    """The physics, measured from outside the policy: a commanded quarter turn, either way, is made
+    with the trunk's path inside a few centimetres, which a steady four-wheel steer (0.31 m) is not."""
+    import gymnasium as gym
+
+    from wheelleg.policies.scripted import KTurn
+
+    env = gym.make("wheelleg:WheelLeg/Turn-v0", action_filter_hz=4.0)
+    for angle in (math.pi / 2, -math.pi / 2):
+        policy, start = KTurn(), True
+        obs, _ = env.reset(seed=3, options={"turn_angle": angle})
+        x0 = env.unwrapped.data.qpos[:2].copy()
+        far = 0.0
+        for _ in range(300):
+            action, _ = policy.predict(obs[None], episode_start=np.array([start]))
+            obs, _, term, trunc, info = env.step(action[0])
+            far = max(far, float(np.hypot(*(env.unwrapped.data.qpos[:2] - x0))))
+            start = False
+            if term or trunc:
+                break
+        assert info["is_success"], (angle, info["yaw_change"])
+        assert abs(info["yaw_change"] - angle) < 0.1 and far < 0.12, (info["yaw_change"], far)
+        assert info["turn_radius_m"] < 0.08, info["turn_radius_m"]
+    env.close()
+
+
 def test_evaluate_runs_a_scripted_baseline(tmp_path, capsys):
     from wheelleg.training import evaluate
 

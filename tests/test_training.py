@@ -474,3 +474,23 @@ def test_a_background_run_stopped_by_kill_saves_and_exits_130(tmp_path, signum):
     assert rc == 130 and "Traceback" not in err, err
     assert f"continue with --resume {run}" in (tmp_path / "session.out").read_text()
     assert _newest_complete_steps(run) > before  # the signal's own checkpoint, not only the periodic one
+
+
+def test_constraint_ends_are_logged_and_the_evaluation_runs_without_them(tmp_path):
+    """A constraint violated in full at every step ends every training episode at its first step;
+    the log says so, and the run's final evaluation (built without constraints) runs whole episodes."""
+    import csv
+    import json
+
+    tiny = ["n_timesteps=256", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=1", "eval_freq=0",
+            "eval_episodes=1", "checkpoint_freq=128", "regularisation_ramp=null",
+            "env_kwargs.constraints={wheel_force: {limit: -1.0, span: 1.0, p_max: 1.0}}"]
+    run = tmp_path / "cat"
+    train.main(["--task", "turn", "--run-dir", str(run), "--no-progress-bar", "--set", *tiny])
+    rows = [r for r in csv.DictReader((run / "progress.csv").open()) if r.get("rollout/constraint_end_rate")]
+    assert rows and all(float(r["rollout/constraint_end_rate"]) == 1.0 for r in rows)
+    assert all(float(r["rollout/fall_rate"]) == 0.0 for r in rows)
+    assert all(float(r["rollout/ep_len_mean"]) == 1.0 for r in rows)
+    evaluation = json.loads((run / "eval.json").read_text())
+    assert evaluation["env_kwargs"]["constraints"] is None
+    assert all(ep["steps"] > 1 for ep in evaluation["per_episode"])

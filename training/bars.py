@@ -2,6 +2,7 @@
 
     python -m wheelleg.training.bars POLICY_DIR [--episodes 100] [--seed 1000] [--randomize] [--json OUT]
     python -m wheelleg.training.bars RUN_DIR --checkpoints [--every K] [--episodes 20] ...
+    python -m wheelleg.training.bars scripted:k_turn --task turn --env-kwargs '{"action_filter_hz": 4.0}'
 
 The bars are data in the task registry (:attr:`~wheelleg.envs.tasks.registry.TaskSpec.bars`, and
 ``randomized_bars`` with ``--randomize``), measured with the task's ``bar_env_kwargs`` (StepClimb
@@ -24,10 +25,10 @@ from typing import Any
 
 import yaml
 
-from wheelleg.envs.tasks.registry import by_env_id
+from wheelleg.envs.tasks.registry import TASKS, by_env_id
 from wheelleg.training import run_folder
-from wheelleg.training.evaluate import evaluate_dir, policy_files
-from wheelleg.training.validation import ConfigError, int_flag, output_file, seed_flag
+from wheelleg.training.evaluate import SCRIPTED, evaluate_dir, policy_files
+from wheelleg.training.validation import ConfigError, int_flag, json_object_flag, output_file, seed_flag
 
 OPS = {">=": operator.ge, "<=": operator.le, "<": operator.lt}
 
@@ -43,19 +44,27 @@ def check_bars(summary: dict[str, Any], bars) -> dict[str, dict[str, Any]]:
     return out
 
 
-def task_of(policy_dir) -> Any:
-    """The :class:`TaskSpec` of a policy folder or checkpoint (its config's env id)."""
+def task_of(policy_dir, task: str | None = None) -> Any:
+    """The :class:`TaskSpec` of a policy folder or checkpoint (its config's env id), or of ``task``
+    (a :data:`~wheelleg.envs.tasks.registry.TASKS` name) for a scripted baseline (``scripted:<name>``)."""
+    if str(policy_dir).startswith(SCRIPTED):
+        if task not in TASKS:
+            raise ConfigError(f"a scripted policy needs --task, one of {sorted(TASKS)} (got {task!r})")
+        return TASKS[task]
     config = yaml.safe_load(policy_files(policy_dir).config.read_text()) or {}
     if "env_id" not in config:
         raise ConfigError(f"{policy_dir}: its config.yml has no env_id")
     return by_env_id(config["env_id"])
 
 
-def measure(policy_dir, episodes: int, seed: int, randomize: bool = False, trust_pickle: bool = False):
-    """(summary, bar results) of a policy on its task's bar conditions."""
-    spec = task_of(policy_dir)
-    summary = evaluate_dir(policy_dir, episodes, seed, env_kwargs=dict(spec.bar_env_kwargs), randomize=randomize,
-                           trust_pickle=trust_pickle)
+def measure(policy_dir, episodes: int, seed: int, randomize: bool = False, trust_pickle: bool = False,
+            task: str | None = None, env_kwargs: dict[str, Any] | None = None):
+    """(summary, bar results) of a policy on its task's bar conditions (``env_kwargs`` on top: a
+    scripted baseline's env, which has no config to take them from)."""
+    spec = task_of(policy_dir, task)
+    summary = evaluate_dir(policy_dir, episodes, seed, env_kwargs={**spec.bar_env_kwargs, **(env_kwargs or {})},
+                           randomize=randomize, trust_pickle=trust_pickle,
+                           task=task if str(policy_dir).startswith(SCRIPTED) else None)
     bars = dict(spec.bars)
     if randomize:  # the randomised bars replace the nominal ones they name (the success rate)
         bars.update(spec.randomized_bars)
@@ -129,6 +138,9 @@ def main(argv=None) -> None:
     parser.add_argument("--randomize", action="store_true", help="on randomised robots: the randomised bars")
     parser.add_argument("--trust-pickle", action="store_true", help="allow SB3 pickle folders")
     parser.add_argument("--json", type=output_file, help="write the results here")
+    parser.add_argument("--task", choices=sorted(TASKS), help="the task of a scripted:<name> baseline")
+    parser.add_argument("--env-kwargs", type=json_object_flag, default=None,
+                        help="JSON object of env kwargs over the bar conditions (a scripted baseline's env)")
     args = parser.parse_args(argv)
     try:
         if args.checkpoints:
@@ -138,7 +150,8 @@ def main(argv=None) -> None:
                   f"{first['steps']} steps ({_fmt(first['minutes'])} min): {first['checkpoint']}"))
             result: Any = rows
         else:
-            summary, results = measure(args.policy_dir, args.episodes, args.seed, args.randomize, args.trust_pickle)
+            summary, results = measure(args.policy_dir, args.episodes, args.seed, args.randomize, args.trust_pickle,
+                                       args.task, args.env_kwargs)
             print(f"{summary['env_id']}  {args.policy_dir}  {args.episodes} episodes from seed {args.seed}"
                   f"{'  randomised' if args.randomize else ''}  env_kwargs={json.dumps(summary['env_kwargs'])}")
             for key, r in results.items():

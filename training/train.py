@@ -33,9 +33,10 @@ import os
 import re
 import sys
 import time
+from collections import deque
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import yaml
@@ -328,6 +329,28 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
         def _on_step(self) -> bool:
             return True
 
+    class EpisodeEnds(BaseCallback):
+        """How the training's episodes end, over the last ``window`` that ended: the share a
+        constraint ended (:mod:`wheelleg.envs.tasks.constraints`, ``info["constraint_end"]``) and
+        the share that fell, logged at each rollout's end as ``rollout/constraint_end_rate`` and
+        ``rollout/fall_rate``."""
+
+        def __init__(self, window: int = 100):
+            super().__init__()
+            self.ends: deque[tuple[bool, bool]] = deque(maxlen=window)
+
+        def _on_step(self) -> bool:
+            for done, info in zip(self.locals["dones"], self.locals["infos"]):
+                if done:
+                    self.ends.append((bool(info.get("constraint_end")), bool(info.get("fell"))))
+            return True
+
+        def _on_rollout_end(self) -> None:
+            if self.ends:
+                constraint, fell = np.mean(np.array(self.ends, dtype=float), axis=0)
+                self.logger.record("rollout/constraint_end_rate", float(constraint))
+                self.logger.record("rollout/fall_rate", float(fell))
+
     class FixedSeedEval(EvalCallback):
         """SB3's EvalCallback (logs ``eval/mean_reward``, ``eval/success_rate``) on the same episodes each time."""
 
@@ -344,7 +367,21 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
     ramp = RegularisationRamp(config.get("regularisation_ramp"), config.get("caps"))
     hold = ActorHold((config.get("warm_start") or {}).get("critic_steps", 0))
     stages = EnvSchedule(config.get("env_schedule"), evaluate.eval_env)
-    return Checkpoint(config["checkpoint_freq"]), curriculum, env_state, stages, ramp, evaluate, hold
+    return Callbacks(Checkpoint(config["checkpoint_freq"]), curriculum, env_state, stages, ramp, evaluate, hold,
+                     EpisodeEnds())
+
+
+class Callbacks(NamedTuple):
+    """The training's callbacks by name (:func:`_callbacks`), in the order ``learn`` runs them."""
+
+    checkpoint: Any
+    curriculum: Any
+    env_state: Any
+    stages: Any
+    ramp: Any
+    evaluate: Any
+    hold: Any
+    ends: Any
 
 
 # ------------------------------------------------------------------------------ outputs
@@ -538,7 +575,8 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
         env = eval_vec_env(make_env_fn(env_id, {**env_kwargs, **MEASURED_KWARGS}, 0, seed + EVAL_SEED))
         return VecNormalize(env, training=False, norm_reward=False) if model.get_vec_normalize_env() else env
 
-    checkpoint, curriculum, env_state, stages, ramp, evaluate, hold = _callbacks(config, run_dir, model, eval_env_fn)
+    callbacks = _callbacks(config, run_dir, model, eval_env_fn)
+    checkpoint, curriculum, env_state = callbacks.checkpoint, callbacks.curriculum, callbacks.env_state
     if state:
         curriculum.rule.restore(state.get("curriculum"))
     if state and state.get("curriculum_state"):
@@ -559,7 +597,7 @@ def _learn(config, run_dir: Path, seed: int, model, venv, state, resume: bool, p
     try:
         with run_folder.stop_signals():
             if remaining > 0:
-                model.learn(remaining, callback=[checkpoint, curriculum, env_state, stages, ramp, evaluate, hold],
+                model.learn(remaining, callback=list(callbacks),
                             progress_bar=progress_bar, reset_num_timesteps=not resume, tb_log_name="tb")
     except KeyboardInterrupt:
         run_folder.save_interrupted(lambda: checkpoint.save(interrupted=True), run_dir)

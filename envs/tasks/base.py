@@ -31,6 +31,10 @@ the signed weight carries the sign (penalties have negative weights). The terms 
   charges with negative weights; weight -1 pays them). Meant to stop an end at success from paying
   for haste; measured, it pays for standing still instead, the climb's rate being far above a
   standing robot's (runs/sc23: the training success from 0.85-1.0 to 0.01 in 1 M steps; README);
+* ``constraint`` (default 0): 1 on the step a constraint ends the episode (``constraints``,
+  :mod:`wheelleg.envs.tasks.constraints`). ``early_end`` does not pay for it: the fall's price
+  (seconds cut off times 6 in StepClimb's config, about 50 at a climb) made a climb that risked a
+  constraint end worth less than standing still (``runs/sc27``);
 * ``early_end`` (default 0): on a fall, the seconds of the episode's time limit it cuts off. With
   charges per second in the reward, a fall that ends the episode early also ends its charges: a
   weight at least the charges' rate keeps falling from being the cheap way out (a training
@@ -265,9 +269,8 @@ class WheelLegEnv(gym.Env):
             change, None/False off (the default). Every draw comes from the episode's seed.
         constraints: constraints as terminations (:mod:`~wheelleg.envs.tasks.constraints`): name
             (``roll_pitch_rate``, ``wheel_force``, ``motor_load``) -> ``{"limit", "span",
-            "p_max"}``; a step past a limit ends the episode at random (``info["constraint_end"]``,
-            ``early_end`` pays the seconds it cuts off, as a fall's), its probability scaled by
-            the regularisation scale. None (the default): none. Training only: ``training.evaluate``
+            "p_max"}``; a step past a limit ends the episode at random (``info["constraint_end"]``;
+            the ``constraint`` term pays 1 then), its probability scaled by the regularisation scale. None (the default): none. Training only: ``training.evaluate``
             turns them off.
         default_camera_config, render_mode, width, height, camera_id, camera_name, visual_options:
             as in Gymnasium's MuJoCo environments; the default camera follows the trunk.
@@ -300,7 +303,7 @@ class WheelLegEnv(gym.Env):
         {"success": 20.0, "fall": -10.0, "effort": -0.1, "action_rate": -0.05,
          "action_smoothness": 0.0, "motor_power": 0.0, "wheel_impact": 0.0, "roll_pitch_rate": 0.0,
          "roll_pitch_excess": 0.0, "motor_saturation": 0.0, "action_bound": 0.0, "early_end": 0.0,
-         "remaining_charges": 0.0})
+         "remaining_charges": 0.0, "constraint": 0.0})
     """Term name -> default weight. A task puts its own terms first: the reward is summed in this
     order. The regularisation terms (``action_smoothness``, ``motor_power``, ``wheel_impact``,
     ``roll_pitch_rate``, ``roll_pitch_excess``, ``motor_saturation``, ``action_bound``) are off by default; the training configs set them."""
@@ -561,10 +564,13 @@ class WheelLegEnv(gym.Env):
     def _reward_fall(self) -> float:
         return float(self._fell)
 
+    def _reward_constraint(self) -> float:
+        """1 on the step a constraint ends the episode (:mod:`~wheelleg.envs.tasks.constraints`)."""
+        return float(self._constraint_end)
+
     def _reward_early_end(self) -> float:
-        """Seconds left to the time limit when a fall or a constraint ends the episode, s (0 on any
-        other step)."""
-        if not (self._fell or self._constraint_end):
+        """Seconds left to the time limit when a fall ends the episode, s (0 on any other step)."""
+        if not self._reward_fall():
             return 0.0
         return max(self._time_limit_s() - self._steps_taken * self.dt, 0.0)
 

@@ -5,8 +5,10 @@ Why not a charge: the bars on the trunk rate and the wheel impacts are peaks, a 
 episode, and a per-second charge on them is a small share of the return whatever its weight;
 charged heavily from the start it taught StepClimb to stand still, charged late it undid the climb
 (``training/configs/step_climb.yml``). A termination costs the episode's future instead (here the
-success bonus, and ``early_end``'s seconds), so it weighs what the violation puts at stake, and its
-probability, not a reward scale, sets how hard the limit is.
+success bonus), so it weighs what the violation puts at stake, and its probability, not a reward
+scale, sets how hard the limit is. The env's ``constraint`` reward term adds a fixed price (so
+that ending the episode is no way out of its charges); ``early_end``, a fall's price per second cut
+off, does not apply.
 
 Each constraint reads one measure of the step (:data:`MEASURES`) and is a mapping
 ``{"limit": L, "span": S, "p_max": P}``: the step ends the episode with probability

@@ -244,8 +244,8 @@ class KTurn(FixedActionPolicy):
     ``swing`` rad, driving forward at ``wheel_speed`` rad/s until the trunk is ``reach`` m ahead of
     its start (along its heading), then backward with the opposite steer until it is ``reach`` m
     behind, and so on: reversing with the steer reversed turns the trunk the same way, so the
-    heading keeps turning while the trunk stays near its start. Each action entry moves at most
-    ``slew`` a step; within ``done_tol`` rad of the commanded yaw it stops (the zero action).
+    heading keeps turning while the trunk stays near its start. Within ``done_tol`` rad of the
+    commanded yaw it stops (the zero action).
 
     Why: the open differentials split a carrier's torque equally between its two wheels, so they
     cannot drive the two wheels of an axle opposite ways, and the tightest steady circle at the
@@ -253,20 +253,23 @@ class KTurn(FixedActionPolicy):
     the Turn bar's 0.06 m. Shuttling on short arcs keeps the path within a few centimetres: this
     baseline meets Turn's bars with smooth actions (README, "Scripted baselines"), where the
     learned policies flailed their legs to pivot. ``swing`` is 0.8 of the lock: no action entry
-    saturates, and the steering flips load the wheels less (at 0.9 of the lock the mean peak wheel
-    force was 1.92 robot weights against the bar's 2.0; at 0.8, 1.33). Reads the yaw still to go and the start point in
-    the heading frame (the command entries after the base observation); it keeps per-env state
-    (the direction and its last action), reset by ``episode_start``.
+    saturates, and the steering flips load the wheels less than nearer the lock.
+
+    It is a function of the observation alone, and of its exact parts (the randomisation's noise
+    spares the command and the previous action), so that a network can clone it (Turn's warm
+    start): the direction is the sign of the executed wheel action (the observation's previous
+    action, after the env's filter), switched at ``±reach``; each action is that previous action
+    moved at most ``slew`` towards the target. The yaw still to go and the start point in the
+    heading frame are the command entries after the base observation.
     """
 
-    def __init__(self, swing: float = 0.56, wheel_speed: float = 4.0, reach: float = 0.02, slew: float = 0.15,
+    def __init__(self, swing: float = 0.56, wheel_speed: float = 4.0, reach: float = 0.02, slew: float = 0.3,
                  done_tol: float = 0.05, params: RobotParams | None = None):
         super().__init__(np.zeros(10))
         P = params or RobotParams()
         self.swing, self.reach, self.slew, self.done_tol = float(swing), float(reach), float(slew), float(done_tol)
         self.beta_limits = P.leg.beta_limits
         self.wheel_action = wheel_speed / P.actuators.wheel_speed_max
-        self._state: dict[int, tuple[float, np.ndarray]] = {}
 
     def _target(self, togo: float, direction: float) -> np.ndarray:
         a = np.zeros(10)
@@ -279,16 +282,16 @@ class KTurn(FixedActionPolicy):
         return a
 
     def action_for(self, obs: np.ndarray, index: int, start: bool) -> np.ndarray:
-        from wheelleg.envs.robot.sensing import BASE_OBS_SIZE
+        from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT
 
         togo, ahead = float(obs[BASE_OBS_SIZE]), -float(obs[BASE_OBS_SIZE + 1])  # the start is -ahead in front
-        direction, last = (1.0, np.zeros(10)) if start or index not in self._state else self._state[index]
-        if direction > 0 and ahead > self.reach:
+        previous = np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)
+        direction = -1.0 if previous[8] < 0.0 else 1.0
+        if ahead > self.reach:
             direction = -1.0
-        elif direction < 0 and ahead < -self.reach:
+        elif ahead < -self.reach:
             direction = 1.0
-        action = last + np.clip(self._target(togo, direction) - last, -self.slew, self.slew)
-        self._state[index] = (direction, action)
+        action = previous + np.clip(self._target(togo, direction) - previous, -self.slew, self.slew)
         return action.astype(np.float32)
 
 

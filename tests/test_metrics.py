@@ -208,7 +208,7 @@ def test_four_wheel_steer_turns_the_commanded_way():
 
 def test_k_turn_shuttles_with_the_steer_reversed():
     """Unit check of the K-turn's rule on hand-made observations (BASE_OBS_SIZE = 59: the yaw to go,
-    then the start point in the heading frame, x ahead)."""
+    then the start point in the heading frame, x ahead; the previous action at 37-46)."""
     from wheelleg.policies.scripted import KTurn
 
     k = KTurn(swing=0.63, wheel_speed=4.0, reach=0.02, slew=2.0)  # slew 2: no slew, the targets themselves
@@ -220,14 +220,19 @@ def test_k_turn_shuttles_with_the_steer_reversed():
     obs[0, 60] = -0.03  # the start 3 cm behind: the trunk is past the reach ahead, so back up, steer reversed
     back = k.predict(obs, episode_start=np.array([False]))[0][0]
     np.testing.assert_allclose(back, [0, s, 0, -s, 0, -s, 0, s, -0.2, -0.2], atol=1e-6)
-    obs[0, 60] = 0.0  # inside the reach: it keeps backing up (hysteresis)
+    obs[0, 60] = 0.0  # inside the reach, after driving forward: on forward
+    np.testing.assert_allclose(k.predict(obs, episode_start=np.array([False]))[0][0], left_forward, atol=1e-6)
+    obs[0, 37:47] = back  # ... and after backing up (the executed action, in the observation): on back
     np.testing.assert_allclose(k.predict(obs, episode_start=np.array([False]))[0][0], back, atol=1e-6)
     obs[0, 60] = 0.03  # 3 cm behind the start: forward again
     np.testing.assert_allclose(k.predict(obs, episode_start=np.array([False]))[0][0], left_forward, atol=1e-6)
+    obs[0, 37:47] = 0.0
     obs[0, 59] = 0.01  # within done_tol of the target: stop
     np.testing.assert_allclose(k.predict(obs, episode_start=np.array([False]))[0][0], np.zeros(10), atol=1e-7)
-    slewed = KTurn(slew=0.15).predict(np.where(np.arange(62) == 59, 1.0, 0.0)[None], episode_start=np.array([True]))
-    assert np.abs(slewed[0]).max() == pytest.approx(0.15)  # one step of the slew from the zero action
+    obs[0, 59] = 1.0
+    obs[0, 37:47] = back  # backing up, now 3 cm behind: the slew turns the executed action round 0.15 a step
+    slewed = KTurn(slew=0.15).predict(obs, episode_start=np.array([False]))[0][0]
+    np.testing.assert_allclose(slewed - back, np.clip(np.array(left_forward) - back, -0.15, 0.15), atol=1e-6)
 
 
 def test_k_turn_turns_on_the_spot_in_the_env():

@@ -54,10 +54,13 @@ def test_turn_policy_makes_half_turns_on_a_small_radius():
     trunk_length = RobotParams().trunk.length
     summary = evaluate_shipped("turn", episodes=4, seed=777, env_kwargs={"turn_angle_range": [math.pi, math.pi]})
     assert summary["success_rate"] >= 0.75, summary["per_episode"]
-    assert summary["turning_yaw_rate_rad_s"] >= 0.5 and summary["turn_radius_m"] <= 0.25 * trunk_length, summary
-    assert summary["peak_yaw_rate_rad_s"] <= 3.0, summary  # the 0.4 policy spun at 3.5 rad/s on average
-    assert summary["effort_at_limit_frac"] <= 0.30, summary  # 0.4: 0.996; 0.5: 0.67
-    assert summary["action_change_mean"] <= 0.10, summary
+    # the bar's radius, 0.10 trunk lengths, with room for four episodes (0.7's policy: 0.051 m over 100)
+    assert summary["turning_yaw_rate_rad_s"] >= 0.5 and summary["turn_radius_m"] <= 0.12 * trunk_length, summary
+    assert summary["peak_yaw_rate_rad_s"] <= 1.5, summary  # the 0.4 policy spun at 3.5 rad/s on average
+    assert summary["effort_at_limit_frac"] <= 0.05, summary  # 0.4: 0.996; 0.5: 0.67; 0.6: 0.021
+    # the pinned steering lock of 0.6's policy (28 % of its entries) fails this
+    assert summary["action_saturation_frac"] <= 0.05, summary
+    assert summary["action_change_mean"] <= 0.05, summary
 
 
 @pytest.mark.parametrize("task", sorted(TASKS))

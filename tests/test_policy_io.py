@@ -18,7 +18,7 @@ import yaml
 from wheelleg.training import evaluate, export, policy_io, train
 
 TINY = {"n_timesteps": 128, "n_envs": 1, "n_steps": 64, "batch_size": 64, "n_epochs": 1, "eval_freq": 0,
-        "eval_episodes": 1, "checkpoint_freq": 128}
+        "eval_episodes": 1, "checkpoint_freq": 128, "warm_start": None}
 
 
 class Payload:

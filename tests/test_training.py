@@ -143,7 +143,7 @@ def test_ctrl_c_saves_a_checkpoint_that_evaluate_and_resume_read(tmp_path, monke
     learn = PPO.learn
     monkeypatch.setattr(PPO, "learn", lambda self, *a, callback, **kw: learn(self, *a, callback=[*callback, Interrupt()], **kw))
     run = tmp_path / "interrupted"
-    tiny = ["n_timesteps=256", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=1", "eval_freq=0",
+    tiny = ["warm_start=null", "n_timesteps=256", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=1", "eval_freq=0",
             "eval_episodes=1", "checkpoint_freq=100000"]
     with pytest.raises(SystemExit) as exit_:
         train.main(["--task", "turn", "--seed", "2", "--run-dir", str(run), "--no-progress-bar", "--set", *tiny])
@@ -245,7 +245,7 @@ def test_rl_zoo_trains_the_registered_env(tmp_path):
 
 
 def test_caps_before_its_start_is_plain_ppo_bit_for_bit(tmp_path):
-    tiny = ["n_timesteps=256", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=2", "eval_freq=0",
+    tiny = ["warm_start=null", "n_timesteps=256", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=2", "eval_freq=0",
             "eval_episodes=1", "checkpoint_freq=128", "regularisation_ramp=null"]
     runs = {}
     for name, caps in (("plain", "caps=null"), ("later", "caps={temporal: 0.5, spatial: 0.5, sigma: 0.1, after: 100000}"),
@@ -261,7 +261,7 @@ def test_caps_before_its_start_is_plain_ppo_bit_for_bit(tmp_path):
 def test_the_bound_loss_starts_at_bound_after(tmp_path):
     import csv
 
-    tiny = ["n_timesteps=768", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=1", "eval_freq=0",
+    tiny = ["warm_start=null", "n_timesteps=768", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=1", "eval_freq=0",
             "eval_episodes=1", "checkpoint_freq=128", "regularisation_ramp=null",
             "caps={temporal: 0.0, spatial: 0.0, sigma: 0.1, bound: 1.0, bound_at: 0.01, bound_after: 384}"]
     run = tmp_path / "bound"
@@ -276,7 +276,7 @@ def test_the_bound_loss_starts_at_bound_after(tmp_path):
 
 
 def test_the_env_schedule_sends_its_stage_on_time_and_again_on_resume(tmp_path, capsys):
-    tiny = ["n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=1", "eval_freq=0", "eval_episodes=1",
+    tiny = ["warm_start=null", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=1", "eval_freq=0", "eval_episodes=1",
             "checkpoint_freq=128", "env_schedule={256: {max_yaw_rate: 0.3, reward_weights: {drift: -1.0}}}",
             "caps={temporal: 0.0, spatial: 0.0, sigma: 0.1, symmetry: 0.5, symmetry_after: 128}"]
     run = tmp_path / "staged"
@@ -298,7 +298,7 @@ def test_the_env_schedule_sends_its_stage_on_time_and_again_on_resume(tmp_path, 
 
 def test_same_seed_same_run(tmp_path):
     import torch
-    tiny = ["n_timesteps=256", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=2", "eval_freq=0",
+    tiny = ["warm_start=null", "n_timesteps=256", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=2", "eval_freq=0",
             "eval_episodes=1", "checkpoint_freq=100000"]
     params = []
     for name in ("a", "b"):
@@ -482,7 +482,7 @@ def test_constraint_ends_are_logged_and_the_evaluation_runs_without_them(tmp_pat
     import csv
     import json
 
-    tiny = ["n_timesteps=256", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=1", "eval_freq=0",
+    tiny = ["warm_start=null", "n_timesteps=256", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=1", "eval_freq=0",
             "eval_episodes=1", "checkpoint_freq=128", "regularisation_ramp=null",
             "env_kwargs.constraints={wheel_force: {limit: -1.0, span: 1.0, p_max: 1.0}}"]
     run = tmp_path / "cat"

@@ -51,7 +51,7 @@ from wheelleg.training.validation import SEED_MAX, ConfigError, check_int, polic
 from wheelleg.training.warm_start import hold_actor, warm_start
 
 PPO_KEYS = ("n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "learning_rate", "clip_range",
-            "ent_coef", "vf_coef", "max_grad_norm", "policy_kwargs")
+            "ent_coef", "vf_coef", "max_grad_norm", "target_kl", "policy_kwargs")
 FROZEN_ON_RESUME = ("env_id", "policy", "policy_kwargs", "normalize")
 """Config keys a resumed run must keep: the checkpoint's network and statistics depend on them."""
 USER_ERRORS = run_folder.USER_ERRORS

@@ -298,6 +298,8 @@ _CHECKS: dict[str, Callable[[str, Any], Any]] = {
     "ent_coef": lambda n, v: check_float(n, v, 0),
     "vf_coef": lambda n, v: check_float(n, v, 0),
     "max_grad_norm": lambda n, v: check_float(n, v, 0, lo_open=True),
+    # SB3's early stop of an update's epochs once the approximate KL passes 1.5 times it (None: off)
+    "target_kl": lambda n, v: None if v is None else check_float(n, v, 0, lo_open=True),
     "policy_kwargs": lambda n, v: policy_kwargs(v) and v,
     "normalize": _choice(True, False),
     "env_kwargs": _mapping_or_none,

@@ -1,13 +1,14 @@
 env_id: WheelLeg/Turn-v0
 n_envs: 4
-n_timesteps: 2600000
+n_timesteps: 100000
 policy: MlpPolicy
 n_steps: 512
 batch_size: 256
 n_epochs: 5
 gamma: 0.99
 gae_lambda: 0.95
-learning_rate: 0.0003
+learning_rate: 3.0e-05
+target_kl: 0.02
 clip_range: 0.2
 ent_coef: 0.0
 vf_coef: 0.5
@@ -24,21 +25,21 @@ env_kwargs:
     motor_power: -0.2
     wheel_impact: -6.0
     roll_pitch_rate: -0.1
-    motor_saturation: -10.0
+    motor_saturation: -5.0
     action_bound: -20.0
     early_end: -1.0
     yaw_rate_excess: -4.0
   action_filter_hz: 4.0
   randomize: true
-  max_yaw_rate: 0.8
-caps:
-  temporal: 0.01
-  spatial: 0.005
-  sigma: 0.05
-  after: 1400000
-regularisation_ramp:
-  start: 0.1
-  steps: 1000000
+warm_start:
+  steps: 150000
+  epochs: 20
+  log_std: -2.3
+  critic_steps: 100000
+  batch_size: 256
+  learning_rate: 0.001
+  policy: k_turn
+regularisation_ramp: null
 curriculum: null
 eval_freq: 50000
 eval_episodes: 20
@@ -68,8 +69,12 @@ policy_architecture:
   - 10
   normalize: true
 training:
-  env_steps: 2600768
-  wall_minutes_this_session: 46.95
+  warm_start:
+    policy: k_turn
+    env_steps: 150000
+    clone_mse: 0.000114
+  env_steps: 100352
+  wall_minutes_this_session: 4.43
   final_step_height_range: null
   final_curriculum_state: {}
   success_window_episodes: 100

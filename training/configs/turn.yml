@@ -1,14 +1,24 @@
 # PPO hyperparameters for WheelLeg/Turn-v0 (RL Zoo keys). Override with --set key=value.
 env_id: WheelLeg/Turn-v0
 n_envs: 4
-n_timesteps: 2600000
+# the whole run holds the actor at its clone (warm_start.critic_steps below): PPO's fine-tuning
+# undid the clone's turns in every try, its evaluation success from 0.95-1.0 to 0.1-0.45 within
+# 0.2 M steps of moving the actor (runs/tu23: learning_rate 3e-4, the clone's std 0.05; runs/tu24:
+# 3e-5 with target_kl 0.02, std 0.1), so the shipped policy is the clone, and the critic trained on
+# its returns is there for a fine-tune that holds it (--resume with a larger n_timesteps)
+n_timesteps: 100000
 policy: MlpPolicy
 n_steps: 512
 batch_size: 256
 n_epochs: 5
 gamma: 0.99
 gae_lambda: 0.95
-learning_rate: 3.0e-4
+# for a fine-tune: a tenth of StepClimb's step, and SB3's early stop past KL 0.03 (target_kl
+# 0.02): at 3e-4 the first updates of the clone (std 0.05) moved it by an approximate KL of
+# 0.16-0.27 each and took its training turns from 85 % to 45 % in 0.2 M steps (runs/tu23); at these
+# settings the KL was 0.007-0.011, and the turns were lost all the same (runs/tu24)
+learning_rate: 3.0e-5
+target_kl: 0.02
 clip_range: 0.2
 ent_coef: 0.0
 vf_coef: 0.5
@@ -32,38 +42,22 @@ env_kwargs:
   # it PPO took 450 k steps to make 4 % of its turns (white noise at 50 Hz steers nowhere)
   action_filter_hz: 4.0
   randomize: true
-# CAPS (training/caps.py) only after 1.6 M steps, by measurement: from the start (temporal 0.05,
-# spatial 0.02, with the filter, same seed) it made 9 % of the training turns at 300 k steps and
-# plain PPO 53 %, but plain PPO's turns at 1 M steps were bang-bang; so learn the task first, then
-# polish the motion with CAPS for the last 0.6 M steps (at temporal 0.1, spatial 0.05 the polish
-# undid the skill: 100 % of the training turns at 1.6 M steps, 5 % at 1.9 M). On 0.6's robot
-# (runs/tu9*, the same seed): 0.03 / 0.015 from 1.4 M took the training turns from 97 % to 1 % in
-# 0.3 M steps, 0.02 / 0.01 to 80 % in 0.2 M; 0.01 / 0.005 from 1.5 M held 100 %
-# No symmetry loss (caps.symmetry, training/caps.py: a left turn the mirror image of a right one),
-# by measurement, though 0.6's policy, trained without it, turned left at 1.1 rad/s and right at
-# 0.39, and every failure was a right turn (seeds 1000-1011: 4 of 6 right turns failed, no left
-# one). From the start (0.5, runs/tu11) it made no turn in 0.65 M steps, where 0.6's run (runs/tu9,
-# the same seed) made 22 % of them at 0.6 M: its policy turned the commanded way, both ways alike,
-# by 0.07 rad, and drifted 0.37 m off. From 1.0 M steps (0.2, runs/tu12) it took the training
-# turns from 37 % to 0 % in 0.2 M steps. No bound loss either: 0.6's policy holds its steering lock
-# at +-1 in 28 % of the action entries, its mean far past the clip (the loss, 2.0 on the excess
-# over 0.95 from 1.8 M steps, read 2-9: means of 2-3), and pulling them in took the training turns
-# from 95 % at 1.8 M steps to 42 % at 1.85 M and 0 % from 2.45 M (runs/tu13: runs/tu12's plain-PPO
-# 1.0 M checkpoint resumed without the symmetry loss; 0.6's run held 86-90 % through this stage).
-# Without it, from tu13's 1.8 M checkpoint (runs/tu14, 2.6 M steps): 92-98 % of the training turns
-# held, and 100 episodes gave 98 % success on a 0.043 m radius, but 20.7 % of the steps at the
-# envelope and 34 % of the entries saturated
-caps: {temporal: 0.01, spatial: 0.005, sigma: 0.05, after: 1400000}
-# the last stage of 0.6's three (one command now): from 1.8 M steps the pace slowed to 0.8 rad/s and
-# a leg motor at its envelope charged twice as much; its turns then put the wheels down gently (1.1
-# weights), at the envelope in 2 % of the steps. From the start, these settings made no turn in
-# 0.28 M steps (runs/tu10, its return falling from -128 to -190)
-env_schedule:
-  1800000: {max_yaw_rate: 0.8, reward_weights: {motor_saturation: -10.0}}
-# the cost curriculum: the regularisation terms at 10 % of their weights at the start,
-# rising linearly to the full weights at 1.0 M steps (charged in full from the start, the policy
-# learned to stand still: 0 successes in 450 k steps)
-regularisation_ramp: {start: 0.1, steps: 1000000}
+# Warm start (training/warm_start.py): PPO starts from a clone of the scripted K-turn
+# (wheelleg.policies.scripted.KTurn: four-wheel steer at 0.8 of the lock, shuttling forward and
+# back with the steer reversed, which meets every nominal Turn bar over 100 episodes: README). From
+# a random policy no run in sessions 6-11 reached the radius and motion bars together: the learned
+# turns pivoted on flailing legs (0.6's shipped policy: 28 % of the entries at the steering lock, a
+# leg motor at its envelope in 21 % of the steps), and CAPS, bound or symmetry losses strong enough
+# to calm them undid the turn (runs/tu9-tu19, the measurements in git history of this file). The
+# clone's noise is std 0.1 (log_std -2.3), not Traverse's 0.05: the KL of a step of the mean grows
+# as 1 / std², and at 0.05 (runs/tu23) the updates were the KL figures above.
+# The critic learns the clone's returns for 100 k steps before the actor may move. The K-turn reads
+# only exact parts of the observation: a first one that kept its direction in itself was cloned
+# into a policy that guessed it from noisy velocities (28-40 % of the training turns, runs/tu22).
+warm_start: {policy: k_turn, steps: 150000, epochs: 20, log_std: -2.3, critic_steps: 100000}
+# no cost curriculum: it kept a random policy from learning to stand still, but a clone of a gentle
+# turn is charged in full from the start, so that PPO has no cheap haste to learn first
+regularisation_ramp: null
 curriculum: null
 eval_freq: 50000
 eval_episodes: 20

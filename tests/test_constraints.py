@@ -136,3 +136,20 @@ def test_a_policy_is_measured_without_its_constraints(tmp_path):
             assert not done[0]
     finally:
         venv.close()
+
+
+def test_constraints_set_during_an_episode_act_from_the_next_step():
+    env = gym.make("WheelLeg/Turn-v0")
+    env.reset(seed=4)
+    for _ in range(3):
+        *_, term, _, info = env.step(np.zeros(10))
+        assert not term and "constraint_end" not in info
+    env.unwrapped.set_constraints({"wheel_force": {**ALWAYS, "p_max": 1.0}})
+    *_, term, _, info = env.step(np.zeros(10))
+    assert term and info["constraint_end"] == "wheel_force"
+    env.reset(seed=4)
+    env.unwrapped.set_constraints(None)
+    *_, term, _, info = env.step(np.zeros(10))
+    assert not term and env.unwrapped.constraints == {}
+    with pytest.raises(ValueError, match="unknown constraint"):
+        env.unwrapped.set_constraints({"speed": {**ALWAYS, "p_max": 1.0}})

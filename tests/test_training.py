@@ -494,3 +494,22 @@ def test_constraint_ends_are_logged_and_the_evaluation_runs_without_them(tmp_pat
     evaluation = json.loads((run / "eval.json").read_text())
     assert evaluation["env_kwargs"]["constraints"] is None
     assert all(ep["steps"] > 1 for ep in evaluation["per_episode"])
+
+
+def test_constraints_from_the_env_schedule_reach_the_training_envs_only(tmp_path):
+    """A stage at 256 steps adds a constraint violated at every step: from then on every training
+    episode ends at its first step, while the training's evaluation (built and kept without
+    constraints) runs whole episodes."""
+    import csv
+
+    tiny = ["warm_start=null", "n_timesteps=512", "n_envs=1", "n_steps=128", "batch_size=64", "n_epochs=1",
+            "eval_freq=384", "eval_episodes=1", "checkpoint_freq=128", "regularisation_ramp=null",
+            "env_schedule={256: {constraints: {wheel_force: {limit: -1.0, span: 1.0, p_max: 1.0}}}}"]
+    run = tmp_path / "staged_cat"
+    train.main(["--task", "turn", "--run-dir", str(run), "--no-progress-bar", "--set", *tiny])
+    rows = list(csv.DictReader((run / "progress.csv").open()))
+    ends = {int(r["time/total_timesteps"]): float(r["rollout/constraint_end_rate"]) for r in rows
+            if r.get("rollout/constraint_end_rate")}
+    assert ends and ends[max(ends)] > 0.9, ends  # the last window: almost all one-step constraint ends
+    evaluation = [float(r["eval/mean_ep_length"]) for r in rows if r.get("eval/mean_ep_length")]
+    assert evaluation and all(length > 1 for length in evaluation), evaluation

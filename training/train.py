@@ -293,18 +293,22 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
     class EnvSchedule(BaseCallback):
         """The config's ``env_schedule`` (:func:`~wheelleg.training.curriculum.schedule_due`): at
         each rollout's start, every stage now due is sent to the training envs and the evaluation
-        env (``set_<kwarg>(value)``), and logged as ``train/env_stage``."""
+        env (``set_<kwarg>(value)``; the evaluation env not the kwargs it is measured without,
+        ``MEASURED_KWARGS``), and logged as ``train/env_stage``."""
 
         def __init__(self, schedule: dict | None, eval_env=None):
             super().__init__()
             self.schedule, self.eval_env, self.applied = schedule, eval_env, set()
 
         def _on_rollout_start(self) -> None:
-            envs = [venv for venv in (self.training_env, self.eval_env) if venv is not None]
+            from wheelleg.training.evaluate import MEASURED_KWARGS
+
+            envs = [(venv, venv is self.eval_env) for venv in (self.training_env, self.eval_env) if venv is not None]
             for at, settings in schedule_due(self.schedule, self.model.num_timesteps, self.applied):
-                for venv in envs:
+                for venv, measured in envs:
                     for key, value in settings.items():
-                        venv.env_method(f"set_{key}", value)
+                        if not (measured and key in MEASURED_KWARGS):
+                            venv.env_method(f"set_{key}", value)
                 self.applied.add(at)
                 print(f"env_schedule: from {at:,} steps {settings}", flush=True)
             if self.schedule:

@@ -681,6 +681,14 @@ class WheelLegEnv(gym.Env):
         self.regularisation_scale, self._held = scale, held
         self._apply_weights()
 
+    def set_constraints(self, constraints: Mapping[str, Mapping[str, float]] | None) -> None:
+        """Replace the constraints (as the ``constraints`` kwarg; None: none) from the next step on:
+        a training's ``env_schedule`` (limits that start once the skill is learned). The draws come
+        from a stream seeded from the env's generator, as at a reset."""
+        self.constraints = parse_constraints(constraints)
+        if self.constraints and self._constraint_rng is None:
+            self._constraint_rng = np.random.default_rng(int(self.np_random.integers(2**63)))
+
     def set_reward_weights(self, reward_weights: Mapping[str, float]) -> None:
         """Change some of the terms' weights (name -> signed weight, as the ``reward_weights``
         kwarg; the others stay) from the next step on, under the current regularisation scale: a

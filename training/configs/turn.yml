@@ -46,8 +46,9 @@ env_kwargs:
 # (wheelleg.policies.scripted.KTurn: four-wheel steer at 0.8 of the lock, shuttling forward and
 # back with the steer reversed, which meets every nominal Turn bar over 100 episodes: README). From
 # a random policy no run in sessions 6-11 reached the radius and motion bars together: the learned
-# turns pivoted on flailing legs (0.6's shipped policy: 28 % of the entries at the steering lock, a
-# leg motor at its envelope in 21 % of the steps), and CAPS, bound or symmetry losses strong enough
+# turns pivoted on flailing legs (0.6's shipped policy: 28 % of the entries at the steering lock,
+# 80 % of the turns made; runs/tu14: a leg motor at its envelope in 21 % of the steps), and CAPS,
+# bound or symmetry losses strong enough
 # to calm them undid the turn (runs/tu9-tu19, the measurements in git history of this file). The
 # clone's noise is std 0.1 (log_std -2.3), not Traverse's 0.05: the KL of a step of the mean grows
 # as 1 / std², and at 0.05 (runs/tu23) the updates were the KL figures above.

@@ -164,6 +164,7 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
     from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
     from wheelleg.training.caps import caps_factors
+    from wheelleg.training.evaluate import MEASURED_KWARGS
 
     class Checkpoint(BaseCallback):
         """A checkpoint (:func:`wheelleg.training.run_folder.write_checkpoint`) whenever the
@@ -301,8 +302,6 @@ def _callbacks(config, run_dir: Path, model, eval_env_fn):
             self.schedule, self.eval_env, self.applied = schedule, eval_env, set()
 
         def _on_rollout_start(self) -> None:
-            from wheelleg.training.evaluate import MEASURED_KWARGS
-
             envs = [(venv, venv is self.eval_env) for venv in (self.training_env, self.eval_env) if venv is not None]
             for at, settings in schedule_due(self.schedule, self.model.num_timesteps, self.applied):
                 for venv, measured in envs:

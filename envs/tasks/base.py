@@ -270,8 +270,8 @@ class WheelLegEnv(gym.Env):
         constraints: constraints as terminations (:mod:`~wheelleg.envs.tasks.constraints`): name
             (``roll_pitch_rate``, ``wheel_force``, ``motor_load``) -> ``{"limit", "span",
             "p_max"}``; a step past a limit ends the episode at random (``info["constraint_end"]``;
-            the ``constraint`` term pays 1 then), its probability scaled by the regularisation scale. None (the default): none. Training only: ``training.evaluate``
-            turns them off.
+            the ``constraint`` term pays 1 then), its probability scaled by the regularisation
+            scale. None (the default): none. Training only: ``training.evaluate`` turns them off.
         default_camera_config, render_mode, width, height, camera_id, camera_name, visual_options:
             as in Gymnasium's MuJoCo environments; the default camera follows the trunk.
             [``default_camera_config``: a mapping of ``mujoco.MjvCamera`` fields, a tracked body
@@ -687,7 +687,12 @@ class WheelLegEnv(gym.Env):
         from a stream seeded from the env's generator, as at a reset."""
         self.constraints = parse_constraints(constraints)
         if self.constraints and self._constraint_rng is None:
-            self._constraint_rng = np.random.default_rng(int(self.np_random.integers(2**63)))
+            self._new_constraint_stream()
+
+    def _new_constraint_stream(self) -> None:
+        """The constraints' own generator, seeded from the env's: the robot's and the pushes' draws
+        stay as without constraints."""
+        self._constraint_rng = np.random.default_rng(int(self.np_random.integers(2**63)))
 
     def set_reward_weights(self, reward_weights: Mapping[str, float]) -> None:
         """Change some of the terms' weights (name -> signed weight, as the ``reward_weights``
@@ -740,8 +745,8 @@ class WheelLegEnv(gym.Env):
         self._steps_taken = 0
         self._charges_paid, self._charged_steps = 0.0, 0
         self._constraint_end = False
-        if self.constraints:  # its own stream: the robot's and the pushes' draws stay as without constraints
-            self._constraint_rng = np.random.default_rng(int(self.np_random.integers(2**63)))
+        if self.constraints:
+            self._new_constraint_stream()
         self._start_xy = self.data.qpos[:2].copy()
         self._start_yaw = yaw_of_quat(self.data.qpos[3:7])
         self._yaw_unwrapped = self._start_yaw

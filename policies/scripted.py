@@ -13,7 +13,10 @@ The same two as policies of the Gymnasium environments (:data:`SCRIPTED_POLICIES
 SB3's ``predict``, on raw observations), so that ``training.evaluate`` measures them through the
 same loop as the learned ones: ``python -m wheelleg.training.evaluate scripted:stance_drive --task
 step_climb`` and ``... scripted:four_wheel_steer --task turn``; ``scripted:command_drive --task
-traverse`` (:class:`CommandDrive`) follows Traverse's velocity command with the legs locked.
+traverse`` (:class:`CommandDrive`) follows Traverse's velocity command with the legs locked;
+``scripted:gentle_climb --task step_climb`` (:class:`GentleClimb`) climbs a two-radius step slowly,
+the trunk riding the step's corner; ``scripted:k_turn --task turn`` (:class:`KTurn`) turns on the
+spot by shuttling.
 """
 
 from __future__ import annotations
@@ -295,13 +298,104 @@ class KTurn(FixedActionPolicy):
         return action.astype(np.float32)
 
 
+class GentleClimb(FixedActionPolicy):
+    """A slow climb of StepClimb-v0's step, in five phases read off the observation:
+
+    1. ``front``: drive at the stance with the rear wheels swung forward and the front wheels half
+       forward, so that most of the weight rests on the rear wheels; the rear wheels push the front
+       ones up the step's face (at a real robot's pace: they stall at the face about a second
+       first). Until the front wheels are ``d_level`` m past the edge.
+    2. ``level``: lift the front wheels towards the hips and press the rear ones down, levelling the
+       trunk so that its front clears the step, and drive on until the rear wheels' terrain reading
+       0.1 m ahead shows the step.
+    3. ``swing``: swing the rear legs back, slowly (their motors carry the trunk), while driving:
+       the trunk moves ahead of the rear wheels and its underside meets the step's corner (not a
+       fall: see :data:`~wheelleg.envs.tasks.step_climb.EDGE_CONTACT_X`), the centre of mass now
+       ahead of the corner.
+    4. ``lift``: lift the rear wheels clear; the trunk rests on the front wheels and the corner and
+       slides over it, pulled by the front wheels, until the front wheels are ``d_place`` m past
+       the edge, the rear hips over the top.
+    5. ``place``: swing the rear wheels forward and lower them on the top.
+
+    Why so: a 0.20 m step is two wheel radii. Rolling up its face takes a wheel pressed against it
+    harder than it is loaded, by about 1/μ (the other axle's traction, μ times its load, is all that
+    presses it), so each axle climbs only with the weight on the other one. The front can be
+    unloaded by shifting the trunk back over the rear wheels. The rear cannot: the trunk's
+    underside hangs at most 0.18 m above the ground under the rear hips (the rear wheels pressed
+    fully down), so the trunk's centre can get ahead of the rear wheels only over the corner, and
+    the robot rides it. The learned policies climb fast instead, on their momentum.
+
+    Like :class:`KTurn` it is a function of the observation's exact parts alone (the step's
+    command and the executed previous action; the terrain reading, noisy under randomisation, only
+    starts the swing), so that a network can clone it: the phase follows from the distance to
+    the edge and the previous action, and each action moves the executed one at most ``rate`` per
+    step towards the phase's target, through the env's ``action_filter_hz`` filter (``filter_hz``
+    must match it; None: no filter).
+    """
+
+    def __init__(self, filter_hz: float | None = 4.0, rate: float = 0.04, swing_rate: float = 0.02,
+                 d_slow: float = 0.25, d_level: float = -0.05, d_place: float = -0.45,
+                 params: RobotParams | None = None):
+        super().__init__(np.zeros(10))
+        P = params or RobotParams()
+        # the env's filter gain per control period (WheelLegEnv._filter_gain)
+        self.gain = 1.0 if filter_hz is None else 1.0 - np.exp(-2.0 * np.pi * filter_hz * P.sim.control_period)
+        self.rate, self.swing_rate = float(rate), float(swing_rate)
+        self.d_slow, self.d_level, self.d_place = float(d_slow), float(d_level), float(d_place)
+
+    # action indices: lift 0, 2 (front) 4, 6 (rear); swing 1, 3 (front) 5, 7 (rear); differentials 8, 9
+    _FRONT = ({0: 0.0, 2: 0.0, 4: -0.5, 6: -0.5, 1: 0.5, 3: 0.5, 5: 0.9, 7: 0.9}, 0.3)
+    _LEVEL = ({0: 0.2, 2: 0.2, 4: -0.95, 6: -0.95, 1: 0.0, 3: 0.0}, 0.3)
+    _SWING = ({5: -0.95, 7: -0.95}, 0.3)
+    _LIFT = ({4: 0.95, 6: 0.95}, 0.3)
+    _PLACE = ({4: 0.0, 6: 0.0, 5: 0.9, 7: 0.9}, 0.2)
+
+    def phase(self, obs: np.ndarray) -> str:
+        """The phase (the names of the class docstring) for one raw observation."""
+        from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT
+
+        height, d = float(obs[BASE_OBS_SIZE]), float(obs[BASE_OBS_SIZE + 1])
+        p = np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)
+        terrain = obs[OBSERVATION_LAYOUT["terrain"]]
+        if d > self.d_level:
+            return "front"
+        rear_swing = p[5]
+        if d < self.d_place and (p[4] > 0.6 or rear_swing > -0.93):
+            return "place"
+        if rear_swing <= -0.94:
+            return "lift"
+        # the rear wheels' reading 0.1 m ahead: -radius on the flat, height - radius at the face
+        if rear_swing < 0.85 or max(terrain[6], terrain[9]) > 0.5 * height - 0.1:
+            return "swing"
+        return "level"
+
+    def action_for(self, obs: np.ndarray, index: int, start: bool) -> np.ndarray:
+        from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT
+
+        d = float(obs[BASE_OBS_SIZE + 1])
+        previous = np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)
+        phase = self.phase(obs)
+        targets, wheels = {"front": self._FRONT, "level": self._LEVEL, "swing": self._SWING,
+                           "lift": self._LIFT, "place": self._PLACE}[phase]
+        target = previous.copy()
+        for i, v in targets.items():
+            target[i] = v
+        target[8:] = 0.35 if phase == "front" and d > self.d_slow else wheels
+        rate = np.full(10, self.rate)
+        if phase == "swing":
+            rate[:8] = self.swing_rate
+        # the executed action moves at most `rate` a step: the filter takes `gain` of the difference
+        step = np.clip(target - previous, -rate, rate) / self.gain
+        return np.clip(previous + step, -1.0, 1.0).astype(np.float32)
+
+
 def _step_climb_specialist():
     from wheelleg.policies.specialist import StepClimbSpecialist
 
     return StepClimbSpecialist()
 
 
-SCRIPTED_POLICIES = {"stance_drive": StanceDrive, "four_wheel_steer": FourWheelSteer, "k_turn": KTurn,
+SCRIPTED_POLICIES = {"stance_drive": StanceDrive, "four_wheel_steer": FourWheelSteer, "k_turn": KTurn, "gentle_climb": GentleClimb,
                      "command_drive": CommandDrive, "step_climb_specialist": _step_climb_specialist}
 """Name (``training.evaluate scripted:<name>``) -> class of the scripted policies."""
 

@@ -298,3 +298,71 @@ def test_metrics_of_the_real_env():
     assert episode["peak_wheel_force_weights"] > 0.2  # four wheels carry the weight
     assert episode["elec_energy_j"] >= episode["mech_work_j"] > 0.0  # no motor is more than 100 % efficient
     assert episode["max_motor_temperature_c"] > 0.0
+
+
+def test_gentle_climb_phases_follow_the_observation():
+    """Unit check of GentleClimb's phase rule on hand-made observations (BASE_OBS_SIZE = 59: the
+    step's height, then the front wheels' distance to its edge; previous action at 37-46; terrain
+    at 47-58, the rear wheels' 0.1 m readings at 53 and 56)."""
+    from wheelleg.policies.scripted import GentleClimb
+
+    g = GentleClimb(filter_hz=None)
+    obs = np.zeros(61)
+    obs[59] = 0.2
+    obs[47:59] = -0.1  # the flat, a wheel radius below every wheel centre
+    obs[60] = 0.3
+    assert g.phase(obs) == "front"
+    obs[60] = -0.1
+    obs[37:47] = [0.2, 0, 0.2, 0, -0.95, 0.9, -0.95, 0.9, 0.3, 0.3]
+    assert g.phase(obs) == "level"
+    obs[56] = 0.1  # the step 0.1 m ahead of the right rear wheel
+    assert g.phase(obs) == "swing"
+    obs[56] = -0.1
+    obs[[42, 44]] = 0.3  # the rear swing on its way back, the step out of sight again: still swinging
+    assert g.phase(obs) == "swing"
+    obs[[42, 44]] = -0.95
+    assert g.phase(obs) == "lift"
+    obs[60] = -0.5  # the rear hips past the edge, the rear wheels still low: lift on
+    assert g.phase(obs) == "lift"
+    obs[[41, 43]] = 0.9  # lifted
+    assert g.phase(obs) == "place"
+    # each action moves the executed one `rate` towards the phase's target (no filter: gain 1)
+    a = g.predict(obs, episode_start=np.array([False]))[0]
+    np.testing.assert_allclose(a[[4, 6]], 0.9 - 0.04, atol=1e-6)  # lowering the rear wheels
+    np.testing.assert_allclose(a[[5, 7]], -0.95 + 0.04, atol=1e-6)  # swinging them forward
+    np.testing.assert_allclose(a[8:], 0.3 - 0.04, atol=1e-6)
+    # through a 4 Hz filter the step is divided by its gain, so the executed action moves `rate`
+    filtered = GentleClimb(filter_hz=4.0)
+    gain = 1 - math.exp(-2 * math.pi * 4.0 * 0.02)
+    b = filtered.predict(obs, episode_start=np.array([False]))[0]
+    np.testing.assert_allclose(obs[41] + gain * (b[4] - obs[41]), 0.9 - 0.04, atol=1e-6)
+
+
+def test_gentle_climb_climbs_two_wheel_radii_slowly():
+    """The physics, measured from outside the policy: a 0.20 m step (two wheel radii) is climbed,
+    every wheel and the trunk ending on the top (the env's own success test, checked against the
+    MjData here), with the trunk turning slower than StepClimb's 2 rad/s bar and no action entry
+    saturated; the legs locked at the stance (StanceDrive) do not get up at all."""
+    import gymnasium as gym
+
+    from wheelleg.envs.tasks.step_climb import on_top_of_step
+    from wheelleg.policies.scripted import GentleClimb, StanceDrive
+
+    env = gym.make("wheelleg:WheelLeg/StepClimb-v0", step_height_range=(0.2, 0.2), action_filter_hz=4.0)
+    for policy, climbs in ((GentleClimb(), True), (StanceDrive(), False)):
+        obs, _ = env.reset(seed=3)
+        e, start, peak, saturated, steps, on_top = env.unwrapped, True, 0.0, 0, 0, False
+        while True:
+            action, _ = policy.predict(obs[None], episode_start=np.array([start]))
+            obs, _, term, trunc, info = env.step(action[0])
+            start, steps = False, steps + 1
+            peak = max(peak, float(np.hypot(*e.data.qvel[3:5])))
+            saturated += int(np.sum(np.abs(action[0]) >= 0.99))
+            on_top = on_top or on_top_of_step(e.robot, e.data, e.step_edge_x, e.step_height)
+            if term or trunc:
+                break
+        assert on_top == climbs and info["is_success"] == climbs, (type(policy).__name__, info["x_position"])
+        if climbs:
+            assert not info["fell"] and trunc, info
+            assert peak < 2.0 and saturated / (10 * steps) < 0.05, (peak, saturated / (10 * steps))
+    env.close()

@@ -366,3 +366,29 @@ def test_gentle_climb_climbs_two_wheel_radii_slowly():
             assert not info["fell"] and trunc, info
             assert peak < 2.0 and saturated / (10 * steps) < 0.05, (peak, saturated / (10 * steps))
     env.close()
+
+
+def test_trunk_clears_less_than_two_wheel_radii():
+    """Why GentleClimb rides the step's corner: with every leg pressed fully down (the lowest lift),
+    the trunk's underside is 0.17-0.19 m above the lowest point of the tilted wheels' rims, less
+    than a 0.20 m step, where at the stance it is 0.11-0.13 m. The rim's lowest point is found
+    from the wheel geoms' own axes in MjData: a disc of radius r whose axle has vertical
+    component a_z reaches r·sqrt(1 - a_z²) below its centre."""
+    import mujoco
+
+    from wheelleg.policies.scripted import standing_robot
+
+    robot, data, _ = standing_robot()
+    p, m = robot.params, robot.model
+    wheels = [g for g in range(m.ngeom) if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER
+              and abs(m.geom_size[g, 0] - p.wheel.radius) < 1e-9]
+    assert len(wheels) == 4
+    clearances = []
+    for alpha in (p.stance_alpha, p.leg.alpha_limits[0]):
+        robot.set_stance(data, alpha)
+        mujoco.mj_forward(m, data)
+        axle_z = data.geom_xmat[wheels].reshape(-1, 3, 3)[:, 2, 2]
+        rim = data.geom_xpos[wheels, 2] - p.wheel.radius * np.sqrt(1 - axle_z ** 2)
+        underside = data.xpos[robot.trunk_body, 2] - p.trunk.height / 2  # level trunk
+        clearances.append(underside - rim.min())
+    assert 0.11 < clearances[0] < 0.13 and 0.17 < clearances[1] < 0.19 < 0.2, clearances

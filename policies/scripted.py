@@ -22,6 +22,7 @@ spot by shuttling.
 from __future__ import annotations
 
 import argparse
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -299,56 +300,73 @@ class KTurn(FixedActionPolicy):
 
 
 class GentleClimb(FixedActionPolicy):
-    """A slow climb of StepClimb-v0's step, in five phases read off the observation:
+    """A slow climb of StepClimb-v0's step, one front wheel at a time, in the phases below, each
+    read off the observation:
 
-    1. ``front``: drive at the stance with the rear wheels swung forward and the front wheels half
-       forward, so that most of the weight rests on the rear wheels; the rear wheels push the front
-       ones up the step's face (at a real robot's pace: they stall at the face about a second
-       first). Until the front wheels are ``d_level`` m past the edge.
-    2. ``level``: lift the front wheels towards the hips and press the rear ones down, levelling the
-       trunk so that its front clears the step, and drive on until the rear wheels' terrain reading
-       0.1 m ahead shows the step.
-    3. ``swing``: swing the rear legs back, slowly (their motors carry the trunk), while driving:
-       the trunk moves ahead of the rear wheels and its underside meets the step's corner (not a
-       fall: see :data:`~wheelleg.envs.tasks.step_climb.EDGE_CONTACT_X`), the centre of mass now
-       ahead of the corner.
-    4. ``lift``: lift the rear wheels clear; the trunk rests on the front wheels and the corner and
-       slides over it, pulled by the front wheels, until the front wheels are ``d_place`` m past
-       the edge, the rear hips over the top.
-    5. ``place``: swing the rear wheels forward and lower them on the top.
+    1. ``approach``: drive up to the step's face with the rear wheels swung forward, under the
+       centre of mass, and stop there (the front wheels' distance to the edge under ``d_touch``).
+    2. ``lift_fl``, ``swing_fl``, ``lower_fl``: lift the front left wheel clear of the step, swing
+       it forward over the edge and set it down on the corner, the robot standing on the other
+       three (the rear wheels' forward swing keeps the centre of mass inside their triangle).
+    3. ``lift_fr``, ``swing_fr``, ``lower_fr``: the same with the front right wheel.
+    4. ``roll_on``: drive the front wheels off the corner onto the top.
+    5. ``level``: lift the front wheels towards the hips and press the rear ones down, raising the
+       trunk's front over the step, and drive on until the rear wheels' terrain reading 0.1 m ahead
+       shows the step.
+    6. ``swing``: swing the rear legs back, slowly (their motors carry the trunk), and the front
+       legs back too, while driving: the trunk moves ahead of the rear wheels, its underside rides
+       up onto the step's corner (not a fall: see
+       :data:`~wheelleg.envs.tasks.step_climb.EDGE_CONTACT_X`), the centre of mass now ahead of it.
+    7. ``lift``: lift the rear wheels clear, then drive: the trunk rests on the front wheels and
+       the corner and slides over it until the rear hips are ``hip_place`` m past the edge.
+    8. ``place``: swing the rear wheels forward, then set them down on the top.
 
-    Why so: a 0.20 m step is two wheel radii. Rolling up its face takes a wheel pressed against it
-    harder than it is loaded, by about 1/μ (the other axle's traction, μ times its load, is all that
-    presses it), so each axle climbs only with the weight on the other one. The front can be
-    unloaded by shifting the trunk back over the rear wheels. The rear cannot: the trunk's
-    underside hangs at most 0.18 m above the ground under the rear hips (the rear wheels pressed
-    fully down), so the trunk's centre can get ahead of the rear wheels only over the corner, and
-    the robot rides it. The learned policies climb fast instead, on their momentum.
+    Why so: a 0.20 m step is two wheel radii. Rolling a wheel up its face takes the wheel pressed
+    against it harder than the wheel is loaded, by about 1/μ, and the other axle's traction (μ
+    times its load) is all that presses it: on low grip (μ below 0.8 in ``docs/climb_study.py``)
+    the front wheels do not roll up, so they are lifted over. The rear ones cannot be: the
+    trunk's underside hangs at most 0.18 m above the ground under the rear hips (the rear wheels
+    pressed fully down), below the step, so the centre of mass gets ahead of the rear wheels only
+    over the corner, and the robot rides it. The learned policies climb fast instead, on their
+    momentum.
 
-    Like :class:`KTurn` it is a function of the observation's exact parts alone (the step's
-    command and the executed previous action; the terrain reading, noisy under randomisation, only
-    starts the swing), so that a network can clone it: the phase follows from the distance to
-    the edge and the previous action, and each action moves the executed one at most ``rate`` per
-    step towards the phase's target, through the env's ``action_filter_hz`` filter (``filter_hz``
-    must match it; None: no filter).
+    Like :class:`KTurn` it is a function of the observation's exact parts (the step's command and
+    the executed previous action; the terrain reading, noisy under randomisation, only starts the
+    ``swing``), so that a network can clone it: the phase follows from the distance to the edge
+    and the executed action, and each action moves the executed one at most ``rate`` a step
+    towards the phase's target (``leg_rate`` for a lifted or lowered leg, ``swing_rate`` for the
+    loaded legs of ``swing``, ``rear_lift_rate`` in ``lift``), through the env's
+    ``action_filter_hz`` filter, which ``filter_hz`` must match (None: no filter).
     """
 
-    def __init__(self, filter_hz: float | None = 4.0, rate: float = 0.04, swing_rate: float = 0.02,
-                 d_slow: float = 0.25, d_level: float = -0.05, d_place: float = -0.45,
+    # action entries: lift 0, 2 (front) 4, 6 (rear); swing 1, 3 (front) 5, 7 (rear); differentials 8, 9
+    LIFTED, FORWARD, ON_CORNER = 0.9, 0.95, 0.55
+    """Front leg actions: the lift that clears the step, the swing that reaches over the edge, the
+    lift that sets a wheel down on the corner (below it: the wheel presses the trunk's front up)."""
+
+    def __init__(self, filter_hz: float | None = 4.0, rate: float = 0.04, leg_rate: float = 0.06,
+                 swing_rate: float = 0.02, rear_lift_rate: float = 0.08, d_slow: float = 0.25,
+                 d_touch: float = 0.14, d_level: float = -0.05, hip_place: float = 0.01,
                  params: RobotParams | None = None):
         super().__init__(np.zeros(10))
         P = params or RobotParams()
         # the env's filter gain per control period (WheelLegEnv._filter_gain)
         self.gain = 1.0 if filter_hz is None else 1.0 - np.exp(-2.0 * np.pi * filter_hz * P.sim.control_period)
-        self.rate, self.swing_rate = float(rate), float(swing_rate)
-        self.d_slow, self.d_level, self.d_place = float(d_slow), float(d_level), float(d_place)
+        self.rate, self.leg_rate, self.swing_rate, self.rear_lift_rate = rate, leg_rate, swing_rate, rear_lift_rate
+        self.d_slow, self.d_touch, self.d_level, self.hip_place = d_slow, d_touch, d_level, hip_place
+        self.leg_h, self.beta_high, self.wheelbase = P.leg.h, P.leg.beta_limits[1], 2 * P.trunk.hip_x
 
-    # action indices: lift 0, 2 (front) 4, 6 (rear); swing 1, 3 (front) 5, 7 (rear); differentials 8, 9
-    _FRONT = ({0: 0.0, 2: 0.0, 4: -0.5, 6: -0.5, 1: 0.5, 3: 0.5, 5: 0.9, 7: 0.9}, 0.3)
-    _LEVEL = ({0: 0.2, 2: 0.2, 4: -0.95, 6: -0.95, 1: 0.0, 3: 0.0}, 0.3)
-    _SWING = ({5: -0.95, 7: -0.95}, 0.3)
-    _LIFT = ({4: 0.95, 6: 0.95}, 0.3)
-    _PLACE = ({4: 0.0, 6: 0.0, 5: 0.9, 7: 0.9}, 0.2)
+    def _front_phase(self, d: float, p: np.ndarray) -> str:
+        up, forward, down = self.LIFTED - 0.01, self.FORWARD - 0.01, self.ON_CORNER + 0.01
+        if p[2] > 0.05 or p[3] > 0.05:  # the front right leg has started
+            if p[3] < forward:
+                return "lift_fr" if p[2] < up else "swing_fr"
+            return "lower_fr" if p[2] > down else "roll_on"
+        if p[0] > 0.05 or p[1] > 0.05:
+            if p[1] < forward:
+                return "lift_fl" if p[0] < up else "swing_fl"
+            return "lower_fl" if p[0] > down else "lift_fr"
+        return "approach" if d > self.d_touch else "lift_fl"
 
     def phase(self, obs: np.ndarray) -> str:
         """The phase (the names of the class docstring) for one raw observation."""
@@ -356,34 +374,60 @@ class GentleClimb(FixedActionPolicy):
 
         height, d = float(obs[BASE_OBS_SIZE]), float(obs[BASE_OBS_SIZE + 1])
         p = np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)
-        terrain = obs[OBSERVATION_LAYOUT["terrain"]]
-        if d > self.d_level:
-            return "front"
+        # `level` presses the rear wheels down (entry 4 to -0.95; the front phases hold -0.5), so a
+        # distance wavering at d_level does not send the robot back
+        if d > self.d_level and p[4] > -0.6:
+            return self._front_phase(d, p)
+        # the rear hips' x past the edge: the front wheels are h sin(beta) ahead of the front hips
+        rear_hip = -d - self.leg_h * math.sin(self.beta_high * p[1]) - self.wheelbase
         rear_swing = p[5]
-        if d < self.d_place and (p[4] > 0.6 or rear_swing > -0.93):
-            return "place"
+        if (rear_hip > self.hip_place and p[4] > 0.9) or (p[4] > -0.3 and rear_swing > -0.93):
+            return "place"  # entered with the rear wheels lifted; on while they come forward and down
         if rear_swing <= -0.94:
             return "lift"
+        terrain = obs[OBSERVATION_LAYOUT["terrain"]]
         # the rear wheels' reading 0.1 m ahead: -radius on the flat, height - radius at the face
         if rear_swing < 0.85 or max(terrain[6], terrain[9]) > 0.5 * height - 0.1:
             return "swing"
         return "level"
 
+    def _target(self, phase: str, d: float, previous: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(target action (10,), largest change of the executed action a step (10,))."""
+        t, rate = previous.copy(), np.full(10, self.rate)
+        front = phase not in ("level", "swing", "lift", "place")
+        if front:
+            t[[4, 6]], t[[5, 7]], t[8:] = -0.5, 0.9, 0.0
+        if phase == "approach":
+            t[:4] = 0.0
+            t[8:] = 0.35 if d > self.d_slow else 0.12 if d > self.d_touch else 0.0
+        elif phase == "roll_on":
+            t[8:] = 0.3
+        elif front:  # lifting, swinging or lowering one front leg
+            leg = 0 if phase.endswith("fl") else 2
+            i, v = {"lift": (leg, self.LIFTED), "swing": (leg + 1, self.FORWARD),
+                    "lower": (leg, self.ON_CORNER)}[phase[:-3]]
+            t[i] = v
+            if phase[:-3] != "lower":
+                rate[i] = self.leg_rate
+        elif phase == "level":
+            t[[0, 2]], t[[4, 6]], t[[1, 3]], t[8:] = 0.2, -0.95, 0.0, 0.3
+        elif phase == "swing":
+            t[[5, 7]], t[[1, 3]], t[8:] = -0.95, -0.9, 0.3
+            rate[:8] = self.swing_rate
+        elif phase == "lift":
+            t[[4, 6]], t[[1, 3]] = 0.95, -0.9
+            t[8:] = 0.3 if previous[4] >= 0.9 else 0.0  # drive once the rear wheels are clear
+            rate[[4, 6]] = self.rear_lift_rate
+        else:  # place: forward first, then down
+            t[[5, 7]], t[[1, 3]], t[8:] = 0.9, 0.0, 0.2
+            t[[4, 6]] = 0.2 if previous[5] > 0.3 else 0.95
+        return t, rate
+
     def action_for(self, obs: np.ndarray, index: int, start: bool) -> np.ndarray:
         from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT
 
-        d = float(obs[BASE_OBS_SIZE + 1])
         previous = np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)
-        phase = self.phase(obs)
-        targets, wheels = {"front": self._FRONT, "level": self._LEVEL, "swing": self._SWING,
-                           "lift": self._LIFT, "place": self._PLACE}[phase]
-        target = previous.copy()
-        for i, v in targets.items():
-            target[i] = v
-        target[8:] = 0.35 if phase == "front" and d > self.d_slow else wheels
-        rate = np.full(10, self.rate)
-        if phase == "swing":
-            rate[:8] = self.swing_rate
+        target, rate = self._target(self.phase(obs), float(obs[BASE_OBS_SIZE + 1]), previous)
         # the executed action moves at most `rate` a step: the filter takes `gain` of the difference
         step = np.clip(target - previous, -rate, rate) / self.gain
         return np.clip(previous + step, -1.0, 1.0).astype(np.float32)

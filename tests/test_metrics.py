@@ -302,54 +302,76 @@ def test_metrics_of_the_real_env():
 
 def test_gentle_climb_phases_follow_the_observation():
     """Unit check of GentleClimb's phase rule on hand-made observations (BASE_OBS_SIZE = 59: the
-    step's height, then the front wheels' distance to its edge; previous action at 37-46; terrain
-    at 47-58, the rear wheels' 0.1 m readings at 53 and 56)."""
+    step's height, then the front wheels' distance to its edge; the previous action at 37-46, in
+    pairs (lift, swing) per leg fl, fr, rl, rr, then the differentials; terrain at 47-58, the
+    rear wheels' 0.1 m readings at 53 and 56)."""
     from wheelleg.policies.scripted import GentleClimb
 
     g = GentleClimb(filter_hz=None)
     obs = np.zeros(61)
-    obs[59] = 0.2
+    prev = obs[37:47]  # a view: writing it sets the observation's previous action
+    obs[59], obs[60] = 0.2, 0.3
     obs[47:59] = -0.1  # the flat, a wheel radius below every wheel centre
-    obs[60] = 0.3
-    assert g.phase(obs) == "front"
-    obs[60] = -0.1
-    obs[37:47] = [0.2, 0, 0.2, 0, -0.95, 0.9, -0.95, 0.9, 0.3, 0.3]
+    assert g.phase(obs) == "approach"
+    obs[60] = 0.1  # at the face
+    steps = [(None, "lift_fl"), ((0, 0.5), "lift_fl"), ((0, 0.9), "swing_fl"), ((1, 0.95), "lower_fl"),
+             ((0, 0.55), "lift_fr"), ((2, 0.9), "swing_fr"), ((3, 0.95), "lower_fr"), ((2, 0.55), "roll_on")]
+    for change, phase in steps:
+        if change:
+            prev[change[0]] = change[1]
+        assert g.phase(obs) == phase, (change, g.phase(obs))
+    prev[[4, 6]], prev[[5, 7]] = -0.5, 0.9  # the front phases' rear legs
+    obs[60] = -0.1  # the front wheels past the edge
+    assert g.phase(obs) == "level"
+    prev[[4, 6]] = -0.95
+    obs[60] = 0.0  # levelling, the distance back over d_level: still levelling
     assert g.phase(obs) == "level"
     obs[56] = 0.1  # the step 0.1 m ahead of the right rear wheel
     assert g.phase(obs) == "swing"
     obs[56] = -0.1
-    obs[[42, 44]] = 0.3  # the rear swing on its way back, the step out of sight again: still swinging
+    prev[[5, 7]] = 0.3  # the rear swing on its way back, the step out of sight: still swinging
     assert g.phase(obs) == "swing"
-    obs[[42, 44]] = -0.95
+    prev[[5, 7]] = -0.95
     assert g.phase(obs) == "lift"
-    obs[60] = -0.5  # the rear hips past the edge, the rear wheels still low: lift on
+    # the rear hips' x past the edge is -d - h sin(beta_front) - 2 hip_x (h 0.25 m, hip_x 0.22 m,
+    # swing action 1 = 0.7 rad): front legs straight, d = -0.4 puts them 0.04 m short of it ...
+    obs[60] = -0.4
+    prev[[4, 6]] = 0.95
     assert g.phase(obs) == "lift"
-    obs[[41, 43]] = 0.9  # lifted
+    prev[[1, 3]] = -0.9  # ... swung back 0.9, 0.25 sin(0.63) = 0.147 m, past it: place
     assert g.phase(obs) == "place"
-    # each action moves the executed one `rate` towards the phase's target (no filter: gain 1)
+    # placing: the rear wheels come forward `rate` a step (no filter: gain 1) and stay up meanwhile
+    prev[8:] = 0.3
     a = g.predict(obs, episode_start=np.array([False]))[0]
-    np.testing.assert_allclose(a[[4, 6]], 0.9 - 0.04, atol=1e-6)  # lowering the rear wheels
-    np.testing.assert_allclose(a[[5, 7]], -0.95 + 0.04, atol=1e-6)  # swinging them forward
+    np.testing.assert_allclose(a[[5, 7]], -0.95 + 0.04, atol=1e-6)
+    np.testing.assert_allclose(a[[4, 6]], 0.95, atol=1e-6)
     np.testing.assert_allclose(a[8:], 0.3 - 0.04, atol=1e-6)
+    prev[[5, 7]] = 0.5  # forward: now down
+    a = g.predict(obs, episode_start=np.array([False]))[0]
+    np.testing.assert_allclose(a[[4, 6]], 0.95 - 0.04, atol=1e-6)
     # through a 4 Hz filter the step is divided by its gain, so the executed action moves `rate`
-    filtered = GentleClimb(filter_hz=4.0)
+    b = GentleClimb(filter_hz=4.0).predict(obs, episode_start=np.array([False]))[0]
     gain = 1 - math.exp(-2 * math.pi * 4.0 * 0.02)
-    b = filtered.predict(obs, episode_start=np.array([False]))[0]
-    np.testing.assert_allclose(obs[41] + gain * (b[4] - obs[41]), 0.9 - 0.04, atol=1e-6)
+    np.testing.assert_allclose(prev[4] + gain * (b[4] - prev[4]), 0.95 - 0.04, atol=1e-6)
 
 
 def test_gentle_climb_climbs_two_wheel_radii_slowly():
     """The physics, measured from outside the policy: a 0.20 m step (two wheel radii) is climbed,
     every wheel and the trunk ending on the top (the env's own success test, checked against the
     MjData here), with the trunk turning slower than StepClimb's 2 rad/s bar and no action entry
-    saturated; the legs locked at the stance (StanceDrive) do not get up at all."""
+    saturated, on grippy ground and on slippery (friction 0.5, where rolling the front wheels up the
+    face fails); the legs locked at the stance (StanceDrive) do not get up at all."""
     import gymnasium as gym
 
     from wheelleg.envs.tasks.step_climb import on_top_of_step
     from wheelleg.policies.scripted import GentleClimb, StanceDrive
 
-    env = gym.make("wheelleg:WheelLeg/StepClimb-v0", step_height_range=(0.2, 0.2), action_filter_hz=4.0)
-    for policy, climbs in ((GentleClimb(), True), (StanceDrive(), False)):
+    slippery = {"friction": (0.5, 0.5), "payload_kg": (0.0, 0.0), "payload_offset_m": 0.0, "link_mass_scale": (1, 1),
+                "motor_strength": (1, 1), "latency_s": (0, 0), "push_speed_m_s": 0.0, "noise_scale": 0.0}
+    for policy, randomize, climbs in ((GentleClimb(), None, True), (GentleClimb(), slippery, True),
+                                      (StanceDrive(), None, False)):
+        env = gym.make("wheelleg:WheelLeg/StepClimb-v0", step_height_range=(0.2, 0.2), action_filter_hz=4.0,
+                       randomize=randomize)
         obs, _ = env.reset(seed=3)
         e, start, peak, saturated, steps, on_top = env.unwrapped, True, 0.0, 0, 0, False
         while True:
@@ -365,7 +387,7 @@ def test_gentle_climb_climbs_two_wheel_radii_slowly():
         if climbs:
             assert not info["fell"] and trunc, info
             assert peak < 2.0 and saturated / (10 * steps) < 0.05, (peak, saturated / (10 * steps))
-    env.close()
+        env.close()
 
 
 def test_trunk_clears_less_than_two_wheel_radii():

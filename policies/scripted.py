@@ -346,14 +346,15 @@ class GentleClimb(FixedActionPolicy):
 
     def __init__(self, filter_hz: float | None = 4.0, rate: float = 0.04, leg_rate: float = 0.06,
                  swing_rate: float = 0.02, rear_lift_rate: float = 0.08, d_slow: float = 0.25,
-                 d_touch: float = 0.14, d_level: float = -0.05, hip_place: float = 0.01,
-                 params: RobotParams | None = None):
+                 d_touch: float = 0.14, d_level: float = -0.05, d_rear: float = -0.25,
+                 hip_place: float = 0.01, params: RobotParams | None = None):
         super().__init__(np.zeros(10))
         P = params or RobotParams()
         # the env's filter gain per control period (WheelLegEnv._filter_gain)
         self.gain = 1.0 if filter_hz is None else 1.0 - np.exp(-2.0 * np.pi * filter_hz * P.sim.control_period)
         self.rate, self.leg_rate, self.swing_rate, self.rear_lift_rate = rate, leg_rate, swing_rate, rear_lift_rate
         self.d_slow, self.d_touch, self.d_level, self.hip_place = d_slow, d_touch, d_level, hip_place
+        self.d_rear = d_rear  # front wheels this far past the edge: the rear's phases, whatever the front legs
         self.leg_h, self.beta_high, self.wheelbase = P.leg.h, P.leg.beta_limits[1], 2 * P.trunk.hip_x
 
     def _front_phase(self, d: float, p: np.ndarray) -> str:
@@ -375,8 +376,11 @@ class GentleClimb(FixedActionPolicy):
         height, d = float(obs[BASE_OBS_SIZE]), float(obs[BASE_OBS_SIZE + 1])
         p = np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)
         # `level` presses the rear wheels down (entry 4 to -0.95; the front phases hold -0.5), so a
-        # distance wavering at d_level does not send the robot back
-        if d > self.d_level and p[4] > -0.6:
+        # distance wavering at d_level does not send the robot back; and the front phases run on
+        # until both front wheels are down (a front left wheel set far over the edge puts d past
+        # d_level before the right one has started)
+        front_down = p[3] > 0.5 and p[2] <= self.ON_CORNER + 0.01  # p[3] > 0.5: levelling swings it back
+        if p[4] > -0.6 and (d > self.d_level or (not front_down and d > self.d_rear)):
             return self._front_phase(d, p)
         # the rear hips' x past the edge: the front wheels are h sin(beta) ahead of the front hips
         rear_hip = -d - self.leg_h * math.sin(self.beta_high * p[1]) - self.wheelbase

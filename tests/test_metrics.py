@@ -320,6 +320,10 @@ def test_gentle_climb_phases_follow_the_observation():
         if change:
             prev[change[0]] = change[1]
         assert g.phase(obs) == phase, (change, g.phase(obs))
+        if phase == "lift_fr" and change == (0, 0.55):
+            obs[60] = -0.08  # the left wheel set down far over the edge: the right one still comes next
+            assert g.phase(obs) == "lift_fr"
+            obs[60] = 0.1
     prev[[4, 6]], prev[[5, 7]] = -0.5, 0.9  # the front phases' rear legs
     obs[60] = -0.1  # the front wheels past the edge
     assert g.phase(obs) == "level"

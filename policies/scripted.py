@@ -304,7 +304,10 @@ class GentleClimb(FixedActionPolicy):
     read off the observation:
 
     1. ``approach``: drive up to the step's face with the rear wheels swung forward, under the
-       centre of mass, and stop there (the front wheels' distance to the edge under ``d_touch``).
+       centre of mass, and the front ones ``approach_swing`` back, and stop short of it (the front
+       wheels' distance to the edge under ``d_touch``): a front wheel swung from there reaches
+       further over the edge than one swung from the face, enough to sit past it even when the
+       robot meets the face a little askew (the other wheel a few centimetres behind).
     2. ``lift_fl``, ``swing_fl``, ``lower_fl``: lift the front left wheel clear of the step, swing
        it forward over the edge and set it down on the corner, the robot standing on the other
        three (the rear wheels' forward swing keeps the centre of mass inside their triangle).
@@ -346,14 +349,15 @@ class GentleClimb(FixedActionPolicy):
 
     def __init__(self, filter_hz: float | None = 4.0, rate: float = 0.04, leg_rate: float = 0.06,
                  swing_rate: float = 0.02, rear_lift_rate: float = 0.08, d_slow: float = 0.25,
-                 d_touch: float = 0.14, d_level: float = -0.05, d_rear: float = -0.25,
-                 hip_place: float = 0.01, params: RobotParams | None = None):
+                 d_touch: float = 0.16, d_level: float = -0.05, d_rear: float = -0.25,
+                 hip_place: float = 0.01, approach_swing: float = -0.2, params: RobotParams | None = None):
         super().__init__(np.zeros(10))
         P = params or RobotParams()
         # the env's filter gain per control period (WheelLegEnv._filter_gain)
         self.gain = 1.0 if filter_hz is None else 1.0 - np.exp(-2.0 * np.pi * filter_hz * P.sim.control_period)
         self.rate, self.leg_rate, self.swing_rate, self.rear_lift_rate = rate, leg_rate, swing_rate, rear_lift_rate
         self.d_slow, self.d_touch, self.d_level, self.hip_place = d_slow, d_touch, d_level, hip_place
+        self.approach_swing = approach_swing
         self.d_rear = d_rear  # front wheels this far past the edge: the rear's phases, whatever the front legs
         self.leg_h, self.beta_high, self.wheelbase = P.leg.h, P.leg.beta_limits[1], 2 * P.trunk.hip_x
 
@@ -402,7 +406,7 @@ class GentleClimb(FixedActionPolicy):
         if front:
             t[[4, 6]], t[[5, 7]], t[8:] = -0.5, 0.9, 0.0
         if phase == "approach":
-            t[:4] = 0.0
+            t[[0, 2]], t[[1, 3]] = 0.0, self.approach_swing
             t[8:] = 0.35 if d > self.d_slow else 0.12 if d > self.d_touch else 0.0
         elif phase == "roll_on":
             t[8:] = 0.3

@@ -86,6 +86,30 @@ def test_holding_the_actor_freezes_it_and_only_it(caps):
     assert not all(torch.equal(a, p) for a, p in zip(actor, actor_parameters(model.policy)))
 
 
+def test_holding_the_actor_holds_the_observation_statistics_it_was_cloned_on():
+    """Held, each rollout starts from the statistics the first hold saw (the clone's), however the
+    held rollouts moved them; released, they follow the rollouts again."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make("WheelLeg/Turn-v0")]))
+    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.learn(64)  # some statistics to start from
+    rms = venv.obs_rms
+    hold_actor(model, True)
+    cloned = (rms.mean.copy(), rms.var.copy(), rms.count)
+    model.learn(64, reset_num_timesteps=False)
+    assert rms.count > cloned[2] and not np.allclose(rms.mean, cloned[0])  # the rollout moved them
+    hold_actor(model, True)  # the next rollout's start
+    np.testing.assert_array_equal(rms.mean, cloned[0])
+    np.testing.assert_array_equal(rms.var, cloned[1])
+    assert rms.count == cloned[2]
+    hold_actor(model, False)
+    model.learn(64, reset_num_timesteps=False)
+    hold_actor(model, False)
+    assert rms.count > cloned[2] and not np.allclose(rms.mean, cloned[0])
+
+
 @pytest.mark.parametrize("section, names", [
     ({"steps": 10}, "warm_start.policy"),
     ({"policy": "nope"}, "warm_start.policy"),

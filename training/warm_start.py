@@ -148,6 +148,24 @@ def warm_start(model, spec: dict[str, Any], seed: int, progress: bool = True) ->
 
 def hold_actor(model, held: bool) -> None:
     """Freeze (``held``) or free the actor's parameters: frozen ones get no gradient, so PPO's
-    optimiser leaves them as they are while the critic learns."""
+    optimiser leaves them as they are while the critic learns.
+
+    Held, the observation statistics of a ``VecNormalize`` env are held too: the first held call
+    keeps a copy of them and each later one (at every rollout's start) puts it back. The clone was
+    fitted on observations normalised with the recording's statistics, and the held actor's own
+    noisy rollouts would move them from under it: StepClimb's clone of GentleClimb (action MSE
+    1e-4) climbed 0 of 100 steps after 100 k held steps without this (``runs/sc_gc1``), its noisy
+    rollouts falling in the three-wheel phases the baseline never falls in."""
     for p in actor_parameters(model.policy):
         p.requires_grad_(not held)
+    norm = model.get_vec_normalize_env()
+    if norm is None or not norm.norm_obs:
+        return
+    rms = norm.obs_rms
+    if not held:
+        model.__dict__.pop("_held_obs_stats", None)
+    elif getattr(model, "_held_obs_stats", None) is None:
+        model._held_obs_stats = (rms.mean.copy(), rms.var.copy(), rms.count)
+    else:
+        mean, var, count = model._held_obs_stats
+        rms.mean, rms.var, rms.count = mean.copy(), var.copy(), count

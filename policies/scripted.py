@@ -346,6 +346,8 @@ class GentleClimb(FixedActionPolicy):
     LIFTED, FORWARD, ON_CORNER = 0.9, 0.95, 0.55
     """Front leg actions: the lift that clears the step, the swing that reaches over the edge, the
     lift that sets a wheel down on the corner (below it: the wheel presses the trunk's front up)."""
+    MARGIN = 0.01
+    """How near its target an executed action counts as there (the phase rule's thresholds)."""
 
     def __init__(self, filter_hz: float | None = 4.0, rate: float = 0.04, leg_rate: float = 0.06,
                  swing_rate: float = 0.02, rear_lift_rate: float = 0.08, d_slow: float = 0.25,
@@ -362,7 +364,8 @@ class GentleClimb(FixedActionPolicy):
         self.leg_h, self.beta_high, self.wheelbase = P.leg.h, P.leg.beta_limits[1], 2 * P.trunk.hip_x
 
     def _front_phase(self, d: float, p: np.ndarray) -> str:
-        up, forward, down = self.LIFTED - 0.01, self.FORWARD - 0.01, self.ON_CORNER + 0.01
+        # the margins let an executed action that misses its target a little (a clone's) move on
+        up, forward, down = self.LIFTED - self.MARGIN, self.FORWARD - self.MARGIN, self.ON_CORNER + self.MARGIN
         if p[2] > 0.05 or p[3] > 0.05:  # the front right leg has started
             if p[3] < forward:
                 return "lift_fr" if p[2] < up else "swing_fr"
@@ -383,19 +386,19 @@ class GentleClimb(FixedActionPolicy):
         # distance wavering at d_level does not send the robot back; and the front phases run on
         # until both front wheels are down (a front left wheel set far over the edge puts d past
         # d_level before the right one has started)
-        front_down = p[3] > 0.5 and p[2] <= self.ON_CORNER + 0.01  # p[3] > 0.5: levelling swings it back
+        front_down = p[3] > 0.5 and p[2] <= self.ON_CORNER + self.MARGIN  # p[3] > 0.5: levelling swings it back
         if p[4] > -0.6 and (d > self.d_level or (not front_down and d > self.d_rear)):
             return self._front_phase(d, p)
         # the rear hips' x past the edge: the front wheels are h sin(beta) ahead of the front hips
         rear_hip = -d - self.leg_h * math.sin(self.beta_high * p[1]) - self.wheelbase
         rear_swing = p[5]
-        if (rear_hip > self.hip_place and p[4] > 0.9) or (p[4] > -0.3 and rear_swing > -0.93):
+        if (rear_hip > self.hip_place and p[4] > 0.9) or (p[4] > -0.3 and rear_swing > -0.95 + 2 * self.MARGIN):
             return "place"  # entered with the rear wheels lifted; on while they come forward and down
-        if rear_swing <= -0.94:
+        if rear_swing <= -0.95 + self.MARGIN:
             return "lift"
         terrain = obs[OBSERVATION_LAYOUT["terrain"]]
         # the rear wheels' reading 0.1 m ahead: -radius on the flat, height - radius at the face
-        if rear_swing < 0.85 or max(terrain[6], terrain[9]) > 0.5 * height - 0.1:
+        if rear_swing < 0.9 - 5 * self.MARGIN or max(terrain[6], terrain[9]) > 0.5 * height - 0.1:
             return "swing"
         return "level"
 

@@ -110,6 +110,33 @@ def test_holding_the_actor_holds_the_observation_statistics_it_was_cloned_on():
     assert rms.count > cloned[2] and not np.allclose(rms.mean, cloned[0])
 
 
+def test_dagger_rounds_drive_the_clone_and_label_its_states_with_the_baseline(monkeypatch):
+    """A DAgger round records ``dagger_steps`` more states, visited by the clone's own actions and
+    labelled with the baseline's: the env gets the clone's actions, the fit the baseline's."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from wheelleg.training import warm_start as ws
+
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make("WheelLeg/Turn-v0")]))
+    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, seed=0, device="cpu")
+    sent, fitted = [], []
+    step = venv.step
+    monkeypatch.setattr(venv, "step", lambda a: (sent.append(np.array(a)), step(a))[1])
+    clone = ws.clone
+    monkeypatch.setattr(ws, "clone", lambda policy, obs, act, *args: (fitted.append(act.copy()),
+                                                                        clone(policy, obs, act, *args))[1])
+    spec = ws.check_section("warm_start", {"policy": "k_turn", "steps": 40, "epochs": 2, "dagger_rounds": 1,
+                                           "dagger_steps": 30})
+    out = ws.warm_start(model, spec, seed=0, progress=False)
+    assert out["env_steps"] == 70 and len(fitted) == 2 and len(fitted[1]) == 70
+    np.testing.assert_array_equal(fitted[1][:40], fitted[0])  # the first recording, then the round's
+    # the first 40 steps sent the baseline's actions (its labels); the round's 30 sent the clone's
+    np.testing.assert_allclose(np.concatenate(sent[:40]), fitted[0], atol=1e-6)
+    driven = np.concatenate(sent[40:])
+    assert not np.allclose(driven, fitted[1][40:], atol=1e-3)
+
+
 @pytest.mark.parametrize("section, names", [
     ({"steps": 10}, "warm_start.policy"),
     ({"policy": "nope"}, "warm_start.policy"),
@@ -117,6 +144,8 @@ def test_holding_the_actor_holds_the_observation_statistics_it_was_cloned_on():
     ({"policy": "command_drive", "epochs": 1.5}, "warm_start.epochs"),
     ({"policy": "command_drive", "log_std": "low"}, "warm_start.log_std"),
     ({"policy": "command_drive", "critic_steps": -1}, "warm_start.critic_steps"),
+    ({"policy": "command_drive", "dagger_rounds": -1}, "warm_start.dagger_rounds"),
+    ({"policy": "command_drive", "dagger_steps": 0}, "warm_start.dagger_steps"),
     ({"policy": "command_drive", "sample": 3}, "warm_start.sample"),
     ("command_drive", "warm_start"),
 ])

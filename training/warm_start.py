@@ -10,6 +10,8 @@ A training config's ``warm_start`` section (null or absent: PPO from a random po
       critic_steps: 100000    # PPO steps with the actor held at the clone while the critic learns
       batch_size: 256         # the cloning's minibatch, and its Adam learning rate:
       learning_rate: 1.0e-3
+      dagger_rounds: 0        # DAgger: drive the clone this many times, label what it visits with
+      dagger_steps: 50000     # the baseline's actions (this many steps each), refit on everything
 
 Why: on Traverse-v0 PPO from a random policy was still on the easiest terrain level after 1.9 M
 steps, its return dominated by the costs of its jerky early legs, while the scripted
@@ -22,6 +24,14 @@ The baseline runs through the training ``VecEnv`` itself, so ``VecNormalize``'s 
 reward statistics start from the baseline's states, and the clone is fitted on observations
 normalised by those statistics, as PPO will feed them. The steps are recorded in the run's
 ``config.yml`` (``training.warm_start``); they are not counted in the model's ``num_timesteps``.
+
+DAgger (Ross et al. 2011): a clone fitted on the baseline's own states drifts off them, and a
+baseline of sharp phases (``GentleClimb``, whose next phase waits for an action to reach its
+target) is lost there: its clone matched it to an action MSE of 1e-4 on the recorded states and
+climbed 10 of 30 times where the baseline climbs 30. Each round drives the clone
+(deterministic) through ``dagger_steps`` steps, labels every state it visits with the baseline's
+action (the baselines read the observation alone, so any state can be labelled) and refits the
+clone on all the states so far.
 """
 
 from __future__ import annotations
@@ -33,7 +43,7 @@ import numpy as np
 from wheelleg.training.validation import ConfigError
 
 DEFAULTS = {"steps": 100_000, "epochs": 10, "log_std": None, "critic_steps": 0, "batch_size": 256,
-            "learning_rate": 1e-3}
+            "learning_rate": 1e-3, "dagger_rounds": 0, "dagger_steps": 50_000}
 """The section's defaults; ``policy`` has none."""
 
 
@@ -44,11 +54,12 @@ def actor_parameters(policy) -> list:
     return [*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters(), policy.log_std]
 
 
-def record(venv, scripted, steps: int, progress: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def record(venv, scripted, steps: int, progress: bool = True, driver=None) -> tuple[np.ndarray, np.ndarray]:
     """(raw observations (N, obs), baseline actions (N, 10)) from ``steps`` environment steps of
     ``scripted`` (a :mod:`wheelleg.policies.scripted` policy) in ``venv``, N = ``steps`` rounded up
     to whole steps of all its envs. A ``VecNormalize`` ``venv`` updates its statistics as it goes
-    (the baseline reads the raw observation, ``get_original_obs``)."""
+    (the baseline reads the raw observation, ``get_original_obs``). With ``driver`` (an SB3 model)
+    the env is driven by its deterministic actions instead, the baseline's only labelling the states."""
     from tqdm.auto import tqdm
 
     n = venv.num_envs
@@ -57,12 +68,15 @@ def record(venv, scripted, steps: int, progress: bool = True) -> tuple[np.ndarra
     obs = venv.reset()
     starts = np.ones(n, dtype=bool)
     observations, actions = [], []
-    for _ in tqdm(range(rounds), desc=f"warm start: recording {type(scripted).__name__}", unit_scale=n,
+    who = type(scripted).__name__ if driver is None else f"the clone, labelled by {type(scripted).__name__}"
+    for _ in tqdm(range(rounds), desc=f"warm start: recording {who}", unit_scale=n,
                   unit="step", disable=not progress):
         raw = get_raw() if get_raw is not None else obs
         action, _ = scripted.predict(raw, episode_start=starts)
         observations.append(np.array(raw, dtype=np.float32))
         actions.append(np.clip(action, -1.0, 1.0).astype(np.float32))
+        if driver is not None:
+            action, _ = driver.predict(obs, deterministic=True)
         obs, _, dones, _ = venv.step(action)
         starts = np.asarray(dones, dtype=bool)
     return np.concatenate(observations), np.concatenate(actions)
@@ -118,6 +132,8 @@ def check_section(name: str, value) -> dict[str, Any] | None:
     out["epochs"] = check_int(f"{name}.epochs", out["epochs"], 1, 10_000)
     out["critic_steps"] = check_int(f"{name}.critic_steps", out["critic_steps"], 0)
     out["batch_size"] = check_int(f"{name}.batch_size", out["batch_size"], 1)
+    out["dagger_rounds"] = check_int(f"{name}.dagger_rounds", out["dagger_rounds"], 0, 100)
+    out["dagger_steps"] = check_int(f"{name}.dagger_steps", out["dagger_steps"], 1)
     out["learning_rate"] = check_float(f"{name}.learning_rate", out["learning_rate"], 0, 1, lo_open=True)
     if out["log_std"] is not None:
         out["log_std"] = check_float(f"{name}.log_std", out["log_std"], -10, 2)
@@ -135,9 +151,13 @@ def warm_start(model, spec: dict[str, Any], seed: int, progress: bool = True) ->
     scripted = SCRIPTED_POLICIES[spec["policy"]]()
     raw, actions = record(venv, scripted, spec["steps"], progress)
     norm = model.get_vec_normalize_env()
-    observations = norm.normalize_obs(raw) if norm is not None else raw
-    loss = clone(model.policy, observations, actions, spec["epochs"], spec["batch_size"], spec["learning_rate"],
-                 seed)
+    for round_ in range(spec["dagger_rounds"] + 1):
+        if round_:
+            more_raw, more_actions = record(venv, scripted, spec["dagger_steps"], progress, driver=model)
+            raw, actions = np.concatenate([raw, more_raw]), np.concatenate([actions, more_actions])
+        observations = norm.normalize_obs(raw) if norm is not None else raw
+        loss = clone(model.policy, observations, actions, spec["epochs"], spec["batch_size"],
+                     spec["learning_rate"], seed)
     if spec["log_std"] is not None:
         with torch.no_grad():
             model.policy.log_std.fill_(spec["log_std"])

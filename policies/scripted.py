@@ -348,6 +348,9 @@ class GentleClimb(FixedActionPolicy):
     lift that sets a wheel down on the corner (below it: the wheel presses the trunk's front up)."""
     MARGIN = 0.01
     """How near its target an executed action counts as there (the phase rule's thresholds)."""
+    STARTED = 0.3
+    """A front leg's lift or swing action past this counts as its sequence begun: wide, so that a
+    clone's small errors on a leg that should rest do not start it."""
 
     def __init__(self, filter_hz: float | None = 4.0, rate: float = 0.04, leg_rate: float = 0.06,
                  swing_rate: float = 0.02, rear_lift_rate: float = 0.08, d_slow: float = 0.25,
@@ -366,11 +369,11 @@ class GentleClimb(FixedActionPolicy):
     def _front_phase(self, d: float, p: np.ndarray) -> str:
         # the margins let an executed action that misses its target a little (a clone's) move on
         up, forward, down = self.LIFTED - self.MARGIN, self.FORWARD - self.MARGIN, self.ON_CORNER + self.MARGIN
-        if p[2] > 0.05 or p[3] > 0.05:  # the front right leg has started
+        if p[2] > self.STARTED or p[3] > self.STARTED:  # the front right leg has started
             if p[3] < forward:
                 return "lift_fr" if p[2] < up else "swing_fr"
             return "lower_fr" if p[2] > down else "roll_on"
-        if p[0] > 0.05 or p[1] > 0.05:
+        if p[0] > self.STARTED or p[1] > self.STARTED:
             if p[1] < forward:
                 return "lift_fl" if p[0] < up else "swing_fl"
             return "lower_fl" if p[0] > down else "lift_fr"

@@ -453,8 +453,9 @@ def _step_climb_specialist():
     return StepClimbSpecialist()
 
 
-SCRIPTED_POLICIES = {"stance_drive": StanceDrive, "four_wheel_steer": FourWheelSteer, "k_turn": KTurn, "gentle_climb": GentleClimb,
-                     "command_drive": CommandDrive, "step_climb_specialist": _step_climb_specialist}
+SCRIPTED_POLICIES = {"stance_drive": StanceDrive, "four_wheel_steer": FourWheelSteer, "k_turn": KTurn,
+                     "gentle_climb": GentleClimb, "command_drive": CommandDrive,
+                     "step_climb_specialist": _step_climb_specialist}
 """Name (``training.evaluate scripted:<name>``) -> class of the scripted policies."""
 
 

@@ -348,6 +348,8 @@ class GentleClimb(FixedActionPolicy):
     lift that sets a wheel down on the corner (below it: the wheel presses the trunk's front up)."""
     MARGIN = 0.01
     """How near its target an executed action counts as there (the phase rule's thresholds)."""
+    OVERSHOOT = 0.03
+    """How far past a front leg's threshold its phase's target lies."""
     STARTED = 0.3
     """A front leg's lift or swing action past this counts as its sequence begun: wide, so that a
     clone's small errors on a leg that should rest do not start it."""
@@ -418,8 +420,10 @@ class GentleClimb(FixedActionPolicy):
             t[8:] = 0.3
         elif front:  # lifting, swinging or lowering one front leg
             leg = 0 if phase.endswith("fl") else 2
-            i, v = {"lift": (leg, self.LIFTED), "swing": (leg + 1, self.FORWARD),
-                    "lower": (leg, self.ON_CORNER)}[phase[:-3]]
+            # each target a little past the threshold that ends its phase (MARGIN short of it), so
+            # that an executed action a little off it (a clone's) still crosses
+            i, v = {"lift": (leg, self.LIFTED + self.OVERSHOOT), "swing": (leg + 1, self.FORWARD + self.OVERSHOOT),
+                    "lower": (leg, self.ON_CORNER - self.OVERSHOOT)}[phase[:-3]]
             t[i] = v
             if phase[:-3] != "lower":
                 rate[i] = self.leg_rate

@@ -38,8 +38,9 @@ ROLL_UP = np.array([0.0, 0.5, 0.0, 0.5, -0.5, 0.9, -0.5, 0.9, 0.3, 0.3], dtype=n
 """(lift, swing) per leg fl, fr, rl, rr, then the two differentials."""
 
 
-def episode(env, seed: int, policy=None) -> tuple[bool, bool, str]:
-    """(front wheels past the edge at some step, success at the end, the policy's last phase)."""
+def episode(env, seed: int, policy=None) -> tuple[bool, dict, str]:
+    """(front wheels past the edge at some step, the last step's info, the policy's last phase) of
+    one episode of ``policy`` (None: the fixed ``ROLL_UP``); the env is left at its last state."""
     obs, _ = env.reset(seed=seed)
     done, past = False, False
     while not done:
@@ -47,8 +48,7 @@ def episode(env, seed: int, policy=None) -> tuple[bool, bool, str]:
         obs, _, terminated, truncated, info = env.step(action)
         past = past or obs[BASE_OBS_SIZE + 1] < -0.02
         done = terminated or truncated
-    phase = "fell" if info["fell"] else (policy.phase(obs) if policy is not None else "")
-    return past, bool(info["is_success"]), phase
+    return past, info, policy.phase(obs) if policy is not None else ""
 
 
 def failures(n: int, seed: int, height: float) -> None:
@@ -58,12 +58,7 @@ def failures(n: int, seed: int, height: float) -> None:
           "  wheel x past the edge (fl fr rl rr) / height, m")
     lost = 0
     for k in range(n):
-        policy = GentleClimb()
-        obs, _ = env.reset(seed=seed + k)
-        done = False
-        while not done:
-            obs, _, terminated, truncated, info = env.step(policy.action_for(obs, 0, False))
-            done = terminated or truncated
+        _, info, phase = episode(env, seed + k, GentleClimb())
         if info["is_success"]:
             continue
         lost += 1
@@ -72,7 +67,7 @@ def failures(n: int, seed: int, height: float) -> None:
         roll = np.degrees(np.arctan2(2 * (q[0] * q[1] + q[2] * q[3]), 1 - 2 * (q[1] ** 2 + q[2] ** 2)))
         wheels = e.data.site_xpos[e.robot.site_p]
         print(f"{seed + k:5d} {draw.friction:8.2f} {draw.payload_kg:+7.1f} {draw.latency_substeps:7d} "
-              f"{str(info['fell']):>5} {policy.phase(obs):>9} {pitch:+6.0f} {roll:+5.0f}  "
+              f"{str(info['fell']):>5} {phase:>9} {pitch:+6.0f} {roll:+5.0f}  "
               + " ".join(f"{x:+.2f}" for x in wheels[:, 0] - e.step_edge_x) + " / "
               + " ".join(f"{z:.2f}" for z in wheels[:, 2]), flush=True)
     env.close()
@@ -97,10 +92,10 @@ def main(argv=None) -> None:
         rolled = sum(episode(env, args.seed + k)[0] for k in range(args.episodes))
         wins, stuck = 0, Counter()
         for k in range(args.episodes):
-            _, success, phase = episode(env, args.seed + k, GentleClimb())
-            wins += success
-            if not success:
-                stuck[phase] += 1
+            _, info, phase = episode(env, args.seed + k, GentleClimb())
+            wins += bool(info["is_success"])
+            if not info["is_success"]:
+                stuck["fell" if info["fell"] else phase] += 1
         env.close()
         n = args.episodes
         print(f"{mu:8.2f} {rolled / n:8.0%} {wins / n:13.0%}  {dict(stuck) or ''}", flush=True)

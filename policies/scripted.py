@@ -31,6 +31,7 @@ import numpy as np
 from wheelleg.envs.control.commander import LegCommander
 from wheelleg.envs.robot.model import RobotModel, yaw_of_quat
 from wheelleg.envs.robot.params import RobotParams
+from wheelleg.envs.tasks.base import action_filter_gain
 from wheelleg.envs.tasks.step_climb import on_top_of_step
 from wheelleg.envs.robot.terrain import Terrain
 
@@ -136,6 +137,11 @@ def steering_turn(swing: float, wheel_speed: float = 6.0, duration: float = 6.0,
 def _swing_action(swing: float, beta_limits: tuple[float, float]) -> float:
     """The env's swing action (-1..1, see ``envs/tasks/base.py``) of a swing of ``swing`` rad."""
     return swing / beta_limits[1] if swing >= 0 else swing / -beta_limits[0]
+
+
+def _swing_of_action(action: float, beta_limits: tuple[float, float]) -> float:
+    """The swing, rad, of the env's swing action ``action`` (-1..1): :func:`_swing_action`'s inverse."""
+    return action * beta_limits[1] if action >= 0 else action * -beta_limits[0]
 
 
 class FixedActionPolicy:
@@ -360,13 +366,12 @@ class GentleClimb(FixedActionPolicy):
                  hip_place: float = 0.01, approach_swing: float = -0.2, params: RobotParams | None = None):
         super().__init__(np.zeros(10))
         P = params or RobotParams()
-        # the env's filter gain per control period (WheelLegEnv._filter_gain)
-        self.gain = 1.0 if filter_hz is None else 1.0 - np.exp(-2.0 * np.pi * filter_hz * P.sim.control_period)
+        self.gain = action_filter_gain(filter_hz, P.sim.control_period)
         self.rate, self.leg_rate, self.swing_rate, self.rear_lift_rate = rate, leg_rate, swing_rate, rear_lift_rate
         self.d_slow, self.d_touch, self.d_level, self.hip_place = d_slow, d_touch, d_level, hip_place
         self.approach_swing = approach_swing
         self.d_rear = d_rear  # front wheels this far past the edge: the rear's phases, whatever the front legs
-        self.leg_h, self.beta_high, self.wheelbase = P.leg.h, P.leg.beta_limits[1], 2 * P.trunk.hip_x
+        self.leg_h, self.beta_limits, self.wheelbase = P.leg.h, P.leg.beta_limits, 2 * P.trunk.hip_x
 
     def _front_phase(self, d: float, p: np.ndarray) -> str:
         # the margins let an executed action that misses its target a little (a clone's) move on
@@ -395,7 +400,7 @@ class GentleClimb(FixedActionPolicy):
         if p[4] > -0.6 and (d > self.d_level or (not front_down and d > self.d_rear)):
             return self._front_phase(d, p)
         # the rear hips' x past the edge: the front wheels are h sin(beta) ahead of the front hips
-        rear_hip = -d - self.leg_h * math.sin(self.beta_high * p[1]) - self.wheelbase
+        rear_hip = -d - self.leg_h * math.sin(_swing_of_action(p[1], self.beta_limits)) - self.wheelbase
         rear_swing = p[5]
         if (rear_hip > self.hip_place and p[4] > 0.9) or (p[4] > -0.3 and rear_swing > -0.95 + 2 * self.MARGIN):
             return "place"  # entered with the rear wheels lifted; on while they come forward and down

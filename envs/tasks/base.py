@@ -147,6 +147,13 @@ ACTION_SCALE = np.dtype([("alpha_low", np.float64), ("alpha_stance", np.float64)
 """What the action's -1, 0, 1 map onto (rad, rad/s): a record, read by field name in :func:`_map_action`."""
 
 
+def action_filter_gain(cutoff_hz: float | None, dt: float) -> float:
+    """The share of the gap to the policy's action that the executed action closes per control
+    period ``dt`` (s) under ``action_filter_hz`` = ``cutoff_hz`` (Hz; None: no filter, 1): a
+    first-order low-pass, exact for a step held over one control period."""
+    return 1.0 if cutoff_hz is None else 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * dt)
+
+
 @kernel
 def _map_action(action, scale, side, clipped, alpha, beta, ctrl, diff_adr):
     """The action table above, compiled: clip ``action`` (10,) into ``clipped``, write the leg
@@ -376,9 +383,7 @@ class WheelLegEnv(gym.Env):
         self.commander = LegCommander(self.robot, self.dt, dynamics_limit=dynamics_limit)
         self.action_filter_hz = None if action_filter_hz is None else check_real(
             "action_filter_hz", action_filter_hz, 0.0, 0.5 / self.dt, low_open=True, unit="Hz")
-        # first-order low-pass, exact for a step held over one control period
-        self._filter_gain = 1.0 if self.action_filter_hz is None else \
-            1.0 - math.exp(-2.0 * math.pi * self.action_filter_hz * self.dt)
+        self._filter_gain = action_filter_gain(self.action_filter_hz, self.dt)
         self.wheel_impact_threshold = check_real("wheel_impact_threshold", wheel_impact_threshold, 0.0,
                                                  low_open=True, unit="robot weights")
         self.roll_pitch_rate_limit = check_real("roll_pitch_rate_limit", roll_pitch_rate_limit, 0.0,

@@ -320,8 +320,10 @@ class GentleClimb(FixedActionPolicy):
     3. ``lift_fr``, ``swing_fr``, ``lower_fr``: the same with the front right wheel.
     4. ``roll_on``: drive the front wheels off the corner onto the top.
     5. ``level``: lift the front wheels towards the hips and press the rear ones down, raising the
-       trunk's front over the step, and drive on until the rear wheels' terrain reading 0.1 m ahead
-       shows the step.
+       trunk's front over the step, and drive on at ``level_drive`` until the rear wheels' terrain
+       reading 0.1 m ahead shows the step (at 0.3 the rear wheels met the face square at 0.4 m/s
+       and the robot tipped back from there in 12 of 100 nominal episodes; at 0.15 it ran out of
+       time in 3 of 25).
     6. ``swing``: swing the rear legs back, slowly (their motors carry the trunk), and the front
        legs back too, while driving: the trunk moves ahead of the rear wheels, its underside rides
        up onto the step's corner (not a fall: see
@@ -345,7 +347,9 @@ class GentleClimb(FixedActionPolicy):
     and the executed action, and each action moves the executed one at most ``rate`` a step
     towards the phase's target (``leg_rate`` for a lifted or lowered leg, ``swing_rate`` for the
     loaded legs of ``swing``, ``rear_lift_rate`` in ``lift``), through the env's
-    ``action_filter_hz`` filter, which ``filter_hz`` must match (None: no filter).
+    ``action_filter_hz`` filter, which ``filter_hz`` must match (None: no filter). Each phase's
+    exit lies apart from its re-entry (see :meth:`_front_leg`), so that a clone's actions, a few
+    hundredths off the script's, move it on and not back.
     """
 
     # action entries: lift 0, 2 (front) 4, 6 (rear); swing 1, 3 (front) 5, 7 (rear); differentials 8, 9
@@ -359,31 +363,59 @@ class GentleClimb(FixedActionPolicy):
     STARTED = 0.3
     """A front leg's lift or swing action past this counts as its sequence begun: wide, so that a
     clone's small errors on a leg that should rest do not start it."""
+    SWUNG, HELD = 0.4, 0.75
+    """A front leg's hysteresis: once lowering, its swing counts as done while over ``SWUNG``; once
+    lifted, its lift holds the swing on while over ``HELD``."""
+    REAR_STANCE, SWUNG_BACK, PRESSED = 0.9, -0.95, -0.95
+    """Rear leg actions: the swing that keeps the centre of mass over the rear wheels while the
+    front ones climb, the swing back that moves the trunk over the corner, the lift that presses
+    the rear wheels fully down (levelling the trunk)."""
+    HYSTERESIS = 0.15
+    """How far a rear phase's re-entry lies from its exit, wider than a clone's error."""
 
     def __init__(self, filter_hz: float | None = 4.0, rate: float = 0.04, leg_rate: float = 0.06,
                  swing_rate: float = 0.02, rear_lift_rate: float = 0.08, d_slow: float = 0.25,
                  d_touch: float = 0.16, d_level: float = -0.05, d_rear: float = -0.25,
-                 hip_place: float = 0.01, approach_swing: float = -0.2, params: RobotParams | None = None):
+                 hip_place: float = 0.01, approach_swing: float = -0.2, level_drive: float = 0.2,
+                 roll_height: float = 0.12, roll_drive: float = 0.4, params: RobotParams | None = None):
         super().__init__(np.zeros(10))
         P = params or RobotParams()
         self.gain = action_filter_gain(filter_hz, P.sim.control_period)
         self.rate, self.leg_rate, self.swing_rate, self.rear_lift_rate = rate, leg_rate, swing_rate, rear_lift_rate
         self.d_slow, self.d_touch, self.d_level, self.hip_place = d_slow, d_touch, d_level, hip_place
         self.approach_swing = approach_swing
+        self.level_drive = level_drive
+        self.roll_height, self.roll_drive = roll_height, roll_drive
         self.d_rear = d_rear  # front wheels this far past the edge: the rear's phases, whatever the front legs
         self.leg_h, self.beta_limits, self.wheelbase = P.leg.h, P.leg.beta_limits, 2 * P.trunk.hip_x
 
+    def _front_leg(self, lift: float, swing: float) -> str:
+        """One front leg's part, from its executed (lift, swing) actions: ``rest``, ``lift``,
+        ``swing``, ``lower`` or ``down``.
+
+        Each part's exit lies apart from its re-entry (hysteresis) by more than a clone's error in
+        its actions (about 0.03): a swing that ended at ``FORWARD`` stays ended, the wheel lowering,
+        while it is over ``SWUNG``; a lift that ended at ``LIFTED`` holds the swing on while it is
+        over ``HELD``. Without that a lowering leg whose swing drifts a little back is sent to lift
+        again, and again (a DAgger clone did so, ``runs/sc_gc5``)."""
+        if lift <= self.STARTED and swing <= self.STARTED:
+            return "rest"
+        if swing >= self.FORWARD - self.MARGIN or (lift < self.HELD and swing >= self.SWUNG):
+            return "lower" if lift > self.ON_CORNER + self.MARGIN else "down"
+        if lift >= self.LIFTED - self.MARGIN or (lift >= self.HELD and swing >= self.SWUNG):
+            return "swing"
+        return "lift"
+
     def _front_phase(self, d: float, p: np.ndarray) -> str:
-        # the margins let an executed action that misses its target a little (a clone's) move on
-        up, forward, down = self.LIFTED - self.MARGIN, self.FORWARD - self.MARGIN, self.ON_CORNER + self.MARGIN
-        if p[2] > self.STARTED or p[3] > self.STARTED:  # the front right leg has started
-            if p[3] < forward:
-                return "lift_fr" if p[2] < up else "swing_fr"
-            return "lower_fr" if p[2] > down else "roll_on"
-        if p[0] > self.STARTED or p[1] > self.STARTED:
-            if p[1] < forward:
-                return "lift_fl" if p[0] < up else "swing_fl"
-            return "lower_fl" if p[0] > down else "lift_fr"
+        left, right = self._front_leg(p[0], p[1]), self._front_leg(p[2], p[3])
+        if right == "down":
+            return "roll_on"
+        if right != "rest":
+            return right + "_fr"
+        if left == "down":
+            return "lift_fr"
+        if left != "rest":
+            return left + "_fl"
         return "approach" if d > self.d_touch else "lift_fl"
 
     def phase(self, obs: np.ndarray) -> str:
@@ -392,6 +424,8 @@ class GentleClimb(FixedActionPolicy):
 
         height, d = float(obs[BASE_OBS_SIZE]), float(obs[BASE_OBS_SIZE + 1])
         p = np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)
+        if height <= self.roll_height:
+            return "roll"
         # `level` presses the rear wheels down (entry 4 to -0.95; the front phases hold -0.5), so a
         # distance wavering at d_level does not send the robot back; and the front phases run on
         # until both front wheels are down (a front left wheel set far over the edge puts d past
@@ -401,23 +435,30 @@ class GentleClimb(FixedActionPolicy):
             return self._front_phase(d, p)
         # the rear hips' x past the edge: the front wheels are h sin(beta) ahead of the front hips
         rear_hip = -d - self.leg_h * math.sin(_swing_of_action(p[1], self.beta_limits)) - self.wheelbase
-        rear_swing = p[5]
-        if (rear_hip > self.hip_place and p[4] > 0.9) or (p[4] > -0.3 and rear_swing > -0.95 + 2 * self.MARGIN):
+        rear_lift, rear_swing = p[4], p[5]
+        # as the front legs' parts, each rear phase's exit lies apart from its re-entry: `place` holds
+        # while the rear wheels are up and forward of SWUNG_BACK + HYSTERESIS, `lift` while they are
+        # back of it and rising, `swing` once the rear swing is HYSTERESIS short of the stance
+        back = self.SWUNG_BACK + self.HYSTERESIS
+        if (rear_hip > self.hip_place and rear_lift > 0.9) or (rear_lift > -0.3 and rear_swing > back):
             return "place"  # entered with the rear wheels lifted; on while they come forward and down
-        if rear_swing <= -0.95 + self.MARGIN:
+        if rear_swing <= self.SWUNG_BACK + self.MARGIN or (rear_swing < back and rear_lift > self.PRESSED + self.HYSTERESIS):
             return "lift"
         terrain = obs[OBSERVATION_LAYOUT["terrain"]]
         # the rear wheels' reading 0.1 m ahead: -radius on the flat, height - radius at the face
-        if rear_swing < 0.9 - 5 * self.MARGIN or max(terrain[6], terrain[9]) > 0.5 * height - 0.1:
+        if rear_swing < self.REAR_STANCE - self.HYSTERESIS or max(terrain[6], terrain[9]) > 0.5 * height - 0.1:
             return "swing"
         return "level"
 
     def _target(self, phase: str, d: float, previous: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(target action (10,), largest change of the executed action a step (10,))."""
         t, rate = previous.copy(), np.full(10, self.rate)
+        if phase == "roll":  # the legs at the stance, driving: the wheels roll up a low step
+            t[:8], t[8:] = 0.0, self.roll_drive
+            return t, rate
         front = phase not in ("level", "swing", "lift", "place")
         if front:
-            t[[4, 6]], t[[5, 7]], t[8:] = -0.5, 0.9, 0.0
+            t[[4, 6]], t[[5, 7]], t[8:] = -0.5, self.REAR_STANCE, 0.0
         if phase == "approach":
             t[[0, 2]], t[[1, 3]] = 0.0, self.approach_swing
             t[8:] = 0.35 if d > self.d_slow else 0.12 if d > self.d_touch else 0.0
@@ -430,20 +471,25 @@ class GentleClimb(FixedActionPolicy):
             i, v = {"lift": (leg, self.LIFTED + self.OVERSHOOT), "swing": (leg + 1, self.FORWARD + self.OVERSHOOT),
                     "lower": (leg, self.ON_CORNER - self.OVERSHOOT)}[phase[:-3]]
             t[i] = v
-            if phase[:-3] != "lower":
+            if phase[:-3] == "lower":
+                t[leg + 1] = self.FORWARD + self.OVERSHOOT  # on past FORWARD, away from the lifting's re-entry
+            else:
                 rate[i] = self.leg_rate
         elif phase == "level":
-            t[[0, 2]], t[[4, 6]], t[[1, 3]], t[8:] = 0.2, -0.95, 0.0, 0.3
+            t[[0, 2]], t[[4, 6]], t[[1, 3]], t[8:] = 0.2, self.PRESSED, 0.0, self.level_drive
         elif phase == "swing":
-            t[[5, 7]], t[[1, 3]], t[8:] = -0.95, -0.9, 0.3
+            t[[5, 7]], t[[1, 3]], t[8:] = self.SWUNG_BACK, -0.9, 0.3
             rate[:8] = self.swing_rate
         elif phase == "lift":
-            t[[4, 6]], t[[1, 3]] = 0.95, -0.9
+            t[[4, 6]], t[[5, 7]], t[[1, 3]] = 0.95, self.SWUNG_BACK, -0.9
             t[8:] = 0.3 if previous[4] >= 0.9 else 0.0  # drive once the rear wheels are clear
             rate[[4, 6]] = self.rear_lift_rate
         else:  # place: forward first, then down
-            t[[5, 7]], t[[1, 3]], t[8:] = 0.9, 0.0, 0.2
+            t[[5, 7]], t[8:] = self.REAR_STANCE, 0.2
             t[[4, 6]] = 0.2 if previous[5] > 0.3 else 0.95
+            # the front legs swing forward only once the rear ones are past the lift's re-entry: the
+            # place's entry reads the rear hips off the front swing, which swinging forward lowers
+            t[[1, 3]] = 0.0 if previous[5] > self.SWUNG_BACK + self.HYSTERESIS else -0.9
         return t, rate
 
     def action_for(self, obs: np.ndarray, index: int, start: bool) -> np.ndarray:

@@ -324,6 +324,14 @@ def test_gentle_climb_phases_follow_the_observation():
             obs[60] = -0.08  # the left wheel set down far over the edge: the right one still comes next
             assert g.phase(obs) == "lift_fr"
             obs[60] = 0.1
+    # hysteresis: a clone's actions a little off the script's do not send a leg back a part
+    prev[2:4] = 0.7, 0.9  # lowering the front right, its swing drifted under FORWARD: still lowering
+    assert g.phase(obs) == "lower_fr"
+    prev[2:4] = 0.85, 0.6  # mid-swing, its lift drifted under LIFTED: still swinging
+    assert g.phase(obs) == "swing_fr"
+    prev[2:4] = 0.6, 0.2  # a lift under HELD with the swing not begun: lifting
+    assert g.phase(obs) == "lift_fr"
+    prev[2:4] = 0.55, 0.95
     prev[[4, 6]], prev[[5, 7]] = -0.5, 0.9  # the front phases' rear legs
     obs[60] = -0.1  # the front wheels past the edge
     assert g.phase(obs) == "level"
@@ -342,6 +350,9 @@ def test_gentle_climb_phases_follow_the_observation():
     obs[60] = -0.4
     prev[[4, 6]] = 0.95
     assert g.phase(obs) == "lift"
+    prev[[5, 7]] = -0.88  # lifted, the rear swing drifted forward: still lifting, not placing
+    assert g.phase(obs) == "lift"
+    prev[[5, 7]] = -0.95
     prev[[1, 3]] = -0.9  # ... swung back 0.9, 0.25 sin(0.63) = 0.147 m, past it: place
     assert g.phase(obs) == "place"
     # placing: the rear wheels come forward `rate` a step (no filter: gain 1) and stay up meanwhile

@@ -17,12 +17,14 @@ The randomised friction is U(0.4, 1.25): the share of its draws below a friction
 ``python docs/climb_study.py --failures 100`` runs ``scripted:gentle_climb`` on that many fully
 randomised episodes (seeds from ``--seed``) and prints each failed one: its draw (friction,
 payload, latency), whether it fell, its last phase, the trunk's pitch and roll and each wheel
-centre's x past the edge and height at the end.
+centre's x past the edge and height at the end. ``--policy-kwargs '{"leg_rate": 0.045}'`` (JSON)
+runs a variant of the script in either mode.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from collections import Counter
 
 import gymnasium as gym
@@ -51,14 +53,14 @@ def episode(env, seed: int, policy=None) -> tuple[bool, dict, str]:
     return past, info, policy.phase(obs) if policy is not None else ""
 
 
-def failures(n: int, seed: int, height: float) -> None:
+def failures(n: int, seed: int, height: float, kwargs: dict) -> None:
     env = gym.make("WheelLeg/StepClimb-v0", step_height_range=(height, height), action_filter_hz=4.0, randomize=True)
     e = env.unwrapped
     print(f"{'seed':>5} {'friction':>8} {'payload':>7} {'latency':>7} {'fell':>5} {'phase':>9} {'pitch':>6} {'roll':>5}"
           "  wheel x past the edge (fl fr rl rr) / height, m")
     lost = 0
     for k in range(n):
-        _, info, phase = episode(env, seed + k, GentleClimb())
+        _, info, phase = episode(env, seed + k, GentleClimb(**kwargs))
         if info["is_success"]:
             continue
         lost += 1
@@ -81,9 +83,12 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int, default=1000)
     parser.add_argument("--height", type=float, default=0.2, help="step height, m")
     parser.add_argument("--failures", type=int, metavar="N", help="list the failures of N randomised episodes")
+    parser.add_argument("--policy-kwargs", type=json.loads, default={}, help="JSON object of GentleClimb kwargs")
     args = parser.parse_args(argv)
+    if not isinstance(args.policy_kwargs, dict):
+        parser.error(f"--policy-kwargs must be a JSON object, got {args.policy_kwargs!r}")
     if args.failures:
-        failures(args.failures, args.seed, args.height)
+        failures(args.failures, args.seed, args.height, args.policy_kwargs)
         return
     print(f"{'friction':>8} {'roll up':>8} {'gentle climb':>13}  phase at the end of the failed climbs")
     for mu in args.frictions:
@@ -92,7 +97,7 @@ def main(argv=None) -> None:
         rolled = sum(episode(env, args.seed + k)[0] for k in range(args.episodes))
         wins, stuck = 0, Counter()
         for k in range(args.episodes):
-            _, info, phase = episode(env, args.seed + k, GentleClimb())
+            _, info, phase = episode(env, args.seed + k, GentleClimb(**args.policy_kwargs))
             wins += bool(info["is_success"])
             if not info["is_success"]:
                 stuck["fell" if info["fell"] else phase] += 1

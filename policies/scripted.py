@@ -309,6 +309,8 @@ class GentleClimb(FixedActionPolicy):
     """A slow climb of StepClimb-v0's step, one front wheel at a time, in the phases below, each
     read off the observation:
 
+    0. ``roll``: a step up to ``roll_height`` high is rolled up with every leg at the stance,
+       driving at ``roll_drive`` (the legs-locked baseline climbs 0.13 m).
     1. ``approach``: drive up to the step's face with the rear wheels swung forward, under the
        centre of mass, and the front ones ``approach_swing`` back, and stop short of it (the front
        wheels' distance to the edge under ``d_touch``): a front wheel swung from there reaches
@@ -328,8 +330,11 @@ class GentleClimb(FixedActionPolicy):
        legs back too, while driving: the trunk moves ahead of the rear wheels, its underside rides
        up onto the step's corner (not a fall: see
        :data:`~wheelleg.envs.tasks.step_climb.EDGE_CONTACT_X`), the centre of mass now ahead of it.
-    7. ``lift``: lift the rear wheels clear, then drive: the trunk rests on the front wheels and
-       the corner and slides over it until the rear hips are ``hip_place`` m past the edge.
+    7. ``lift``: lift the rear wheels clear (to ``rear_lifted``), then drive: the trunk rests on the
+       front wheels and the corner and slides over it until the rear hips are ``hip_place`` m past
+       the edge. Lifted all the way (0.95), the rear wheels let the trunk down onto the top of a
+       step lower than two radii (a fall: 0.13-0.19 m were lost); at 0.7 the trunk stays on the
+       corner from 0.13 m to 0.20 m.
     8. ``place``: swing the rear wheels forward, then set them down on the top.
 
     Why so: a 0.20 m step is two wheel radii. Rolling a wheel up its face takes the wheel pressed
@@ -377,7 +382,7 @@ class GentleClimb(FixedActionPolicy):
                  swing_rate: float = 0.02, rear_lift_rate: float = 0.08, d_slow: float = 0.25,
                  d_touch: float = 0.16, d_level: float = -0.05, d_rear: float = -0.25,
                  hip_place: float = 0.01, approach_swing: float = -0.2, level_drive: float = 0.2,
-                 roll_height: float = 0.12, roll_drive: float = 0.4, params: RobotParams | None = None):
+                 roll_height: float = 0.12, roll_drive: float = 0.4, rear_lifted: float = 0.7, params: RobotParams | None = None):
         super().__init__(np.zeros(10))
         P = params or RobotParams()
         self.gain = action_filter_gain(filter_hz, P.sim.control_period)
@@ -386,6 +391,7 @@ class GentleClimb(FixedActionPolicy):
         self.approach_swing = approach_swing
         self.level_drive = level_drive
         self.roll_height, self.roll_drive = roll_height, roll_drive
+        self.rear_lifted = rear_lifted
         self.d_rear = d_rear  # front wheels this far past the edge: the rear's phases, whatever the front legs
         self.leg_h, self.beta_limits, self.wheelbase = P.leg.h, P.leg.beta_limits, 2 * P.trunk.hip_x
 
@@ -440,7 +446,7 @@ class GentleClimb(FixedActionPolicy):
         # while the rear wheels are up and forward of SWUNG_BACK + HYSTERESIS, `lift` while they are
         # back of it and rising, `swing` once the rear swing is HYSTERESIS short of the stance
         back = self.SWUNG_BACK + self.HYSTERESIS
-        if (rear_hip > self.hip_place and rear_lift > 0.9) or (rear_lift > -0.3 and rear_swing > back):
+        if (rear_hip > self.hip_place and rear_lift > self.rear_lifted - 0.05) or (rear_lift > -0.3 and rear_swing > back):
             return "place"  # entered with the rear wheels lifted; on while they come forward and down
         if rear_swing <= self.SWUNG_BACK + self.MARGIN or (rear_swing < back and rear_lift > self.PRESSED + self.HYSTERESIS):
             return "lift"
@@ -481,12 +487,12 @@ class GentleClimb(FixedActionPolicy):
             t[[5, 7]], t[[1, 3]], t[8:] = self.SWUNG_BACK, -0.9, 0.3
             rate[:8] = self.swing_rate
         elif phase == "lift":
-            t[[4, 6]], t[[5, 7]], t[[1, 3]] = 0.95, self.SWUNG_BACK, -0.9
-            t[8:] = 0.3 if previous[4] >= 0.9 else 0.0  # drive once the rear wheels are clear
+            t[[4, 6]], t[[5, 7]], t[[1, 3]] = self.rear_lifted, self.SWUNG_BACK, -0.9
+            t[8:] = 0.3 if previous[4] >= self.rear_lifted - 0.05 else 0.0  # drive once the rear wheels are clear
             rate[[4, 6]] = self.rear_lift_rate
         else:  # place: forward first, then down
             t[[5, 7]], t[8:] = self.REAR_STANCE, 0.2
-            t[[4, 6]] = 0.2 if previous[5] > 0.3 else 0.95
+            t[[4, 6]] = 0.2 if previous[5] > 0.3 else self.rear_lifted
             # the front legs swing forward only once the rear ones are past the lift's re-entry: the
             # place's entry reads the rear hips off the front swing, which swinging forward lowers
             t[[1, 3]] = 0.0 if previous[5] > self.SWUNG_BACK + self.HYSTERESIS else -0.9

@@ -8,6 +8,7 @@ Placeholders in braces are files made by the ``places`` fixture.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 import yaml
@@ -17,7 +18,8 @@ from wheelleg.training.validation import validate_config
 
 PICKLE = "in SB3's pickle format: reading it runs any code"
 TRAIN_TURN = ["--task", "turn", "--run-dir", "{fresh}", "--no-progress-bar", "--set"]
-TRAIN_STEP = ["--task", "step_climb", "--run-dir", "{fresh}", "--no-progress-bar", "--set"]
+# the RL recipe's config: its curriculum, cost ramp and CAPS sections are there to get wrong
+TRAIN_STEP = ["--task", "step_climb", "--config", "{step_rl_yml}", "--run-dir", "{fresh}", "--no-progress-bar", "--set"]
 
 CLI_ROWS = [
     # train: flags
@@ -168,7 +170,7 @@ def places(tmp_path_factory) -> dict[str, str]:
     p = {"missing": base / "missing", "fresh": base / "fresh", "list_yml": base / "list.yml",
          "bad_yml": base / "bad.yml", "no_gamma_yml": base / "no_gamma.yml", "step_yml": base / "step.yml",
          "run": base / "run", "sb3_run": base / "sb3_run", "junk": base / "junk", "sb3": base / "sb3",
-         "sb3_step": base / "sb3_step"}
+         "sb3_step": base / "sb3_step", "step_rl_yml": Path(train.__file__).parent / "configs" / "step_climb_rl.yml"}
     p["list_yml"].write_text("- 1\n- 2\n")
     p["bad_yml"].write_text("n_envs: [\n")
     p["no_gamma_yml"].write_text(yaml.safe_dump({k: v for k, v in turn.items() if k not in ("gamma", "seed")}))

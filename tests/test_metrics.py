@@ -348,7 +348,7 @@ def test_gentle_climb_phases_follow_the_observation():
     # the rear hips' x past the edge is -d - h sin(beta_front) - 2 hip_x (h 0.25 m, hip_x 0.22 m,
     # swing action 1 = 0.7 rad): front legs straight, d = -0.4 puts them 0.04 m short of it ...
     obs[60] = -0.4
-    prev[[4, 6]] = 0.95
+    prev[[4, 6]] = g.rear_lifted  # 0.7: lifted clear, not all the way (the trunk would lie on a lower step)
     assert g.phase(obs) == "lift"
     prev[[5, 7]] = -0.88  # lifted, the rear swing drifted forward: still lifting, not placing
     assert g.phase(obs) == "lift"
@@ -359,15 +359,15 @@ def test_gentle_climb_phases_follow_the_observation():
     prev[8:] = 0.3
     a = g.predict(obs, episode_start=np.array([False]))[0]
     np.testing.assert_allclose(a[[5, 7]], -0.95 + 0.04, atol=1e-6)
-    np.testing.assert_allclose(a[[4, 6]], 0.95, atol=1e-6)
+    np.testing.assert_allclose(a[[4, 6]], 0.7, atol=1e-6)
     np.testing.assert_allclose(a[8:], 0.3 - 0.04, atol=1e-6)
     prev[[5, 7]] = 0.5  # forward: now down
     a = g.predict(obs, episode_start=np.array([False]))[0]
-    np.testing.assert_allclose(a[[4, 6]], 0.95 - 0.04, atol=1e-6)
+    np.testing.assert_allclose(a[[4, 6]], 0.7 - 0.04, atol=1e-6)
     # through a 4 Hz filter the step is divided by its gain, so the executed action moves `rate`
     b = GentleClimb(filter_hz=4.0).predict(obs, episode_start=np.array([False]))[0]
     gain = 1 - math.exp(-2 * math.pi * 4.0 * 0.02)
-    np.testing.assert_allclose(prev[4] + gain * (b[4] - prev[4]), 0.95 - 0.04, atol=1e-6)
+    np.testing.assert_allclose(prev[4] + gain * (b[4] - prev[4]), 0.7 - 0.04, atol=1e-6)
 
 
 def test_gentle_climb_climbs_two_wheel_radii_slowly():
@@ -403,6 +403,31 @@ def test_gentle_climb_climbs_two_wheel_radii_slowly():
             assert not info["fell"] and trunc, info
             assert peak < 2.0 and saturated / (10 * steps) < 0.05, (peak, saturated / (10 * steps))
         env.close()
+
+
+@pytest.mark.parametrize("height", [0.08, 0.15])
+def test_gentle_climb_climbs_lower_steps(height):
+    """Below two radii too: a 0.08 m step rolled up at the stance (``roll``), a 0.15 m one climbed
+    in the phases with the rear wheels lifted only part way, so that the trunk stays on the corner
+    (lifted all the way it lay down on the top, a fall); every wheel ends on the top."""
+    import gymnasium as gym
+
+    from wheelleg.envs.tasks.step_climb import on_top_of_step
+    from wheelleg.policies.scripted import GentleClimb
+
+    env = gym.make("wheelleg:WheelLeg/StepClimb-v0", step_height_range=(height, height), action_filter_hz=4.0,
+                   end_on_success=True)
+    obs, _ = env.reset(seed=3)
+    e, policy, phases, on_top = env.unwrapped, GentleClimb(), set(), False
+    while True:
+        phases.add(policy.phase(obs))
+        obs, _, term, trunc, info = env.step(policy.action_for(obs, 0, False))
+        on_top = on_top or on_top_of_step(e.robot, e.data, e.step_edge_x, e.step_height)
+        if term or trunc:
+            break
+    assert on_top and info["is_success"] and not info["fell"], (height, phases, info["x_position"])
+    assert (phases == {"roll"}) == (height <= policy.roll_height), phases
+    env.close()
 
 
 def test_trunk_clears_less_than_two_wheel_radii():

@@ -11,6 +11,7 @@ import csv
 import signal
 import socket
 import sys
+from pathlib import Path
 
 import pytest
 import yaml
@@ -21,6 +22,9 @@ pytest.importorskip("ray.rllib")
 from wheelleg.training import rllib  # noqa: E402 - after the skip: it needs nothing of Ray to import
 from wheelleg.training.train import load_config  # noqa: E402
 
+RL_CONFIG = str(Path(rllib.__file__).parent / "configs" / "step_climb_rl.yml")
+"""StepClimb from a random policy: its height curriculum, cost ramp and CAPS (the shipped config
+holds a clone of a scripted climb, which RLlib's trainer does not load)."""
 ITERATION = 32
 """Environment steps per iteration of the tiny runs: n_steps * n_envs."""
 TINY = ["n_envs=2", "n_steps=16", "batch_size=16", "n_epochs=1", f"n_timesteps={2 * ITERATION}",
@@ -67,7 +71,8 @@ def _steps(run) -> list[int]:
 
 def test_two_nodes_train_checkpoint_and_resume(cluster, tmp_path):
     run = tmp_path / "run"
-    out = rllib.main(["--task", "step_climb", "--address", cluster.address, "--env-runners", "2",
+    out = rllib.main(["--task", "step_climb", "--config", RL_CONFIG, "--address", cluster.address,
+                      "--env-runners", "2",
                       "--envs-per-runner", "1", "--run-dir", str(run), "--set", *TINY])
     # one env runner on each node: the env (registered with ray.tune) was built on both
     assert len(out["env_runner_nodes"]) == 2
@@ -156,7 +161,7 @@ def test_without_ray_it_says_how_to_install(monkeypatch, tmp_path, capsys):
 
 
 def test_the_sb3_hyperparameters_map_to_rllib():
-    config = load_config("step_climb")
+    config = load_config(path=RL_CONFIG)
     ppo = rllib.ppo_hyperparameters(config)
     assert ppo["train_batch_size_per_learner"] == config["n_steps"] * config["n_envs"] == 2048
     assert (ppo["minibatch_size"], ppo["num_epochs"], ppo["lambda_"], ppo["lr"], ppo["clip_param"]) == (
@@ -197,7 +202,8 @@ def test_the_step_height_curriculum_reaches_the_envs_and_resumes(cluster, tmp_pa
     monkeypatch.setattr(StepClimbEnv, "set_step_height_range", watch)
     monkeypatch.setattr(rllib, "on_episode_end", always_success)
     run = tmp_path / "run"
-    flags = ["--task", "step_climb", "--address", cluster.address, "--env-runners", "0", "--envs-per-runner", "1",
+    flags = ["--task", "step_climb", "--config", RL_CONFIG, "--address", cluster.address, "--env-runners", "0",
+             "--envs-per-runner", "1",
              "--run-dir", str(run),
              "--set", *TINY, "curriculum.window=1", "curriculum.increment=0.01"]
     rllib.main(flags)
@@ -227,7 +233,7 @@ def test_caps_pairs_each_step_with_its_next_observation(cluster):
 
     import numpy as np
 
-    config = load_config("step_climb")
+    config = load_config(path=RL_CONFIG)
     config.update(n_envs=1, n_steps=40, batch_size=40)
     config["env_kwargs"]["max_episode_steps"] = 15
     ray.init(address=cluster.address, logging_level=logging.WARNING)

@@ -19,6 +19,9 @@ from wheelleg.envs.tasks.registry import TASKS
 from wheelleg.training import evaluate, run_folder, train
 from wheelleg.training.policy_io import PolicyFormatError, load_tensors
 
+RL_CONFIG = Path(train.__file__).parent / "configs" / "step_climb_rl.yml"
+"""StepClimb from a random policy (the shipped config holds a clone of a scripted climb instead):
+the trainer's height curriculum, cost ramp and CAPS all at work."""
 SHORT = ["n_timesteps=2048", "n_envs=2", "n_steps=512", "batch_size=256", "eval_freq=1024", "eval_episodes=1",
          "checkpoint_freq=1024"]
 
@@ -26,7 +29,8 @@ SHORT = ["n_timesteps=2048", "n_envs=2", "n_steps=512", "batch_size=256", "eval_
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory) -> Path:
     run = tmp_path_factory.mktemp("runs") / "step_climb_short"
-    train.main(["--task", "step_climb", "--seed", "3", "--run-dir", str(run), "--no-progress-bar", "--set", *SHORT,
+    train.main(["--task", "step_climb", "--config", str(RL_CONFIG), "--seed", "3", "--run-dir", str(run),
+                "--no-progress-bar", "--set", *SHORT,
                 "env_kwargs.step_height_range=[0.05, 0.06]"])
     return run
 
@@ -60,7 +64,7 @@ def test_the_cost_curriculum_and_caps_are_logged_per_rollout(short_run):
 
     config = yaml.safe_load((short_run / "config.yml").read_text())
     ramp = config["regularisation_ramp"]
-    assert config["caps"] and ramp["start"] < 1.0  # the shipped config trains with both
+    assert config["caps"] and ramp["start"] < 1.0  # RL_CONFIG trains with both
     rows = [r for r in csv.DictReader((short_run / "progress.csv").open()) if r.get("train/regularisation_scale")]
     rollout = 2 * 512  # n_envs × n_steps of SHORT
     assert len(rows) >= 2

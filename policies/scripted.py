@@ -332,7 +332,8 @@ class GentleClimb(FixedActionPolicy):
        :data:`~wheelleg.envs.tasks.step_climb.EDGE_CONTACT_X`), the centre of mass now ahead of it.
     7. ``lift``: lift the rear wheels clear (to ``rear_lifted``), then drive: the trunk rests on the
        front wheels and the corner and slides over it until the rear hips are ``hip_place`` m past
-       the edge. Lifted all the way (0.95), the rear wheels let the trunk down onto the top of a
+       the edge (-0.05: short of it; at +0.01 a clone stalled on the corner just before the point,
+       its trunk's friction holding it, and never placed). Lifted all the way (0.95), the rear wheels let the trunk down onto the top of a
        step lower than two radii (a fall: 0.13-0.19 m were lost); at 0.7 the trunk stays on the
        corner from 0.13 m to 0.20 m.
     8. ``place``: swing the rear wheels forward, then set them down on the top.
@@ -381,7 +382,7 @@ class GentleClimb(FixedActionPolicy):
     def __init__(self, filter_hz: float | None = 4.0, rate: float = 0.04, leg_rate: float = 0.06,
                  swing_rate: float = 0.02, rear_lift_rate: float = 0.08, d_slow: float = 0.25,
                  d_touch: float = 0.16, d_level: float = -0.05, d_rear: float = -0.25,
-                 hip_place: float = 0.01, approach_swing: float = -0.2, level_drive: float = 0.2,
+                 hip_place: float = -0.05, approach_swing: float = -0.2, level_drive: float = 0.2,
                  roll_height: float = 0.12, roll_drive: float = 0.4, rear_lifted: float = 0.7, params: RobotParams | None = None):
         super().__init__(np.zeros(10))
         P = params or RobotParams()

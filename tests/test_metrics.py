@@ -346,8 +346,9 @@ def test_gentle_climb_phases_follow_the_observation():
     prev[[5, 7]] = -0.95
     assert g.phase(obs) == "lift"
     # the rear hips' x past the edge is -d - h sin(beta_front) - 2 hip_x (h 0.25 m, hip_x 0.22 m,
-    # swing action 1 = 0.7 rad): front legs straight, d = -0.4 puts them 0.04 m short of it ...
-    obs[60] = -0.4
+    # swing action 1 = 0.7 rad): front legs straight, d = -0.34 puts them at -0.10 m, 0.05 m short
+    # of hip_place (-0.05) ...
+    obs[60] = -0.34
     prev[[4, 6]] = g.rear_lifted  # 0.7: lifted clear, not all the way (the trunk would lie on a lower step)
     assert g.phase(obs) == "lift"
     prev[[5, 7]] = -0.88  # lifted, the rear swing drifted forward: still lifting, not placing

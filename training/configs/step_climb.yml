@@ -50,7 +50,7 @@ env_kwargs:
 # a clone's small errors move it on (runs/sc_gc3-sc_gc5, without it: 0 of 30). The noise and the
 # critic's steps are Turn's.
 warm_start: {policy: gentle_climb, steps: 200000, epochs: 20, log_std: -2.3, critic_steps: 100000,
-             dagger_rounds: 3, dagger_steps: 50000}
+             dagger_rounds: 2, dagger_steps: 50000}
 # no CAPS, cost curriculum or height curriculum: the actor is held at a clone of a gentle climb
 # of every height, charged in full from the start
 caps: null

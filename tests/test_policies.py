@@ -38,16 +38,16 @@ def evaluate_shipped(task: str, **kwargs):
 
 
 def test_step_climb_policy_climbs_smoothly():
-    # at the bar's height, 0.20 m (96 % of 50 episodes, seeds 5000-5049): at 0.15 m it makes 72 %,
-    # its trunk coming down on the step's top after the climb in the others, a fall since that rule
+    # at the bar's height, 0.20 m (the clone of the scripted gentle climb, session 15: 100 of 100 on seeds 1000-1099)
     summary = evaluate_shipped("step_climb", episodes=5, seed=777, env_kwargs={"step_height_range": [0.2, 0.2]})
     assert summary["success_rate"] >= 0.8, summary["per_episode"]
-    # the two motion metrics of the issue's check: a leg motor at its envelope (0.4: in every step)
-    # and the action's step-to-step change (0.4: 0.27). Saturated entries are no longer one: the
-    # 0.6 policies hold an entry at its end on purpose (StepClimb the front wheels at full speed,
-    # Turn its wheels at full steering lock), which the bars table reports, without jerking
-    assert summary["effort_at_limit_frac"] <= 0.30, summary
-    assert summary["action_change_mean"] <= 0.10, summary
+    # the issue's motion bars, with room for five episodes: 0.4's policy had a leg motor at its
+    # envelope in every step and changed its action by 0.27 a step; 0.6's (a climb on momentum)
+    # held 17 % of its entries at their end and pitched its trunk at 2.27 rad/s
+    assert summary["effort_at_limit_frac"] <= 0.05, summary
+    assert summary["action_saturation_frac"] <= 0.05, summary
+    assert summary["action_change_mean"] <= 0.05, summary
+    assert summary["peak_roll_pitch_rate"] <= 2.0, summary
 
 
 def test_turn_policy_makes_half_turns_on_a_small_radius():

@@ -1,13 +1,14 @@
 env_id: WheelLeg/StepClimb-v0
 n_envs: 4
-n_timesteps: 3000000
+n_timesteps: 100000
 policy: MlpPolicy
 n_steps: 512
 batch_size: 256
 n_epochs: 5
 gamma: 0.99
 gae_lambda: 0.95
-learning_rate: 0.0003
+learning_rate: 3.0e-05
+target_kl: 0.02
 clip_range: 0.2
 ent_coef: 0.0
 vf_coef: 0.5
@@ -16,8 +17,8 @@ policy_kwargs: dict(log_std_init=-1.0, net_arch=dict(pi=[128, 128], vf=[128, 128
 normalize: true
 env_kwargs:
   step_height_range:
-  - 0.05
-  - 0.1
+  - 0.2
+  - 0.2
   reward_weights:
     success: 10.0
     effort: -0.5
@@ -29,19 +30,22 @@ env_kwargs:
     motor_saturation: -5.0
     action_bound: -20.0
     early_end: -6.0
+  action_filter_hz: 4.0
+  end_on_success: true
   randomize: true
-caps:
-  temporal: 0.05
-  spatial: 0.02
-  sigma: 0.05
-regularisation_ramp:
-  start: 0.1
-  steps: 1200000
-curriculum:
-  success_threshold: 0.7
-  window: 100
-  increment: 0.01
-  max_height: 0.22
+warm_start:
+  steps: 150000
+  epochs: 20
+  log_std: -2.3
+  critic_steps: 100000
+  batch_size: 256
+  learning_rate: 0.001
+  dagger_rounds: 2
+  dagger_steps: 50000
+  policy: gentle_climb
+caps: null
+regularisation_ramp: null
+curriculum: null
 eval_freq: 50000
 eval_episodes: 20
 checkpoint_freq: 100000
@@ -70,9 +74,12 @@ policy_architecture:
   - 10
   normalize: true
 training:
-  env_steps: 3000320
-  wall_minutes_this_session: 101.89
-  final_step_height_range:
-  - 0.05
-  - 0.22
+  warm_start:
+    policy: gentle_climb
+    env_steps: 250000
+    clone_mse: 0.000107
+  env_steps: 100352
+  wall_minutes_this_session: 9.82
+  final_step_height_range: null
+  final_curriculum_state: {}
   success_window_episodes: 100

@@ -517,3 +517,19 @@ def test_constraints_from_the_env_schedule_reach_the_training_envs_only(tmp_path
     assert ends and ends[max(ends)] > 0.9, ends  # the last window: almost all one-step constraint ends
     evaluation = [float(r["eval/mean_ep_length"]) for r in rows if r.get("eval/mean_ep_length")]
     assert evaluation and all(length > 1 for length in evaluation), evaluation
+
+
+def test_a_stop_signal_during_a_checkpoint_write_waits_for_its_end():
+    """The signal that arrives while a checkpoint is written is raised after the write, whole: raised
+    inside it (np.savez's zip), it once came out as a ValueError, exit status 1 and no checkpoint."""
+    done = []
+    with run_folder.stop_signals():
+        with pytest.raises(KeyboardInterrupt, match="SIGTERM"):
+            with run_folder.deferred_stop():
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.05)  # the handler has run by now, and raised nothing here
+                done.append("written")
+        assert done == ["written"]
+        with pytest.raises(KeyboardInterrupt):  # outside the block a signal raises at once
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(1.0)

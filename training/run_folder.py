@@ -73,7 +73,14 @@ def checkpoint_dir(checkpoints: Path, steps: int) -> Path:
 
 def write_checkpoint(checkpoints: Path, steps: int, policy, stats, state: dict[str, Any],
                      identity: dict[str, Any]) -> Path:
-    """The checkpoint of ``steps`` (see the module docstring); ``complete.json`` goes last."""
+    """The checkpoint of ``steps`` (see the module docstring); ``complete.json`` goes last. A stop
+    signal that arrives meanwhile waits for the write to end (:func:`deferred_stop`)."""
+    with deferred_stop():
+        return _write_checkpoint(checkpoints, steps, policy, stats, state, identity)
+
+
+def _write_checkpoint(checkpoints: Path, steps: int, policy, stats, state: dict[str, Any],
+                      identity: dict[str, Any]) -> Path:
     folder = checkpoint_dir(checkpoints, steps)
     folder.mkdir(parents=True, exist_ok=True)
     # rewriting the same steps (Ctrl-C right at a checkpoint): incomplete until the marker is back
@@ -182,8 +189,34 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 """What stops a training with a checkpoint: Ctrl-C, and ``kill`` or a cluster scheduler's preemption."""
 
 
+_deferred: list[int] | None = None
+"""Inside :func:`deferred_stop`: the stop signals received there, raised at its end; else None."""
+
+
 def _raise_interrupt(signum, frame):
+    if _deferred is not None:
+        _deferred.append(signum)
+        return
     raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+@contextlib.contextmanager
+def deferred_stop():
+    """A stop signal inside the block is raised (as ``KeyboardInterrupt``) when the block ends, not
+    in the middle of it: raised inside ``np.savez`` during a periodic checkpoint, it left zipfile
+    unable to close and came out as a ``ValueError`` that the trainer's handler did not catch
+    (exit status 1, no checkpoint; ``test_a_background_run_stopped_by_kill_saves_and_exits_130``)."""
+    global _deferred
+    if _deferred is not None:  # nested: the outer block raises
+        yield
+        return
+    _deferred = []
+    try:
+        yield
+    finally:
+        received, _deferred = _deferred, None
+    if received:
+        raise KeyboardInterrupt(signal.Signals(received[0]).name)
 
 
 @contextlib.contextmanager

@@ -24,7 +24,6 @@ runs a variant of the script in either mode.
 from __future__ import annotations
 
 import argparse
-import json
 from collections import Counter
 
 import gymnasium as gym
@@ -33,6 +32,7 @@ import numpy as np
 import wheelleg  # noqa: F401  (registers the ids)
 from wheelleg.envs.robot.sensing import BASE_OBS_SIZE
 from wheelleg.policies.scripted import GentleClimb
+from wheelleg.training.validation import json_object_flag
 
 FRICTION_ONLY = {"payload_kg": (0.0, 0.0), "payload_offset_m": 0.0, "link_mass_scale": (1.0, 1.0),
                  "motor_strength": (1.0, 1.0), "latency_s": (0.0, 0.0), "push_speed_m_s": 0.0, "noise_scale": 0.0}
@@ -83,10 +83,8 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int, default=1000)
     parser.add_argument("--height", type=float, default=0.2, help="step height, m")
     parser.add_argument("--failures", type=int, metavar="N", help="list the failures of N randomised episodes")
-    parser.add_argument("--policy-kwargs", type=json.loads, default={}, help="JSON object of GentleClimb kwargs")
+    parser.add_argument("--policy-kwargs", type=json_object_flag, default={}, help="JSON object of GentleClimb kwargs")
     args = parser.parse_args(argv)
-    if not isinstance(args.policy_kwargs, dict):
-        parser.error(f"--policy-kwargs must be a JSON object, got {args.policy_kwargs!r}")
     if args.failures:
         failures(args.failures, args.seed, args.height, args.policy_kwargs)
         return

@@ -378,6 +378,8 @@ class GentleClimb(FixedActionPolicy):
     the rear wheels fully down (levelling the trunk)."""
     HYSTERESIS = 0.15
     """How far a rear phase's re-entry lies from its exit, wider than a clone's error."""
+    REAR_CLEAR = 0.05
+    """How far short of ``rear_lifted`` the rear wheels count as lifted clear (drive on, then place)."""
 
     def __init__(self, filter_hz: float | None = 4.0, rate: float = 0.04, leg_rate: float = 0.06,
                  swing_rate: float = 0.02, rear_lift_rate: float = 0.08, d_slow: float = 0.25,
@@ -447,7 +449,7 @@ class GentleClimb(FixedActionPolicy):
         # while the rear wheels are up and forward of SWUNG_BACK + HYSTERESIS, `lift` while they are
         # back of it and rising, `swing` once the rear swing is HYSTERESIS short of the stance
         back = self.SWUNG_BACK + self.HYSTERESIS
-        if (rear_hip > self.hip_place and rear_lift > self.rear_lifted - 0.05) or (rear_lift > -0.3 and rear_swing > back):
+        if (rear_hip > self.hip_place and rear_lift > self.rear_lifted - self.REAR_CLEAR) or (rear_lift > -0.3 and rear_swing > back):
             return "place"  # entered with the rear wheels lifted; on while they come forward and down
         if rear_swing <= self.SWUNG_BACK + self.MARGIN or (rear_swing < back and rear_lift > self.PRESSED + self.HYSTERESIS):
             return "lift"
@@ -489,7 +491,7 @@ class GentleClimb(FixedActionPolicy):
             rate[:8] = self.swing_rate
         elif phase == "lift":
             t[[4, 6]], t[[5, 7]], t[[1, 3]] = self.rear_lifted, self.SWUNG_BACK, -0.9
-            t[8:] = 0.3 if previous[4] >= self.rear_lifted - 0.05 else 0.0  # drive once the rear wheels are clear
+            t[8:] = 0.3 if previous[4] >= self.rear_lifted - self.REAR_CLEAR else 0.0  # drive once the rear wheels are clear
             rate[[4, 6]] = self.rear_lift_rate
         else:  # place: forward first, then down
             t[[5, 7]], t[8:] = self.REAR_STANCE, 0.2

@@ -516,26 +516,28 @@ def _files(folder: Path) -> list[Path]:
 def write_checkpoint(algo, run_dir: Path, identity: dict[str, Any], iteration: int,
                      writer: PolicyWriter, curricula: dict[str, Any] | None = None) -> Path:
     """``checkpoints/rllib_<steps>_steps/``: RLlib's files, the policy in the policy-folder format
-    (``policy.pt``, ``normalization.npz``: what ``evaluate`` reads), then ``complete.json`` last."""
-    steps = env_steps(algo)
-    folder = run_dir / "checkpoints" / f"{CHECKPOINT_PREFIX}_{steps}_steps"
-    folder.mkdir(parents=True, exist_ok=True)
-    for stale in (COMPLETE, WEIGHTS):  # rewriting the same steps: incomplete until the marker is back
-        (folder / stale).unlink(missing_ok=True)
-    algo.save_to_path(str(folder.resolve()))  # RLlib takes a URI: a relative path has no scheme
-    writer.write(algo, folder, warn_only=True)
-    # the curricula under the SB3 trainer's keys ("curriculum", "curriculum_state")
-    atomic_write(folder / STATE, json.dumps({"num_timesteps": steps, "iteration": iteration,
-                                             **(curricula or {})}).encode())
-    hashes = {}
-    for path in _files(folder):  # RLlib writes in place: make its files durable before the marker
-        with open(path, "rb") as fh:
-            os.fsync(fh.fileno())
-        hashes[str(path.relative_to(folder))] = sha256(path)
-    atomic_write(folder / COMPLETE, json.dumps({**identity, "num_timesteps": steps, "files": hashes},
-                                               indent=1).encode())
-    fsync_dir(folder.parent)
-    return folder
+    (``policy.pt``, ``normalization.npz``: what ``evaluate`` reads), then ``complete.json`` last. A
+    stop signal that arrives meanwhile waits for the write to end (:func:`run_folder.deferred_stop`)."""
+    with run_folder.deferred_stop():
+        steps = env_steps(algo)
+        folder = run_dir / "checkpoints" / f"{CHECKPOINT_PREFIX}_{steps}_steps"
+        folder.mkdir(parents=True, exist_ok=True)
+        for stale in (COMPLETE, WEIGHTS):  # rewriting the same steps: incomplete until the marker is back
+            (folder / stale).unlink(missing_ok=True)
+        algo.save_to_path(str(folder.resolve()))  # RLlib takes a URI: a relative path has no scheme
+        writer.write(algo, folder, warn_only=True)
+        # the curricula under the SB3 trainer's keys ("curriculum", "curriculum_state")
+        atomic_write(folder / STATE, json.dumps({"num_timesteps": steps, "iteration": iteration,
+                                                 **(curricula or {})}).encode())
+        hashes = {}
+        for path in _files(folder):  # RLlib writes in place: make its files durable before the marker
+            with open(path, "rb") as fh:
+                os.fsync(fh.fileno())
+            hashes[str(path.relative_to(folder))] = sha256(path)
+        atomic_write(folder / COMPLETE, json.dumps({**identity, "num_timesteps": steps, "files": hashes},
+                                                   indent=1).encode())
+        fsync_dir(folder.parent)
+        return folder
 
 
 def incomplete_reason(folder: Path) -> str | None:

@@ -76,24 +76,19 @@ def write_checkpoint(checkpoints: Path, steps: int, policy, stats, state: dict[s
     """The checkpoint of ``steps`` (see the module docstring); ``complete.json`` goes last. A stop
     signal that arrives meanwhile waits for the write to end (:func:`deferred_stop`)."""
     with deferred_stop():
-        return _write_checkpoint(checkpoints, steps, policy, stats, state, identity)
-
-
-def _write_checkpoint(checkpoints: Path, steps: int, policy, stats, state: dict[str, Any],
-                      identity: dict[str, Any]) -> Path:
-    folder = checkpoint_dir(checkpoints, steps)
-    folder.mkdir(parents=True, exist_ok=True)
-    # rewriting the same steps (Ctrl-C right at a checkpoint): incomplete until the marker is back
-    (folder / COMPLETE).unlink(missing_ok=True)
-    for stale in folder.glob(".*.tmp-*"):  # left by a write that was killed
-        stale.unlink()
-    hashes = write_policy(folder, policy, stats)
-    hashes[OPTIMIZER] = atomic_write(folder / OPTIMIZER, tensor_bytes(policy.optimizer.state_dict()))
-    hashes[STATE] = atomic_write(folder / STATE, json.dumps(state).encode())
-    marker = {**identity, "num_timesteps": steps, "files": hashes}
-    atomic_write(folder / COMPLETE, json.dumps(marker, indent=1).encode())
-    fsync_dir(checkpoints)
-    return folder
+        folder = checkpoint_dir(checkpoints, steps)
+        folder.mkdir(parents=True, exist_ok=True)
+        # rewriting the same steps (Ctrl-C right at a checkpoint): incomplete until the marker is back
+        (folder / COMPLETE).unlink(missing_ok=True)
+        for stale in folder.glob(".*.tmp-*"):  # left by a write that was killed
+            stale.unlink()
+        hashes = write_policy(folder, policy, stats)
+        hashes[OPTIMIZER] = atomic_write(folder / OPTIMIZER, tensor_bytes(policy.optimizer.state_dict()))
+        hashes[STATE] = atomic_write(folder / STATE, json.dumps(state).encode())
+        marker = {**identity, "num_timesteps": steps, "files": hashes}
+        atomic_write(folder / COMPLETE, json.dumps(marker, indent=1).encode())
+        fsync_dir(checkpoints)
+        return folder
 
 
 def incomplete_reason(folder: Path, required: str = WEIGHTS) -> str | None:

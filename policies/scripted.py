@@ -226,15 +226,17 @@ class CommandDrive(FixedActionPolicy):
     clipped to the swing limits. With FourWheelSteer's sign convention (swings (s, -s, -s, s) on
     entries 1, 3, 5, 7; s > 0 driving forward turns right) a left turn (w > 0) driving forward
     takes s = -delta, and driving backward s = +delta. The zero command is the zero action.
+    ``max_swing`` (rad, default the lock) caps the steer below the swing limits.
     """
 
-    def __init__(self, min_speed: float = 0.2, params: RobotParams | None = None):
+    def __init__(self, min_speed: float = 0.2, max_swing: float | None = None, params: RobotParams | None = None):
         super().__init__(np.zeros(10))
         P = params or RobotParams()
         self.min_speed = float(min_speed)
         self.wheelbase = 2 * P.trunk.hip_x
         self.beta_limits = P.leg.beta_limits
-        self.max_swing = min(-self.beta_limits[0], self.beta_limits[1])
+        lock = min(-self.beta_limits[0], self.beta_limits[1])
+        self.max_swing = lock if max_swing is None else min(float(max_swing), lock)
         self.speed_to_action = 1.0 / (P.wheel.radius * P.actuators.wheel_speed_max)
 
     def action_for(self, obs: np.ndarray, index: int, start: bool) -> np.ndarray:
@@ -246,6 +248,107 @@ class CommandDrive(FixedActionPolicy):
         delta = np.arctan(w * self.wheelbase / (2 * max(abs(v), self.min_speed)))
         s = float(np.clip(-delta if v >= 0 else delta, -self.max_swing, self.max_swing))
         a[[1, 3, 5, 7]] = [_swing_action(x, self.beta_limits) for x in (s, -s, -s, s)]
+        return a
+
+
+class TerrainDrive(CommandDrive):
+    """Traverse's teacher: :class:`CommandDrive` (the wheels and the steering on the command) with
+    the legs' stance chosen from the height scan, so that a network can clone it.
+
+    The stance is the legs' lift (action entries 0, 2, 4, 6; the swings stay the steering's):
+
+    * ``high_lift`` (-0.9: every wheel pressed down, the trunk 6 cm higher) while a drop lies ahead:
+      driving off a step down of 0.12-0.14 m at the stance, the trunk's underside met the edge in 4
+      of 10 episodes (a fall; ``step_down`` levels 4 and 5 at 1 m/s), and none with the trunk raised;
+      it also helped stairs down and slopes up (`python -m wheelleg.training.capability
+      scripted:terrain_drive --task traverse`);
+    * the stance (0) while a rise lies ahead of the rear wheels, or on level ground: raised, the
+      centre of mass higher, the robot rolled up fewer steps (stairs up level 3: 4 of 10 against 10).
+
+    Before a rise higher than ``max_rise`` above the ground it stands on (:meth:`blocking_rise`;
+    0.125 m, which the wheels do not roll up) it stops: the forward drive is capped at
+    ``stop_gain`` (1/s) times the gap between the rise and ``stop_x`` ahead of the trunk centre
+    (0.37 m: the front wheels' rims 5 cm short of it). Driven into a 0.14 m curb at 1.5 m/s the
+    command drive's wheels slammed at 2.8-3.4 robot weights, or the robot fell.
+
+    The scan's profile along the heading is the mean of its columns within ``profile_half_width``
+    of the centre line (the scan's noise, 0.02 m a point under randomisation, averaged over five);
+    a rise or a drop is a change of more than ``rise_m`` / ``drop_m`` between profile points two
+    rows (0.2 m) apart: a slope counts too once steeper than 14° up (a rise) or 17° down (a drop),
+    which does no harm (``slope_down`` levels 0-5 all crossed, raised). Each stance's exit lies apart from its entry (the previous action's lift says
+    which stance the robot is in): the raised stance is entered for a drop within ``drop_enter``
+    ahead of the trunk centre, and held while one lies within ``drop_hold`` (the scan reaches 0.4 m
+    behind: the rear wheels, 0.22 m behind, are past it by then). The lift moves at most
+    ``lift_rate`` a step through the env's ``action_filter_hz`` filter (``filter_hz``).
+
+    The steer is capped at ``max_swing`` 0.5 rad, not the 0.7 rad lock: past 0.55 rad the right
+    legs' swing drives could not hold it against the scrubbing wheels, and from 0.63 rad on they sat
+    at their force limit in every step (driving at 0.3 m/s on flat ground, the steer held).
+    """
+
+    def __init__(self, high_lift: float = -0.9, lift_rate: float = 0.04, rise_m: float = 0.05,
+                 drop_m: float = 0.06, profile_half_width: float = 0.2,
+                 drop_enter: tuple[float, float] = (0.0, 0.8), drop_hold: tuple[float, float] = (-0.4, 1.0),
+                 rise_window: tuple[float, float] = (-0.4, 0.8), filter_hz: float | None = 4.0,
+                 min_speed: float = 0.2, max_swing: float = 0.5, max_rise: float = 0.125,
+                 stop_x: float = 0.37, stop_gain: float = 2.0, params: RobotParams | None = None):
+        super().__init__(min_speed, max_swing, params)
+        P = params or RobotParams()
+        self.high_lift, self.lift_rate, self.rise_m, self.drop_m = high_lift, lift_rate, rise_m, drop_m
+        self.max_rise, self.stop_x, self.stop_gain = max_rise, stop_x, stop_gain
+        self.drop_enter, self.drop_hold, self.rise_window = drop_enter, drop_hold, rise_window
+        self.gain = action_filter_gain(filter_hz, P.sim.control_period)
+        from wheelleg.envs.robot.terrain_map import SCAN_Y
+
+        self._columns = np.abs(SCAN_Y) <= profile_half_width + 1e-9
+
+    def features(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(x (m, heading frame) of each profile change, its rise (m, > 0 up), the profile) from one
+        raw Traverse observation: the change from row i to row i + 2 sits at row i + 1's x."""
+        from wheelleg.envs.robot.sensing import BASE_OBS_SIZE
+        from wheelleg.envs.robot.terrain_map import SCAN_SHAPE, SCAN_X
+
+        scan = np.asarray(obs[BASE_OBS_SIZE + 2:], dtype=np.float64).reshape(SCAN_SHAPE)
+        profile = scan[:, self._columns].mean(axis=1)
+        return SCAN_X[1:-1], profile[2:] - profile[:-2], profile
+
+    def stance(self, obs: np.ndarray) -> str:
+        """``"high"`` or ``"stance"`` for one raw observation (see the class docstring)."""
+        from wheelleg.envs.robot.sensing import OBSERVATION_LAYOUT
+
+        x, change, _ = self.features(obs)
+        rise = (change > self.rise_m) & (x >= self.rise_window[0]) & (x <= self.rise_window[1])
+        if rise.any():
+            return "stance"
+        lift = np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]])[[0, 2, 4, 6]].mean()
+        lo, hi = self.drop_hold if lift < 0.5 * self.high_lift else self.drop_enter
+        drop = (change < -self.drop_m) & (x >= lo) & (x <= hi)
+        return "high" if drop.any() else "stance"
+
+    def blocking_rise(self, obs: np.ndarray) -> float | None:
+        """x (m, heading frame) of the nearest rise ahead of the trunk centre higher than
+        ``max_rise`` above the ground the robot stands on, or None: the mean of the two profile
+        rows past the rise less the highest row from the rear wheels (0.2 m behind) to it (a
+        ditch's far wall rises from its floor, not from the rim the robot stands on)."""
+        x, change, profile = self.features(obs)
+        for i in np.nonzero((x > 0.0) & (change > self.rise_m))[0]:
+            # the change at x[i] compares profile rows i and i + 2 (rows of the scan; x[i] is row
+            # i + 1's): the edge lies between them
+            if profile[i + 2:i + 4].mean() - profile[2:i + 1].max() > self.max_rise:
+                return float(x[i])
+        return None
+
+    def action_for(self, obs: np.ndarray, index: int, start: bool) -> np.ndarray:
+        from wheelleg.envs.robot.sensing import OBSERVATION_LAYOUT
+
+        a = super().action_for(obs, index, start).copy()
+        previous = np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)[[0, 2, 4, 6]]
+        target = self.high_lift if self.stance(obs) == "high" else 0.0
+        step = np.clip(target - previous, -self.lift_rate, self.lift_rate) / self.gain
+        a[[0, 2, 4, 6]] = np.clip(previous + step, -1.0, 1.0)
+        edge = self.blocking_rise(obs)
+        if edge is not None:  # forward no faster than stops the front wheels stop_x short of it
+            a[8:] = np.minimum(a[8:], max(0.0, self.stop_gain * (edge - self.stop_x)) * self.speed_to_action)
         return a
 
 
@@ -518,7 +621,7 @@ def _step_climb_specialist():
 
 
 SCRIPTED_POLICIES = {"stance_drive": StanceDrive, "four_wheel_steer": FourWheelSteer, "k_turn": KTurn,
-                     "gentle_climb": GentleClimb, "command_drive": CommandDrive,
+                     "gentle_climb": GentleClimb, "command_drive": CommandDrive, "terrain_drive": TerrainDrive,
                      "step_climb_specialist": _step_climb_specialist}
 """Name (``training.evaluate scripted:<name>``) -> class of the scripted policies."""
 

@@ -1,4 +1,4 @@
-"""The policies shipped in policies/: they load, climb a step and make half turns, smoothly.
+"""The policies shipped in policies/: they load, climb a step, make half turns and cross stairs and a ditch, smoothly.
 
 The motion bars here are loose enough for a few episodes, and tight enough that the policies of
 wheelleg 0.4 fail them: those saturated 31-39 % of their action entries, changed their actions by
@@ -61,6 +61,33 @@ def test_turn_policy_makes_half_turns_on_a_small_radius():
     # the pinned steering lock of 0.6's policy (28 % of its entries) fails this
     assert summary["action_saturation_frac"] <= 0.05, summary
     assert summary["action_change_mean"] <= 0.05, summary
+
+
+def _traverse_tile(terrain_type: str, level: int, episodes: int = 3):
+    """The shipped Traverse policy on one tile at 1 m/s straight ahead, as ``capability`` pins it."""
+    return evaluate_shipped("traverse", episodes=episodes, seed=9000, env_kwargs={
+        "terrain_types": [terrain_type], "start_level": level, "curriculum": False, "speed_range": [1.0, 1.0],
+        "yaw_rate_range": [0.0, 0.0], "zero_command_prob": 0.0, "end_on_success": True})
+
+
+@pytest.mark.parametrize("terrain_type, level", [("stairs_up", 3), ("stairs_down", 5), ("ditch", 5)])
+def test_traverse_policy_crosses_stairs_and_a_ditch_smoothly(terrain_type, level):
+    # stairs of 0.093 m up and 0.129 m down, a trench 0.19 m wide (its teacher, the terrain drive: 10 of 10 each)
+    summary = _traverse_tile(terrain_type, level)
+    assert summary["success_rate"] >= 2 / 3, summary["per_episode"]
+    assert summary["action_saturation_frac"] <= 0.05, summary
+    assert summary["action_change_mean"] <= 0.05, summary
+    assert summary["effort_at_limit_frac"] <= 0.1, summary
+
+
+def test_traverse_policy_stops_short_of_a_curb_it_cannot_climb():
+    # a 0.19 m curb (level 7): the command drive's robot slams into it at speed and falls; the
+    # teacher, and its clone, stop short of it
+    summary = _traverse_tile("step_up", 7, episodes=2)
+    # no success and no fall: each episode runs to its time limit
+    steps = TASKS["traverse"].max_episode_steps
+    assert summary["success_rate"] == 0.0 and all(e["steps"] == steps for e in summary["per_episode"]), summary
+    assert summary["peak_wheel_force_weights_worst"] <= 2.0, summary
 
 
 @pytest.mark.parametrize("task", sorted(TASKS))

@@ -88,6 +88,7 @@ def test_plot_heatmap_marks_cells_without_episodes(tmp_path):
     ({"command": (float("nan"), 0.0)}, "command[0]"),
     ({"command": (1.0,)}, "command"),
     ({"heatmap": "/nonexistent-folder/h.png"}, "heatmap"),
+    ({"env_kwargs": {"start_level": 3}}, "env_kwargs"),  # a cell's own: it would silently win
 ])
 def test_bad_arguments_raise_config_error_naming_them(kwargs, needle, monkeypatch):
     def refuse(*args, **kw):
@@ -115,6 +116,8 @@ def test_a_policy_of_another_task_is_refused(tmp_path):
     (["--task", "traverse", "--heights", "0.1"], "--heights"),
     (["--task", "traverse", "--bar", "0.5"], "--bar"),
     (["--task", "traverse", "--heatmap", "/nonexistent-folder/h.png"], "--heatmap"),
+    (["--task", "traverse", "--env-kwargs", "[1]"], "--env-kwargs"),
+    (["--task", "traverse", "--env-kwargs", '{"curriculum": true}'], "env_kwargs"),
     (["--task", "step_climb", "--levels", "1"], "--levels"),
     (["--task", "turn"], "--task"),
     (["--levels", "1"], "--levels"),  # scripted without --task: the step capability, as before
@@ -151,3 +154,18 @@ def test_a_traverse_policy_folder_takes_the_terrain_capability(tmp_path, monkeyp
         capability.main([str(tmp_path), "--task", "step_climb"])
     assert exit_.value.code == 2 and "--task step_climb" in capsys.readouterr().err
     assert np.isfinite(result["cells"][0]["speed_tracking_rms"])
+
+
+def test_env_kwargs_reach_every_cell_under_the_pinned_ones(monkeypatch):
+    seen = []
+
+    def record(policy_dir, episodes, seed, env_kwargs=None, **kw):
+        seen.append(env_kwargs)
+        return {"success_rate": 1.0, "mean_return": 0.0, "speed_tracking_rms": 0.0, "yaw_rate_tracking_rms": 0.0,
+                **{k: 0.0 for k in capability.METRIC_KEYS}}
+
+    monkeypatch.setattr(capability, "evaluate_dir", record)
+    capability.terrain_capability("scripted:terrain_drive", episodes=1, levels=[2], types=["flat", "ditch"],
+                                  env_kwargs={"action_filter_hz": 4.0})
+    assert [(k["action_filter_hz"], k["terrain_types"], k["start_level"], k["curriculum"]) for k in seen] == \
+        [(4.0, ["flat"], 2, False), (4.0, ["ditch"], 2, False)]

@@ -5,6 +5,11 @@ and the success rate of a Traverse one per terrain type and level.
         [--heights 0.10 0.12 ...] [--json OUT]
     python -m wheelleg.training.capability POLICY_DIR --task traverse [--episodes 5] [--seed 5000]
         [--levels 0 1 2] [--types flat stairs_up] [--command 1.0 0.0] [--heatmap OUT.png] [--json OUT]
+    python -m wheelleg.training.capability scripted:terrain_drive --task traverse --env-kwargs '{"action_filter_hz": 4.0}'
+
+``--env-kwargs`` (a JSON object) adds env kwargs to every height or cell, none of those it pins
+(a scripted policy written for the action filter needs the filter; a policy folder's kwargs come
+from its config, these on top).
 
 Step climbing (:func:`step_capability`; a StepClimb policy, or a scripted one without ``--task``
 or with ``--task step_climb``). For each step height (m, ascending) it runs ``--episodes``
@@ -48,7 +53,7 @@ from wheelleg.training.evaluate import SCRIPTED, evaluate_dir, policy_files
 from wheelleg.training.metrics import METRIC_KEYS
 from wheelleg.training.run_folder import USER_ERRORS
 from wheelleg.training.validation import SEED_MAX, ConfigError, check_float, check_int, float_flag, int_flag, \
-    output_file, seed_flag
+    json_object_flag, output_file, seed_flag
 
 ENV_ID = TASKS["step_climb"].env_id
 """The one task with step heights."""
@@ -69,11 +74,22 @@ def _fmt(v) -> str:
     return "n/a" if v is None else f"{v:.3g}"
 
 
+def _extra_env_kwargs(env_kwargs, pinned: dict) -> dict:
+    """``env_kwargs`` (the command line's ``--env-kwargs``) under the ``pinned`` ones a cell sets;
+    a pinned key among them is a :class:`ConfigError` naming it (the cell would silently win)."""
+    env_kwargs = dict(env_kwargs or {})
+    clash = sorted(set(env_kwargs) & set(pinned))
+    if clash:
+        raise ConfigError(f"env_kwargs: {clash} are set by the capability itself for each cell")
+    return {**env_kwargs, **pinned}
+
+
 def step_capability(policy_dir, heights, episodes: int = 100, seed: int = 5000, bar: float = 0.9,
-                    trust_pickle: bool = False, randomize: bool = False):
+                    trust_pickle: bool = False, randomize: bool = False, env_kwargs=None):
     """(highest height passing the bar with every lower one, per-height rows); heights in m (each in
     (0, 1]), ``bar`` in (0, 1], ``episodes`` >= 1; ``ValueError`` otherwise. ``randomize``: on
-    randomised robots (the env's ``randomize=True``)."""
+    randomised robots (the env's ``randomize=True``); ``env_kwargs``: more env kwargs (a scripted
+    policy's ``action_filter_hz``, say), none of those each height sets."""
     check_float("bar", bar, 0, 1, lo_open=True)
     check_int("episodes", episodes, 1)
     check_int("seed", seed, 0, SEED_MAX)
@@ -87,7 +103,7 @@ def step_capability(policy_dir, heights, episodes: int = 100, seed: int = 5000, 
         raise ConfigError(f"{policy_dir} is a policy for {env_id}; the step capability needs one for {ENV_ID}")
     rows, best, unbroken = [], 0.0, True
     for h in sorted(heights):
-        kwargs = {"step_height_range": [h, h], "randomize": bool(randomize)}
+        kwargs = _extra_env_kwargs(env_kwargs, {"step_height_range": [h, h], "randomize": bool(randomize)})
         s = evaluate_dir(policy_dir, episodes, seed, env_kwargs=kwargs,
                          task="step_climb" if scripted else None, trust_pickle=trust_pickle)
         rows.append({"step_height_m": h, "step_height_wheel_radii": s["step_height_wheel_radii"],
@@ -117,14 +133,15 @@ def _map_params():
 
 def terrain_capability(policy_dir, episodes: int = 5, seed: int = 5000, levels=None, types=None,
                        command=(1.0, 0.0), trust_pickle: bool = False, randomize: bool = False,
-                       heatmap=None):
+                       heatmap=None, env_kwargs=None):
     """(table, per-cell rows) of a Traverse policy: ``table`` = ``{type: [success rate per level
     of levels]}`` (in the order given), each rate over ``episodes`` episodes (seeds ``seed`` ..)
     on that type's tile of that level under the fixed ``command`` (forward speed m/s, yaw rate
     rad/s); ``rows``: one dict per cell (``terrain_type``, ``level``, ``success_rate``,
     ``mean_return``, ``speed_tracking_rms``, ``yaw_rate_tracking_rms`` and the means of the motion
     metrics). ``levels``/``types`` default to all of the default map's; ``randomize``: on
-    randomised robots; ``heatmap``: a PNG path for :func:`plot_heatmap`. A bad argument raises
+    randomised robots; ``heatmap``: a PNG path for :func:`plot_heatmap`; ``env_kwargs``: more env
+    kwargs, none of those each cell sets. A bad argument raises
     :class:`ConfigError` naming it, before anything runs."""
     check_int("episodes", episodes, 1)
     check_int("seed", seed, 0, SEED_MAX)
@@ -159,9 +176,10 @@ def terrain_capability(policy_dir, episodes: int = 5, seed: int = 5000, levels=N
     width = max(len(name) for name in types)
     for name in types:
         for level in levels:
-            kwargs = {"terrain_types": [name], "start_level": level, "curriculum": False,
-                      "speed_range": [v, v], "yaw_rate_range": [w, w], "zero_command_prob": 0.0,
-                      "end_on_success": True, "randomize": bool(randomize)}
+            kwargs = _extra_env_kwargs(env_kwargs, {
+                "terrain_types": [name], "start_level": level, "curriculum": False, "speed_range": [v, v],
+                "yaw_rate_range": [w, w], "zero_command_prob": 0.0, "end_on_success": True,
+                "randomize": bool(randomize)})
             s = evaluate_dir(policy_dir, episodes, seed, env_kwargs=kwargs,
                              task="traverse" if scripted else None, trust_pickle=trust_pickle)
             table[name].append(s["success_rate"])
@@ -242,6 +260,9 @@ def main(argv=None) -> None:
     parser.add_argument("--trust-pickle", action="store_true",
                         help="allow SB3 model.zip/vecnormalize.pkl (unpickling runs code they carry)")
     parser.add_argument("--randomize", action="store_true", help="on randomised robots (seeded per episode)")
+    parser.add_argument("--env-kwargs", type=json_object_flag, default=None,
+                        help='more env kwargs as a JSON object, e.g. \'{"action_filter_hz": 4.0}\' for a '
+                             'scripted policy written for the filter (a policy folder\'s come from its config)')
     args = parser.parse_args(argv)
     try:
         env_id = _env_id_of(args.policy_dir, args.task or "step_climb")
@@ -269,7 +290,7 @@ def _terrain_main(parser, args) -> None:
           f"{command[0]:g} m/s, {command[1]:g} rad/s{' (randomised robots)' if args.randomize else ''}")
     try:
         table, rows = terrain_capability(args.policy_dir, episodes, args.seed, args.levels, args.types, command,
-                                         args.trust_pickle, args.randomize, args.heatmap)
+                                         args.trust_pickle, args.randomize, args.heatmap, args.env_kwargs)
     except USER_ERRORS as exc:
         parser.error(str(exc))
     if args.json:
@@ -288,7 +309,7 @@ def _step_main(parser, args) -> None:
           f"{' (randomised robots)' if args.randomize else ''}")
     try:
         best, rows = step_capability(args.policy_dir, heights, episodes, args.seed, bar,
-                                     args.trust_pickle, args.randomize)
+                                     args.trust_pickle, args.randomize, args.env_kwargs)
     except USER_ERRORS as exc:
         parser.error(str(exc))
     from wheelleg.envs.robot.params import RobotParams

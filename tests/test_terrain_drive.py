@@ -1,0 +1,123 @@
+"""Traverse's teacher ``scripted:terrain_drive``: its stance follows the height scan as its docstring
+says (hand-made scans, the geometry written out here), it crosses step-down tiles that the command
+drive falls on, and its capped steer keeps the swing drives off their force limit."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import wheelleg  # noqa: F401  (registers the ids)
+from wheelleg.envs.robot.motors import AT_LIMIT
+from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT
+from wheelleg.policies.scripted import SCRIPTED_POLICIES, CommandDrive, TerrainDrive
+
+# the scan grid written out: 15 rows from 0.4 m behind to 1.0 m ahead, 11 columns of ±0.5 m, 0.1 m apart
+X = np.arange(15) * 0.1 - 0.4
+TRUNK_HEIGHT = 0.30
+LIFTS = [0, 2, 4, 6]
+
+
+def observation(ground_of_x, lift: float = 0.0, command=(1.0, 0.0)) -> np.ndarray:
+    """A raw Traverse observation: the ground at ``ground_of_x(x)`` m under every column, the
+    executed lift ``lift`` on every leg, the rest zero."""
+    obs = np.zeros(BASE_OBS_SIZE + 2 + 165)
+    obs[OBSERVATION_LAYOUT["previous_action"]][LIFTS] = lift
+    obs[BASE_OBS_SIZE:BASE_OBS_SIZE + 2] = command
+    heights = np.array([ground_of_x(x) for x in X]) - TRUNK_HEIGHT
+    obs[BASE_OBS_SIZE + 2:] = np.repeat(heights, 11)  # x outer: 11 columns a row
+    return obs
+
+
+def step(at: float, height: float):
+    """The ground of a step of ``height`` m (negative: down) whose edge is ``at`` m ahead."""
+    return lambda x: height if x > at else 0.0
+
+
+def test_it_is_registered_as_terrain_drive():
+    assert SCRIPTED_POLICIES["terrain_drive"] is TerrainDrive
+
+
+@pytest.mark.parametrize("ground, lift, expected", [
+    (lambda x: 0.0, 0.0, "stance"),                   # level ground
+    (step(0.45, -0.12), 0.0, "high"),                 # a drop 0.45 m ahead: raise the trunk
+    (step(0.45, -0.04), 0.0, "stance"),               # 4 cm down is not a drop (0.06 m)
+    (step(0.95, -0.12), 0.0, "stance"),               # at the scan's far end: not yet ...
+    (step(0.95, -0.12), -0.9, "high"),                # ... but held there once raised
+    (step(-0.35, -0.12), -0.9, "high"),               # behind the rear wheels, still held
+    (step(0.25, 0.12), 0.0, "stance"),                # a rise ahead: the stance
+    (step(-0.15, 0.12), -0.9, "stance"),              # a rise under the robot: back to the stance
+    (lambda x: 0.12 if 0.2 < x < 0.7 else 0.0, -0.9, "stance"),  # a curb: its rise wins over its drop
+    (lambda x: -np.tan(np.radians(10)) * x, 0.0, "stance"),      # a 10° slope down is no drop
+    (lambda x: -np.tan(np.radians(25)) * x, 0.0, "high"),        # a 25° one is (0.093 m over 0.2 m)
+])
+def test_the_stance_follows_the_scan(ground, lift, expected):
+    assert TerrainDrive().stance(observation(ground, lift)) == expected
+
+
+@pytest.mark.parametrize("ground, edge", [
+    (step(0.55, 0.15), 0.5),        # a 0.15 m rise between rows 0.5 and 0.6: too high to roll up
+    (step(0.55, 0.10), None),       # a 0.10 m one is rolled up
+    (lambda x: -0.20 if 0.35 < x < 0.65 else 0.0, None),  # a ditch's far wall rises from its floor
+    (step(0.55, -0.15), None),      # a drop is driven off
+    (step(-0.25, 0.15), None),      # behind the trunk centre: the robot is on it
+])
+def test_it_stops_short_of_a_rise_it_cannot_roll_up(ground, edge):
+    drive = TerrainDrive(max_rise=0.125, stop_x=0.37, stop_gain=2.0)
+    obs = observation(ground, command=(1.5, 0.0))
+    assert drive.blocking_rise(obs) == (None if edge is None else pytest.approx(edge))
+    # 1.5 m/s on 0.1 m wheels of 20 rad/s is 0.75; near the rise, 2 /s times the gap to 0.37 m
+    expected = 0.75 if edge is None else 2.0 * (edge - 0.37) * 0.5
+    np.testing.assert_allclose(drive.action_for(obs, 0, False)[8:], expected, rtol=1e-6)  # float32 actions
+
+
+def test_the_lift_moves_towards_the_stance_at_its_rate_through_the_filter():
+    from wheelleg.envs.tasks.base import action_filter_gain
+
+    drive = TerrainDrive(lift_rate=0.04, filter_hz=4.0)
+    gain = action_filter_gain(4.0, 0.02)
+    a = drive.action_for(observation(step(0.45, -0.12), lift=-0.5), 0, False)
+    # the filter moves the executed lift by gain * (a - previous): exactly the rate towards -0.9
+    np.testing.assert_allclose(-0.5 + gain * (a[LIFTS] + 0.5), -0.54, atol=1e-9)
+    # the wheels and the steer are the command drive's
+    np.testing.assert_array_equal(a[[1, 3, 5, 7, 8, 9]], CommandDrive(max_swing=0.5).action_for(
+        observation(step(0.45, -0.12)), 0, False)[[1, 3, 5, 7, 8, 9]])
+
+
+def _crosses(policy, seed: int) -> bool:
+    env = gym.make("WheelLeg/Traverse-v0", terrain_types=("step_down",), start_level=4, curriculum=False,
+                   end_on_success=True, zero_command_prob=0.0, action_filter_hz=4.0)
+    obs, _ = env.reset(seed=seed, options={"command": (1.0, 0.0)})
+    for t in range(500):
+        action, _ = policy.predict(obs[None], episode_start=np.array([t == 0]))
+        obs, _, terminated, truncated, info = env.step(action[0])
+        if terminated or truncated:
+            break
+    env.close()
+    return bool(info["is_success"])
+
+
+@pytest.mark.parametrize("seed", [9002, 9004])
+def test_it_crosses_a_step_down_where_the_command_drive_falls(seed):
+    # 0.118 m down at 1 m/s, met at an angle: at the stance the trunk's underside meets the edge
+    assert not _crosses(CommandDrive(), seed)
+    assert _crosses(TerrainDrive(), seed)
+
+
+def _swing_drives_at_limit(policy) -> float:
+    env = gym.make("WheelLeg/Traverse-v0", terrain_types=("flat",), curriculum=False, action_filter_hz=4.0)
+    obs, _ = env.reset(seed=1, options={"command": (0.3, 1.0)})
+    at_limit = []
+    for t in range(200):
+        action, _ = policy.predict(obs[None], episode_start=np.array([t == 0]))
+        obs, _, _, _, info = env.step(action[0])
+        at_limit.append(np.any(info["motor_load"][4:8] >= AT_LIMIT))  # the four RUPU drives
+    env.close()
+    return float(np.mean(at_limit[50:]))
+
+
+def test_its_capped_steer_keeps_the_swing_drives_off_their_limit():
+    # a tight turn asked at 0.3 m/s: steer atan(1.0 * 0.44 / 0.6) = 0.63 rad, past what the drives hold
+    assert _swing_drives_at_limit(CommandDrive()) > 0.5
+    assert _swing_drives_at_limit(TerrainDrive()) == 0.0

@@ -275,15 +275,17 @@ class TerrainDrive(CommandDrive):
     of the centre line (the scan's noise, 0.02 m a point under randomisation, averaged over five);
     a rise or a drop is a change of more than ``rise_m`` / ``drop_m`` between profile points two
     rows (0.2 m) apart: a slope counts too once steeper than 14° up (a rise) or 17° down (a drop),
-    which does no harm (``slope_down`` levels 0-5 all crossed, raised). Each stance's exit lies apart from its entry (the previous action's lift says
-    which stance the robot is in): the raised stance is entered for a drop within ``drop_enter``
-    ahead of the trunk centre, and held while one lies within ``drop_hold`` (the scan reaches 0.4 m
-    behind: the rear wheels, 0.22 m behind, are past it by then). The lift moves at most
-    ``lift_rate`` a step through the env's ``action_filter_hz`` filter (``filter_hz``).
+    which does no harm (``slope_down`` levels 0-5 all crossed, raised). Each stance's exit lies
+    apart from its entry (the previous action's lift says which stance the robot is in): the raised
+    stance is entered for a drop within ``drop_enter`` ahead of the trunk centre, and held while one
+    lies within ``drop_hold`` (the scan reaches 0.4 m behind: the rear wheels, 0.22 m behind, are
+    past it by then). The lift moves at most ``lift_rate`` a step through the env's
+    ``action_filter_hz`` filter (``filter_hz``).
 
     The steer is capped at ``max_swing`` 0.5 rad, not the 0.7 rad lock: past 0.55 rad the right
-    legs' swing drives could not hold it against the scrubbing wheels, and from 0.63 rad on they sat
-    at their force limit in every step (driving at 0.3 m/s on flat ground, the steer held).
+    legs did not reach their swing against the scrubbing wheels, and from 0.63 rad on the RUPU
+    drives sat at their force limit in every step (driving at 0.3 m/s on flat ground, the steer
+    held).
     """
 
     def __init__(self, high_lift: float = -0.9, lift_rate: float = 0.04, rise_m: float = 0.05,

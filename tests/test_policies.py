@@ -38,7 +38,8 @@ def evaluate_shipped(task: str, **kwargs):
 
 
 def test_step_climb_policy_climbs_smoothly():
-    # at the bar's height, 0.20 m (the clone of the scripted gentle climb, session 15: 100 of 100 on seeds 1000-1099)
+    # at the bar's height, 0.20 m (the clone of the scripted gentle climb over 0.15-0.20 m, session 16: 99 of
+    # 100 on seeds 1000-1099)
     summary = evaluate_shipped("step_climb", episodes=5, seed=777, env_kwargs={"step_height_range": [0.2, 0.2]})
     assert summary["success_rate"] >= 0.8, summary["per_episode"]
     # the issue's motion bars, with room for five episodes: 0.4's policy had a leg motor at its

@@ -56,8 +56,8 @@ def test_the_specialist_runs_the_shipped_step_climb_policy_on_traverse():
     action, _ = policy.predict(obs)
     assert action.shape == (10,) and np.all(np.abs(action) <= 1)
     # the shipped policy, loaded apart, gives the same action for the StepClimb observation (what it
-    # does there is its capability: the session-15 clone, made at 0.20 m, does not drive up this
-    # 0.07 m step, where 0.6's RL policy drove ahead)
+    # does there is its capability: the gentle climb's clones, made at 0.15-0.20 m, do not climb
+    # this 0.07 m curb on Traverse, where 0.6's RL policy drove ahead)
     from wheelleg.training.evaluate import load_policy
 
     model, venv, _, _ = load_policy(SHIPPED, {"randomize": False})

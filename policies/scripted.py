@@ -144,6 +144,13 @@ def _swing_of_action(action: float, beta_limits: tuple[float, float]) -> float:
     return action * beta_limits[1] if action >= 0 else action * -beta_limits[0]
 
 
+def _through_filter(previous: np.ndarray, target: np.ndarray, rate, gain: float) -> np.ndarray:
+    """The action that moves the executed action ``previous`` at most ``rate`` (per entry) towards
+    ``target`` through the env's action filter, whose gain ``gain`` (:func:`action_filter_gain`)
+    passes that share of the difference a step; clipped to [-1, 1]."""
+    return np.clip(previous + np.clip(target - previous, -rate, rate) / gain, -1.0, 1.0)
+
+
 class FixedActionPolicy:
     """A policy that sends the same action (10,) every step, whatever it observes."""
 
@@ -314,16 +321,23 @@ class TerrainDrive(CommandDrive):
         profile = scan[:, self._columns].mean(axis=1)
         return SCAN_X[1:-1], profile[2:] - profile[:-2], profile
 
-    def stance(self, obs: np.ndarray) -> str:
-        """``"high"`` or ``"stance"`` for one raw observation (see the class docstring)."""
+    @staticmethod
+    def _lifts(obs: np.ndarray) -> np.ndarray:
+        """The executed lift actions (4,) of a raw observation (fl, fr, rl, rr)."""
         from wheelleg.envs.robot.sensing import OBSERVATION_LAYOUT
 
-        x, change, _ = self.features(obs)
+        return np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)[[0, 2, 4, 6]]
+
+    def stance(self, obs: np.ndarray) -> str:
+        """``"high"`` or ``"stance"`` for one raw observation (see the class docstring)."""
+        return self._stance(self.features(obs), self._lifts(obs))
+
+    def _stance(self, features, lifts: np.ndarray) -> str:
+        x, change, _ = features
         rise = (change > self.rise_m) & (x >= self.rise_window[0]) & (x <= self.rise_window[1])
         if rise.any():
             return "stance"
-        lift = np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]])[[0, 2, 4, 6]].mean()
-        lo, hi = self.drop_hold if lift < 0.5 * self.high_lift else self.drop_enter
+        lo, hi = self.drop_hold if lifts.mean() < 0.5 * self.high_lift else self.drop_enter
         drop = (change < -self.drop_m) & (x >= lo) & (x <= hi)
         return "high" if drop.any() else "stance"
 
@@ -332,7 +346,10 @@ class TerrainDrive(CommandDrive):
         ``max_rise`` above the ground the robot stands on, or None: the mean of the two profile
         rows past the rise less the highest row from the rear wheels (0.2 m behind) to it (a
         ditch's far wall rises from its floor, not from the rim the robot stands on)."""
-        x, change, profile = self.features(obs)
+        return self._blocking_rise(self.features(obs))
+
+    def _blocking_rise(self, features) -> float | None:
+        x, change, profile = features
         for i in np.nonzero((x > 0.0) & (change > self.rise_m))[0]:
             # the change at x[i] compares profile rows i and i + 2 (rows of the scan; x[i] is row
             # i + 1's): the edge lies between them
@@ -341,14 +358,11 @@ class TerrainDrive(CommandDrive):
         return None
 
     def action_for(self, obs: np.ndarray, index: int, start: bool) -> np.ndarray:
-        from wheelleg.envs.robot.sensing import OBSERVATION_LAYOUT
-
         a = super().action_for(obs, index, start).copy()
-        previous = np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)[[0, 2, 4, 6]]
-        target = self.high_lift if self.stance(obs) == "high" else 0.0
-        step = np.clip(target - previous, -self.lift_rate, self.lift_rate) / self.gain
-        a[[0, 2, 4, 6]] = np.clip(previous + step, -1.0, 1.0)
-        edge = self.blocking_rise(obs)
+        features, lifts = self.features(obs), self._lifts(obs)  # once a step: the stance and the stop read both
+        target = self.high_lift if self._stance(features, lifts) == "high" else 0.0
+        a[[0, 2, 4, 6]] = _through_filter(lifts, target, self.lift_rate, self.gain)
+        edge = self._blocking_rise(features)
         if edge is not None:  # forward no faster than stops the front wheels stop_x short of it
             a[8:] = np.minimum(a[8:], max(0.0, self.stop_gain * (edge - self.stop_x)) * self.speed_to_action)
         return a
@@ -611,9 +625,7 @@ class GentleClimb(FixedActionPolicy):
 
         previous = np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)
         target, rate = self._target(self.phase(obs), float(obs[BASE_OBS_SIZE + 1]), previous)
-        # the executed action moves at most `rate` a step: the filter takes `gain` of the difference
-        step = np.clip(target - previous, -rate, rate) / self.gain
-        return np.clip(previous + step, -1.0, 1.0).astype(np.float32)
+        return _through_filter(previous, target, rate, self.gain).astype(np.float32)
 
 
 def _step_climb_specialist():

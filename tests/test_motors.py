@@ -173,3 +173,52 @@ def test_info_reports_the_motors():
     assert np.all(info["motor_power_elec"] >= 0)
     assert np.all(info["motor_temperature"] >= 25.0)
     assert np.shape(info["wheel_normal_force"]) == (4,) and np.shape(info["trunk_angular_velocity"]) == (3,)
+
+
+def _contact_normal_forces(m, d, wheel_geoms) -> np.ndarray:
+    """Each wheel's ground normal force, N: MuJoCo's mj_contactForce over its contacts (the
+    reference for the env's touch sensors)."""
+    out, f = np.zeros(len(wheel_geoms)), np.zeros(6)
+    for i in range(d.ncon):
+        c = d.contact[i]
+        if c.efc_address < 0:
+            continue
+        for w, g in enumerate(wheel_geoms):
+            if g in (c.geom1, c.geom2):
+                mujoco.mj_contactForce(m, d, i, f)
+                out[w] += f[0]
+    return out
+
+
+def test_wheel_force_is_the_largest_over_the_substeps(monkeypatch):
+    """``info["wheel_normal_force"]`` is each wheel's largest normal force over the control step's
+    substeps (mj_contactForce after every mj_step), not the step's last reading: dropped 0.12 m,
+    the wheels' impact falls between control steps, and the two differ."""
+    import types
+
+    from wheelleg.envs.robot import motors
+
+    env = gym.make("WheelLeg/StepClimb-v0")
+    env.reset(seed=0)
+    u = env.unwrapped
+    wheels = u.robot.wheel_geoms
+    substeps: list[np.ndarray] = []
+    real_step = mujoco.mj_step
+
+    def mj_step(m, d):
+        real_step(m, d)
+        substeps.append(_contact_normal_forces(m, d, wheels))
+
+    monkeypatch.setattr(motors, "mujoco", types.SimpleNamespace(mj_step=mj_step))
+    u.data.qpos[2] += 0.12
+    mujoco.mj_forward(u.model, u.data)
+    differs = 0
+    for _ in range(40):
+        substeps.clear()
+        _, _, terminated, _, info = env.step(np.zeros(10, np.float32))
+        assert len(substeps) == u.frame_skip
+        peak = np.max(substeps, axis=0)
+        np.testing.assert_allclose(info["wheel_normal_force"], peak, rtol=1e-9, atol=1e-9)
+        differs += not np.allclose(peak, substeps[-1], rtol=1e-3)
+        assert not terminated
+    assert differs >= 3  # the impact's substeps: a reading at the step's end would miss them

@@ -8,7 +8,7 @@ episode and as the mean over episodes; ``training.capability`` per step height.
 The ``info`` keys read (each step's, the environment's motor model): ``motor_load`` (10,)
 (|force| over the force available at the motor's speed and temperature, the largest over the
 step's substeps), ``motor_power_mech`` (10,) W and ``motor_power_elec`` (10,) W (means over the
-step), ``motor_temperature`` (10,) °C, ``wheel_normal_force`` (4,) N, ``trunk_angular_velocity``
+step), ``motor_temperature`` (10,) °C, ``wheel_normal_force`` (4,) N (the largest over the step's substeps), ``trunk_angular_velocity``
 (3,) rad/s (trunk frame), ``x_position`` m; motors in the order 4 lift screws (fl, fr, rl, rr),
 4 RUPU drives (fl..rr), front and rear differential. A metric whose ``info`` key is missing from
 any step of the episode (an environment without the motor model) is ``None``, never a guess.

@@ -110,8 +110,9 @@ class LegCommander:
         self._ctrl_index = np.concatenate([np.arange(4) * width + leg_kernel.OUT.ctrl_screw,
                                            np.arange(4) * width + leg_kernel.OUT.ctrl_drive])
         self._bound = None  # (data, its arrays the kernel reads): MjData hands out a new view per access
-        self.motors = MotorBank(robot)
-        """The ten motors: their envelope inside every physics substep (:meth:`advance`), their temperatures."""
+        self.motors = MotorBank(robot, peak_sensors=robot.wheel_force_sensors)
+        """The ten motors: their envelope inside every physics substep (:meth:`advance`), their
+        temperatures; its ``peaks``: each wheel's largest normal force over the last period's substeps, N."""
 
     def _views(self, data: mujoco.MjData) -> tuple:
         if self._bound is None or self._bound[0] is not data:

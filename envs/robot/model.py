@@ -100,6 +100,14 @@ def build_robot_spec(params: RobotParams | None = None, *, fixed_trunk: bool = F
         eq = spec.equalities[-1]
         eq.solref = list(P.sim.loop_solref)
         eq.solimp = [*P.sim.loop_solimp, 0.5, 2.0]  # width, midpoint, power: MuJoCo defaults
+        # the ground's normal force on the wheel in every substep (MuJoCo's touch sensor: the
+        # contacts of the wheel's body whose normal ray meets the site); the site is larger than
+        # the wheel so that a contact on its rim or on an edge is inside it, and the wheel is
+        # the only geom of its body that collides
+        spec.body(f"{name}_wheel").add_site(name=f"{name}_wheel_touch", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                                            size=[1.2 * w.radius, w.width, 0], group=5)
+        spec.add_sensor(name=f"{name}_wheel_force", type=mujoco.mjtSensor.mjSENS_TOUCH,
+                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{name}_wheel_touch")
     for name in P.LEG_NAMES:
         n = LegNames.with_prefix(f"{name}_")
         screw = spec.add_actuator(name=f"{name}_screw", target=n.l1, trntype=mujoco.mjtTrn.mjTRN_JOINT)
@@ -193,6 +201,8 @@ class RobotModel:
         self.trunk_body = m.body("trunk").id
         self.wheel_geoms = np.array([m.geom(f"{n}_wheel").id for n in legs])
         self.wheel_bodies = np.array([m.body(f"{n}_wheel").id for n in legs])
+        self.wheel_force_sensors = np.array([m.sensor_adr[m.sensor(f"{n}_wheel_force").id] for n in legs])
+        """Index into ``data.sensordata`` of each wheel's normal force (a touch sensor), N."""
         self.platform_bodies = np.array([m.body(f"{n}_platform").id for n in legs])
         self.base_bodies = np.array([m.body(f"{n}_base").id for n in legs])
         self.site_b1 = np.array([m.site(f"{n}_b1").id for n in legs])

@@ -105,10 +105,14 @@ def joint_speed(m, qvel):
 
 
 @kernel
-def substep(motors, state, qvel, actuator_force, forcerange, dt, account):
+def substep(motors, state, qvel, actuator_force, forcerange, dt, account, sensordata, peak_adr, peaks):
     """Around one ``mj_step``: with ``account``, charge the substep just taken (its actuator force
-    and the speed its bounds were set for); then set the bounds of the next substep from ``qvel``.
+    and the speed its bounds were set for) and raise ``peaks`` (k,) to that substep's
+    ``sensordata[peak_adr]`` where larger; then set the bounds of the next substep from ``qvel``.
     ``dt``: the substep, s."""
+    if account:
+        for k in range(peak_adr.shape[0]):
+            peaks[k] = max(peaks[k], sensordata[peak_adr[k]])
     for i in range(motors.shape[0]):
         m = motors[i]
         row = state[i]
@@ -164,23 +168,30 @@ class MotorBank:
 
     Call :meth:`reset` after every state reset and :meth:`step` instead of ``mj_step(nstep=n)``.
     After a :meth:`step`, :meth:`power_mech`, :meth:`power_elec` and :meth:`load` describe that
-    control period and :attr:`temperature` its end.
+    control period and :attr:`temperature` its end; :attr:`peaks` holds the largest reading of each
+    of the sensors ``peak_sensors`` (their ``data.sensordata`` indices) over its substeps: the bank
+    runs the substeps, so it is where a reading between two control steps can be seen (an impact
+    lasts a few substeps; a reading at the control step's end misses most of them).
     """
 
-    def __init__(self, robot):
+    def __init__(self, robot, peak_sensors=()):
         self.robot, self.model = robot, robot.model
         self.names = motor_names(robot.params.LEG_NAMES)
         self.table = motor_table(robot)
         self.state = np.zeros((len(self.table), len(STATE)))
+        self.peak_sensors = np.asarray(peak_sensors, dtype=np.int64)
+        self.peaks = np.zeros(len(self.peak_sensors))
+        """(k,) the largest reading of each of ``peak_sensors`` over the last control period's substeps."""
         self._dt = self.model.opt.timestep
         self._bound = None
         self.reset()
 
     def reset(self, temperature=None) -> None:
         """Windings at ``temperature`` (°C, scalar or (10,); default each motor's ambient), the
-        period's accounts cleared."""
+        period's accounts and peaks cleared."""
         self.state[:] = 0.0
         self.state[:, STATE.temperature] = self.table["ambient_temperature"] if temperature is None else temperature
+        self.peaks[:] = 0.0
 
     @property
     def temperature(self) -> np.ndarray:
@@ -195,13 +206,15 @@ class MotorBank:
         self._dt = dt = m.opt.timestep
         if not continue_period:
             st[:, STATE.work:] = 0.0
+            self.peaks[:] = 0.0
         if self._bound is None or self._bound[0] is not data:  # MjData hands out a new view per access
-            self._bound = (data, data.qvel, data.actuator_force, m.actuator_forcerange)
-        _, qvel, force, forcerange = self._bound
+            self._bound = (data, data.qvel, data.actuator_force, m.actuator_forcerange, data.sensordata)
+        _, qvel, force, forcerange, sensordata = self._bound
+        adr, peaks = self.peak_sensors, self.peaks
         for k in range(n_substeps):
-            substep(table, st, qvel, force, forcerange, dt, k > 0)
+            substep(table, st, qvel, force, forcerange, dt, k > 0, sensordata, adr, peaks)
             mujoco.mj_step(m, data)
-        substep(table, st, qvel, force, forcerange, dt, True)
+        substep(table, st, qvel, force, forcerange, dt, True, sensordata, adr, peaks)
 
     def _period(self) -> float:
         """Length of the last control period, s: the substeps accounted in it."""

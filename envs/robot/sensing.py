@@ -97,31 +97,3 @@ def base_observation(out, data, trunk_body, ix, side, effort_scale, previous_act
     ax, ay = (1.0, 0.0) if ahead_yaw is None else (math.cos(ahead_yaw), math.sin(ahead_yaw))
     _base_observation(out, data.xmat[trunk_body], data.qpos, data.qvel, data.actuator_force, data.site_xpos, ix,
                       side, effort_scale, previous_action, *ground, _LOOKAHEAD, ax, ay)
-
-
-@kernel
-def _wheel_normal_forces(contact_geom, efc_address, contact_dim, efc_force, ncon, pyramidal, wheel_geoms, out):
-    for w in range(wheel_geoms.shape[0]):
-        out[w] = 0.0
-    for c in range(ncon):
-        adr = efc_address[c]
-        if adr < 0:  # an excluded or inactive contact carries no force
-            continue
-        for w in range(wheel_geoms.shape[0]):
-            if contact_geom[c, 0] == wheel_geoms[w] or contact_geom[c, 1] == wheel_geoms[w]:
-                # a pyramidal cone's 2 (dim - 1) edge forces each carry their share of the normal force
-                n = 2 * (contact_dim[c] - 1) if pyramidal and contact_dim[c] > 1 else 1
-                f = 0.0
-                for j in range(n):
-                    f += efc_force[adr + j]
-                out[w] += f
-
-
-def wheel_normal_forces(model, data, wheel_geoms: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """(4,) normal force of the ground on each wheel, N, summed over its contacts (as
-    ``mujoco.mj_contactForce`` gives the normal component)."""
-    out = np.empty(len(wheel_geoms)) if out is None else out
-    c = data.contact
-    _wheel_normal_forces(c.geom, c.efc_address, c.dim, data.efc_force, data.ncon,
-                         model.opt.cone == 0, wheel_geoms, out)  # mjCONE_PYRAMIDAL = 0
-    return out

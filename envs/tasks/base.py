@@ -444,7 +444,7 @@ class WheelLegEnv(gym.Env):
         self._reset_needed = "step() before the first reset()"
         """Why step() must wait for a reset ("" while an episode runs): one flag, tested per step."""
         self._obs_indices = self.robot.leg_indices
-        self._wheel_geoms = np.asarray(self.robot.wheel_geoms, dtype=np.int64)
+        self._wheel_force_sensors = np.asarray(self.robot.wheel_force_sensors, dtype=np.int64)
         self.robot_weight_n = self.params.total_mass * self.params.gravity
         """The robot's weight, N (the unit of the wheel-force and cost-of-transport metrics)."""
         self._timing = {"physics_s": 0.0, "total_s": 0.0, "steps": 0}
@@ -922,7 +922,10 @@ class WheelLegEnv(gym.Env):
             report = LegReport(att, att.copy(), zeros, zeros, np.ones(4), np.zeros(4, bool))
         readings = motors.readings()
         xyz = d.qpos[:3].tolist()
-        sensing.wheel_normal_forces(self.model, d, self._wheel_geoms, self._wheel_force)
+        # the wheels' peak over the control period's substeps (an impact lasts a few of them, and a
+        # reading at the period's end missed most: a policy's worst episode read 5.3 weights, 7.8
+        # over every substep); at a reset, the reset state's (no substep taken)
+        self._wheel_force[:] = d.sensordata[self._wheel_force_sensors] if report is None else motors.peaks
         return {
             "attitude": report.attitude,
             "attitude_cmd": report.attitude_cmd,

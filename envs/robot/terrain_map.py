@@ -963,6 +963,11 @@ class BoxPool:
         if body < 0:
             raise ValueError(f"model has no body {POOL_BODY!r} (add_box_pool adds one)")
         self.geoms = np.array([model.geom(f"pool{i}").id for i in range(model.body_geomnum[body])])
+        # MuJoCo numbers a body's geoms in a row: the placement writes slices of the model's arrays
+        # (a fancy-indexed write of each of its nine fields cost several µs a reset more)
+        if not np.array_equal(self.geoms, np.arange(self.geoms[0], self.geoms[0] + len(self.geoms))):
+            raise ValueError(f"the box pool's geoms must have consecutive ids, got {self.geoms.tolist()}")
+        self._in_use = len(self.geoms)  # the pool geoms that may hold a box: all, until the first placement parks the rest
         p = terrain_map.params
         if len(self.geoms) < p.pool_capacity:
             raise ValueError(f"the model's box pool has {len(self.geoms)} geoms, the map needs {p.pool_capacity}")
@@ -1029,7 +1034,8 @@ class BoxPool:
         m, k = self.model, len(self.active)
         if k > len(self.geoms):  # pool_capacity bounds any 2 x 2 block; a custom map may not
             raise RuntimeError(f"{k} boxes near ({x:.3g}, {y:.3g}) m, the pool holds {len(self.geoms)}")
-        placed, parked, b = self.geoms[:k], self.geoms[k:], self.active
+        first, used = int(self.geoms[0]), self._in_use
+        placed, b = slice(first, first + k), self.active
         half = np.stack([b[:, BOX.half_x], b[:, BOX.half_y], (b[:, BOX.top] - b[:, BOX.bottom]) / 2], axis=1)
         m.geom_pos[placed] = np.stack([b[:, BOX.cx], b[:, BOX.cy], (b[:, BOX.top] + b[:, BOX.bottom]) / 2], axis=1)
         yaw = np.arctan2(b[:, BOX.sin], b[:, BOX.cos])
@@ -1040,13 +1046,16 @@ class BoxPool:
         m.geom_size[placed] = half
         m.geom_rbound[placed] = np.linalg.norm(half, axis=1)
         m.geom_aabb[placed] = np.concatenate([np.zeros((k, 3)), half], axis=1)
-        m.geom_pos[parked] = [0.0, 0.0, _PARK_Z]
-        m.geom_quat[parked] = [1.0, 0.0, 0.0, 0.0]
-        m.geom_contype[parked] = m.geom_conaffinity[parked] = 0
-        m.geom_rgba[parked, 3] = 0.0
-        m.geom_size[parked] = 0.05
-        m.geom_rbound[parked] = math.sqrt(3 * 0.05 ** 2)
-        m.geom_aabb[parked] = [0.0, 0.0, 0.0, 0.05, 0.05, 0.05]
+        if used > k:  # the geoms past the earlier placement's boxes are parked already
+            parked = slice(first + k, first + used)
+            m.geom_pos[parked] = [0.0, 0.0, _PARK_Z]
+            m.geom_quat[parked] = [1.0, 0.0, 0.0, 0.0]
+            m.geom_contype[parked] = m.geom_conaffinity[parked] = 0
+            m.geom_rgba[parked, 3] = 0.0
+            m.geom_size[parked] = 0.05
+            m.geom_rbound[parked] = math.sqrt(3 * 0.05 ** 2)
+            m.geom_aabb[parked] = [0.0, 0.0, 0.0, 0.05, 0.05, 0.05]
+        self._in_use = k
         return True
 
 

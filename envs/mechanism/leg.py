@@ -110,11 +110,13 @@ def _rows(scalars, vectors=()) -> tuple[tuple[int, ...], np.ndarray]:
     batch shape) then ``vectors`` (arrays with a last axis of 3, spread over three columns)."""
     shape = np.broadcast_shapes(*(a.shape for a in scalars), *(v.shape[:-1] for v in vectors))
     n = int(np.prod(shape, dtype=np.int64))
-    rows = np.empty((n, len(scalars) + 3 * len(vectors)))
+    width = len(scalars) + 3 * len(vectors)
+    rows = np.empty((n, width))
+    batch = rows.reshape(shape + (width,))  # a view: each input broadcasts in its assignment
     for j, a in enumerate(scalars):
-        rows[:, j] = np.broadcast_to(a, shape).reshape(-1)
+        batch[..., j] = a
     for j, v in enumerate(vectors):
-        rows[:, len(scalars) + 3 * j:len(scalars) + 3 * j + 3] = np.broadcast_to(v, shape + (3,)).reshape(-1, 3)
+        batch[..., len(scalars) + 3 * j:len(scalars) + 3 * j + 3] = v
     return shape, rows
 
 
@@ -239,10 +241,13 @@ class ChainKinematics(NamedTuple):
 
 
 def _rates(alpha, beta, dalpha, dbeta, ddalpha, ddbeta):
+    """The six inputs as finite float arrays, checked to broadcast together (left unbroadcast:
+    :func:`_rows` broadcasts them into its rows, :func:`feasibility` the attitude)."""
     arrays = [_finite(n, v) for n, v in (("alpha", alpha), ("beta", beta), ("alpha rate", dalpha),
                                          ("beta rate", dbeta), ("alpha acceleration", ddalpha),
                                          ("beta acceleration", ddbeta))]
-    return _broadcast(*arrays)
+    np.broadcast_shapes(*(a.shape for a in arrays))  # ValueError on shapes that do not broadcast
+    return arrays
 
 
 def chain_kinematics(alpha, beta, dalpha, dbeta, ddalpha=0.0, ddbeta=0.0, *, params: LegParams,
@@ -260,14 +265,24 @@ def chain_kinematics(alpha, beta, dalpha, dbeta, ddalpha=0.0, ddbeta=0.0, *, par
     shape, rows = _rows((alpha, beta, da, db, dda, ddb))
     out = np.empty((rows.shape[0], len(kernels.KINEMATICS_COLUMNS)))
     kernels.kinematics_batch(rows, params.record, out)
-    k = {name: out[:, j].reshape(shape) for j, name in enumerate(kernels.KINEMATICS_COLUMNS)}
-    vec = lambda name: np.stack([k[name + "x"], k[name + "y"], k[name + "z"]], axis=-1)  # noqa: E731
+    # views of the output's columns (a vector's x, y, z are neighbours): building the 18 fields
+    # as copies took most of a call's time (about 0.1 ms of the env's reset)
+    k = out.reshape(shape + (out.shape[1],))
+    col = _KINEMATICS_COLUMN
+    one = lambda name: k[..., col[name]]  # noqa: E731
+    vec = lambda name: k[..., col[name + "x"]:col[name + "x"] + 3]  # noqa: E731
     return ChainKinematics(
-        l1=k["l1"], l1_dot=k["l1_dot"], l1_ddot=k["l1_ddot"], theta=k["theta"], phi=k["phi"],
-        theta_dot=k["theta_dot"], phi_dot=k["phi_dot"], theta_ddot=k["theta_ddot"], phi_ddot=k["phi_ddot"],
+        l1=one("l1"), l1_dot=one("l1_dot"), l1_ddot=one("l1_ddot"), theta=one("theta"), phi=one("phi"),
+        theta_dot=one("theta_dot"), phi_dot=one("phi_dot"), theta_ddot=one("theta_ddot"), phi_ddot=one("phi_ddot"),
         S1=vec("S"), P=vec("P"), B1=vec("B"), V_B1=vec("V"), a_B1=vec("a"), omega=vec("w"),
         omega_dot=vec("dw"), omega_chain=vec("w1"), omega_chain_dot=vec("dw1"),
     )
+
+
+_KINEMATICS_COLUMN = {name: j for j, name in enumerate(kernels.KINEMATICS_COLUMNS)}
+"""Column of each :data:`~wheelleg.envs.mechanism.kernels.KINEMATICS_COLUMNS` entry in the batch's output."""
+assert all(_KINEMATICS_COLUMN[v + "y"] == _KINEMATICS_COLUMN[v + "x"] + 1 == _KINEMATICS_COLUMN[v + "z"] - 1
+           for v in ("S", "P", "B", "V", "a", "w", "dw", "w1", "dw1")), "a vector's columns must be neighbours"
 
 
 # ---------------------------------------------------------------------------------------------

@@ -146,6 +146,9 @@ class TraverseEnv(WheelLegEnv):
                              f"got {self.map_params.pool_radius!r}")
         self._applied_terrain = None  # the terrain the model holds (_apply_terrain)
         super().__init__(**kwargs)  # draws the map when it builds the robot (_build_robot)
+        w, dep = self.map_params.extent
+        self._half_extent = (w / 2, dep / 2)  # the parameters' properties compute anew at every read
+        self._edge = self.map_params.edge
         self._pool = BoxPool(self.model, self._map)
         self._switch = GroundSwitch(self.model, self._map)
         # the trunk on a step's edge, a box or a stair is a fall here: "terrain contact" (the map's
@@ -282,8 +285,7 @@ class TraverseEnv(WheelLegEnv):
         """The field and the boxes near the robot. Moves the box pool to the robot first (the
         physics' boxes and the observation's are the same set), which only changes when the
         robot comes within ``pool_radius`` of another tile."""
-        q = self.data.qpos
-        self._follow(float(q[0]), float(q[1]))
+        self._follow(*self._qpos[:2].tolist())
         return (self._pool.active, *self.terrain.surface_arrays)
 
     def _follow(self, x: float, y: float) -> None:
@@ -298,11 +300,10 @@ class TraverseEnv(WheelLegEnv):
         return np.concatenate([[0, 1], 2 + scan]), np.concatenate([[1.0, -1.0], np.ones(SCAN_SIZE)])
 
     def _command(self) -> np.ndarray:
-        q = self.data.qpos
         out = np.empty(2 + SCAN_SIZE)
         out[:2] = self._command_now
         scan = out[2:]  # written in place: the scan, then made relative to the trunk's height
-        x, y, z = q[:3].tolist()
+        x, y, z = self._qpos[:3].tolist()
         ground_scan(self._pool.active, *self.terrain.surface_arrays, x, y, self._yaw_unwrapped, SCAN_POINTS, scan)
         scan -= z
         return out
@@ -326,7 +327,7 @@ class TraverseEnv(WheelLegEnv):
         cx, cy = self._tile.center
         self._distance_m = math.hypot(x - x0, y - y0)
         if not self._crossed and not self._fell and now <= self.crossing_time_s:
-            self._crossed = max(abs(x - cx), abs(y - cy)) >= self.map_params.edge
+            self._crossed = max(abs(x - cx), abs(y - cy)) >= self._edge
         self._episode = (self._distance_m, commanded)
         self._tracked = self._command_now  # what this step is rewarded against
         if self._steps_taken == self._next_draw:  # the command of the next step (its observation comes first)
@@ -336,9 +337,9 @@ class TraverseEnv(WheelLegEnv):
         return self._crossed
 
     def _out_of_bounds(self) -> bool:
-        w, dep = self.map_params.extent
-        q = self.data.qpos
-        return bool(abs(q[0]) > w / 2 or abs(q[1]) > dep / 2)
+        x, y = self._qpos[:2].tolist()
+        half_w, half_d = self._half_extent
+        return abs(x) > half_w or abs(y) > half_d
 
     # ------------------------------------------------------------------ reward terms
     @per_second

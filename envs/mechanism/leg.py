@@ -403,8 +403,13 @@ def feasibility(alpha, beta, params: LegParams) -> Feasibility:
     b = np.ascontiguousarray(beta, dtype=float).reshape(-1)
     flags, l1 = np.empty(a.shape, np.int64), np.empty(a.shape)
     kernels.limit_flags_batch(a, b, params.record, flags, l1)
-    masks = {name: ((flags >> i) & 1 == 0).reshape(shape) for i, name in enumerate(kernels.LIMITS)}
+    held = (flags[:, None] >> _LIMIT_BITS) & 1 == 0  # (n, limits): every mask in one pass
+    masks = {name: held[:, i].reshape(shape) for i, name in enumerate(kernels.LIMITS)}
     return Feasibility(ok=(flags == 0).reshape(shape), l1=l1.reshape(shape), **masks)
+
+
+_LIMIT_BITS = np.arange(len(kernels.LIMITS))
+"""Bit ``i`` of :func:`~wheelleg.envs.mechanism.kernels.limit_flags` is set where ``LIMITS[i]`` is violated."""
 
 
 def sample_workspace(params: LegParams, n: int = 201) -> dict[str, np.ndarray]:

@@ -988,6 +988,10 @@ class BoxPool:
         self.active = np.zeros((0, len(BOX_COLUMNS)))
         self._tiles: tuple[int, ...] | None = None
         self._last_span = None
+        self._placements: dict[tuple[int, ...], tuple[np.ndarray, ...]] = {}
+        """Tiles -> (active, and the geoms' pos, quat, size, rbound, aabb): each set of tiles is
+        computed once per map (an episode starts on one of the level's tiles: most resets place
+        a set met before, and the computing was most of a placement's 0.06 ms)."""
         # read once: the parameters' properties are computed on every access, and _span runs each step
         (tw, td), t = p.tiles_extent, p.tile_size
         self._grid = (tw / 2, td / 2, t, p.pool_radius, len(p.types) - 1, p.levels - 1)
@@ -1004,6 +1008,7 @@ class BoxPool:
             raise ValueError("terrain_map must have the parameters of the pool's map (its capacity and the "
                              "bounding tree over the map's extent were set for them); build a new BoxPool")
         self.map = terrain_map
+        self._placements = {}
         self.reset()
 
     def _span(self, x: float, y: float) -> tuple[int, int, int, int]:
@@ -1018,6 +1023,26 @@ class BoxPool:
         n = len(self.map.params.types)
         return tuple(row * n + col for row in range(r0, r1 + 1) for col in range(c0, c1 + 1))
 
+    def _placement(self, tiles: tuple[int, ...], x: float, y: float) -> tuple[np.ndarray, ...]:
+        """(boxes (k, 8), and their geoms' pos, quat, size, rbound and aabb) of ``tiles``, which are near (x, y)."""
+        off = self.map.box_offsets
+        parts = [self.map.boxes[off[t]:off[t + 1]] for t in tiles]
+        b = np.ascontiguousarray(np.concatenate(parts)) if parts else np.zeros((0, len(BOX_COLUMNS)))
+        k = len(b)
+        if k > len(self.geoms):  # pool_capacity bounds any 2 x 2 block; a custom map may not
+            raise RuntimeError(f"{k} boxes near ({x:.3g}, {y:.3g}) m, the pool holds {len(self.geoms)}")
+        half = np.stack([b[:, BOX.half_x], b[:, BOX.half_y], (b[:, BOX.top] - b[:, BOX.bottom]) / 2], axis=1)
+        pos = np.stack([b[:, BOX.cx], b[:, BOX.cy], (b[:, BOX.top] + b[:, BOX.bottom]) / 2], axis=1)
+        yaw = np.arctan2(b[:, BOX.sin], b[:, BOX.cos])
+        zeros = np.zeros(k)
+        quat = np.stack([np.cos(yaw / 2), zeros, zeros, np.sin(yaw / 2)], axis=1)
+        return b, pos, quat, half, np.linalg.norm(half, axis=1), np.concatenate([np.zeros((k, 3)), half], axis=1)
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_placements"] = {}  # recomputed on demand: a copy need not carry every set met so far
+        return state
+
     def update(self, x: float, y: float) -> bool:
         """Place the boxes of the tiles near world (x, y), m; whether the placement changed."""
         span = self._span(x, y)
@@ -1027,25 +1052,21 @@ class BoxPool:
         tiles = self.near_tiles(x, y)
         if tiles == self._tiles:
             return False
+        placement = self._placements.get(tiles)
+        if placement is None:
+            placement = self._placements[tiles] = self._placement(tiles, x, y)
         self._tiles = tiles
-        off = self.map.box_offsets
-        parts = [self.map.boxes[off[t]:off[t + 1]] for t in tiles]
-        self.active = np.ascontiguousarray(np.concatenate(parts)) if parts else np.zeros((0, len(BOX_COLUMNS)))
+        self.active, pos, quat, half, rbound, aabb = placement
         m, k = self.model, len(self.active)
-        if k > len(self.geoms):  # pool_capacity bounds any 2 x 2 block; a custom map may not
-            raise RuntimeError(f"{k} boxes near ({x:.3g}, {y:.3g}) m, the pool holds {len(self.geoms)}")
         first, used = int(self.geoms[0]), self._in_use
-        placed, b = slice(first, first + k), self.active
-        half = np.stack([b[:, BOX.half_x], b[:, BOX.half_y], (b[:, BOX.top] - b[:, BOX.bottom]) / 2], axis=1)
-        m.geom_pos[placed] = np.stack([b[:, BOX.cx], b[:, BOX.cy], (b[:, BOX.top] + b[:, BOX.bottom]) / 2], axis=1)
-        yaw = np.arctan2(b[:, BOX.sin], b[:, BOX.cos])
-        zeros = np.zeros(k)
-        m.geom_quat[placed] = np.stack([np.cos(yaw / 2), zeros, zeros, np.sin(yaw / 2)], axis=1)
+        placed = slice(first, first + k)
+        m.geom_pos[placed] = pos
+        m.geom_quat[placed] = quat
         m.geom_contype[placed], m.geom_conaffinity[placed] = self.contype
         m.geom_rgba[placed, 3] = BOX_RGBA[3]
         m.geom_size[placed] = half
-        m.geom_rbound[placed] = np.linalg.norm(half, axis=1)
-        m.geom_aabb[placed] = np.concatenate([np.zeros((k, 3)), half], axis=1)
+        m.geom_rbound[placed] = rbound
+        m.geom_aabb[placed] = aabb
         if used > k:  # the geoms past the earlier placement's boxes are parked already
             parked = slice(first + k, first + used)
             m.geom_pos[parked] = [0.0, 0.0, _PARK_Z]

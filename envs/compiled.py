@@ -15,6 +15,7 @@ import functools
 from pathlib import Path
 
 import numba
+from numba.core.typing.typeof import Purpose
 
 _njit = numba.njit(cache=True, error_model="numpy")
 
@@ -30,6 +31,18 @@ def kernel(function):
     keep a kernel compiled under the old ones)."""
     _drop_once(function.__code__.co_filename)
     return _njit(function)
+
+
+def entry_point(function, *args):
+    """The machine code of the kernel ``function`` for the types of ``args``, as a callable that
+    skips numba's dispatch: a call of a kernel from Python first types each argument to pick its
+    compiled version, about 1 µs of the motor update's 2 µs (its record array of motor
+    parameters is typed the slow way), six times a control step. Only for a call site whose
+    arguments keep these types from call to call (the same arrays, or arrays of the same dtype,
+    dimensions and layout; scalars of the same kind): the entry point converts its arguments to
+    the types it was compiled for without checking them. Compiles (or loads from the cache) as
+    a first call would."""
+    return function.compile(tuple(numba.typeof(a, Purpose.argument) for a in args))
 
 
 @functools.lru_cache(maxsize=None)

@@ -28,6 +28,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
+from wheelleg.envs.compiled import entry_point
 from wheelleg.envs.control import kernel as leg_kernel
 from wheelleg.envs import mechanism as mech
 from wheelleg.envs.robot.model import RobotModel
@@ -64,10 +65,11 @@ _PAIRS = {"attitude": _pair("alpha", "beta"), "attitude_cmd": _pair("alpha_cmd",
 
 def _four(x) -> np.ndarray:
     """A scalar or 4 values as a contiguous float64 array of 4."""
-    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (4,) and x.flags.c_contiguous:
+    if (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (4,) and x.flags.c_contiguous
+            and x.flags.writeable):
         return x  # the environment's own arrays, every step: no conversion to pay for
     a = np.asarray(x, dtype=float)
-    if a.shape != (4,) or not a.flags.c_contiguous:
+    if a.shape != (4,) or not a.flags.c_contiguous or not a.flags.writeable:  # the one type the kernel's entry takes
         a = np.array(np.broadcast_to(a, (4,)))
     return a
 
@@ -114,10 +116,23 @@ class LegCommander:
         """The ten motors: their envelope inside every physics substep (:meth:`advance`), their
         temperatures; its ``peaks``: each wheel's largest normal force over the last period's substeps, N."""
 
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_bound"] = None  # views of one MjData and a compiled entry point: a copy binds its own
+        return state
+
     def _views(self, data: mujoco.MjData) -> tuple:
+        """(data, the kernel's MjViews, (act, ctrl), the command kernel's entry point), bound once per MjData."""
         if self._bound is None or self._bound[0] is not data:
-            self._bound = (data, leg_kernel.MjViews(**{name: getattr(data, name) for name in leg_kernel.MjViews._fields}),
-                           (data.act, data.ctrl))
+            views = leg_kernel.MjViews(**{name: getattr(data, name) for name in leg_kernel.MjViews._fields})
+            # the command kernel's arguments keep their types (the targets through _four, the
+            # reference as reset() makes it): its entry point skips the typing of its named tuple
+            # of ten views and its records, 2.7 of its 8.7 µs a call
+            command = entry_point(leg_kernel.command_kernel, self._kernel_constants, self.params.record,
+                                  self._kernel_indices, views, self.motors.table, self.motors.state, np.zeros(4),
+                                  np.zeros(4), np.zeros((4, 4)), np.empty((4, len(leg_kernel.OUTPUT_FIELDS))),
+                                  self.CLAMP_ITERATIONS)
+            self._bound = (data, views, (data.act, data.ctrl), command)
         return self._bound
 
     @property
@@ -146,9 +161,10 @@ class LegCommander:
         mujoco.mj_rnePostConstraint(self.robot.model, data)  # fills cfrc_ext, the wheel loads
         k = leg_kernel
         out = np.empty((4, len(k.OUTPUT_FIELDS)))
-        if not k.command_kernel(self._kernel_constants, self.params.record, self._kernel_indices, self._views(data)[1],
-                                self.motors.table, self.motors.state, alpha_target, beta_target, self._ref, out,
-                                self.CLAMP_ITERATIONS):
+        _, views, _, command_kernel = self._views(data)
+        if not command_kernel(self._kernel_constants, self.params.record, self._kernel_indices, views,
+                              self.motors.table, self.motors.state, alpha_target, beta_target, self._ref, out,
+                              self.CLAMP_ITERATIONS):
             raise ValueError("leg pose is singular for the dynamics (B1 force not determined)")
         c = k.OUT
         self._ctrl_from = self._ctrl_to  # the previous set-point, without its lead

@@ -34,7 +34,7 @@ from collections import namedtuple
 import mujoco
 import numpy as np
 
-from wheelleg.envs.compiled import kernel
+from wheelleg.envs.compiled import entry_point, kernel
 
 PARAM_FIELDS = ("torque_constant", "resistance", "peak_current", "rated_current", "ratio", "efficiency",
                 "thermal_resistance", "thermal_time_constant", "max_temperature", "derate_start", "bus_voltage",
@@ -186,6 +186,11 @@ class MotorBank:
         self._bound = None
         self.reset()
 
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_bound"] = None  # views of one MjData and a compiled entry point: a copy binds its own
+        return state
+
     def reset(self, temperature=None) -> None:
         """Windings at ``temperature`` (°C, scalar or (10,); default each motor's ambient), the
         period's accounts and peaks cleared."""
@@ -208,13 +213,15 @@ class MotorBank:
             st[:, STATE.work:] = 0.0
             self.peaks[:] = 0.0
         if self._bound is None or self._bound[0] is not data:  # MjData hands out a new view per access
-            self._bound = (data, data.qvel, data.actuator_force, m.actuator_forcerange, data.sensordata)
-        _, qvel, force, forcerange, sensordata = self._bound
+            args = (table, st, data.qvel, data.actuator_force, m.actuator_forcerange, dt, True, data.sensordata,
+                    self.peak_sensors, self.peaks)
+            self._bound = (data, entry_point(substep, *args), *args[2:5], args[7])
+        _, update, qvel, force, forcerange, sensordata = self._bound  # the same arrays every call: no dispatch needed
         adr, peaks = self.peak_sensors, self.peaks
         for k in range(n_substeps):
-            substep(table, st, qvel, force, forcerange, dt, k > 0, sensordata, adr, peaks)
+            update(table, st, qvel, force, forcerange, dt, k > 0, sensordata, adr, peaks)
             mujoco.mj_step(m, data)
-        substep(table, st, qvel, force, forcerange, dt, True, sensordata, adr, peaks)
+        update(table, st, qvel, force, forcerange, dt, True, sensordata, adr, peaks)
 
     def _period(self) -> float:
         """Length of the last control period, s: the substeps accounted in it."""

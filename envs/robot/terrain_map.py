@@ -967,7 +967,7 @@ class BoxPool:
         # (a fancy-indexed write of each of its nine fields cost several µs a reset more)
         if not np.array_equal(self.geoms, np.arange(self.geoms[0], self.geoms[0] + len(self.geoms))):
             raise ValueError(f"the box pool's geoms must have consecutive ids, got {self.geoms.tolist()}")
-        self._in_use = len(self.geoms)  # the pool geoms that may hold a box: all, until the first placement parks the rest
+        self._in_use = len(self.geoms)  # the geoms that may hold a box: all, until the first placement parks the rest
         p = terrain_map.params
         if len(self.geoms) < p.pool_capacity:
             raise ValueError(f"the model's box pool has {len(self.geoms)} geoms, the map needs {p.pool_capacity}")

@@ -232,22 +232,23 @@ class RobotModel:
         alpha = np.broadcast_to(np.asarray(alpha, float), (4,))
         beta = np.broadcast_to(np.asarray(beta, float), (4,))
         k = mech.chain_kinematics(alpha, beta, 0.0, 0.0, params=p)
-        data.qpos[self.qpos_alpha] = alpha
-        data.qpos[self.qpos_beta] = beta
-        data.qpos[self.qpos_theta] = k.theta
-        data.qpos[self.qpos_phi] = k.phi
-        data.qpos[self.qpos_l1] = k.l1
+        qpos, act, ctrl = data.qpos, data.act, data.ctrl  # MjData hands out a new view per read
+        qpos[self.qpos_alpha] = alpha
+        qpos[self.qpos_beta] = beta
+        qpos[self.qpos_theta] = k.theta
+        qpos[self.qpos_phi] = k.phi
+        qpos[self.qpos_l1] = k.l1
         if not self.fixed_trunk:
             z = self.params.nominal_ride_height if trunk_xyz is None else trunk_xyz[2]
             xyz = (0.0, 0.0, z) if trunk_xyz is None else trunk_xyz
-            data.qpos[0:3] = xyz
-            data.qpos[3:7] = trunk_quat
+            qpos[0:3] = xyz
+            qpos[3:7] = trunk_quat
         data.qvel[:] = 0.0
-        data.act[self.setpoint_screw] = k.l1
-        data.act[self.setpoint_drive] = beta
-        data.ctrl[self.act_screw] = 0.0
-        data.ctrl[self.act_drive] = 0.0
-        data.ctrl[self.act_diff] = 0.0
+        act[self.setpoint_screw] = k.l1
+        act[self.setpoint_drive] = beta
+        ctrl[self.act_screw] = 0.0
+        ctrl[self.act_drive] = 0.0
+        ctrl[self.act_diff] = 0.0
         mujoco.mj_forward(self.model, data)
 
     def loop_gap(self, data: mujoco.MjData) -> np.ndarray:

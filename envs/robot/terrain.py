@@ -25,7 +25,7 @@ import numpy as np
 
 from wheelleg.envs.robot.params import POSITIVE, check_fields, check_real, check_type
 from wheelleg.envs.robot.terrain_map import (BOX_COLUMNS, TerrainMap, TerrainMapParams, add_box_pool, add_flat_plane,
-                                             add_heightfield, apply_map, _ground_heights)
+                                             add_heightfield, apply_map, ground_height, _ground_heights)
 
 MAX_BLOCKS = 6
 """Box geoms reserved in the model for terrain blocks."""
@@ -128,8 +128,9 @@ class Terrain:
         return out
 
     def start_height(self, x: float = 0.0, y: float = 0.0) -> float:
-        """Ground height under the robot's start (default x = y = 0), m."""
-        return float(self.height_at(x, y))
+        """Ground height under the robot's start (default x = y = 0), m: :meth:`height_at` at one
+        point, called as the scalar kernel (a reset pays for the array wrapping otherwise)."""
+        return float(ground_height(self.box_array, *self.surface_arrays, float(x), float(y)))
 
 
 def add_terrain_geoms(spec: mujoco.MjSpec, friction: float = 1.0, terrain_map: TerrainMapParams | None = None) -> None:

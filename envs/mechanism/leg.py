@@ -39,6 +39,7 @@ and broadcast their inputs, then run the compiled one-leg equations of
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -98,7 +99,8 @@ def _broadcast(*arrays):
 
 def _finite(name: str, value) -> np.ndarray:
     a = np.asarray(value, dtype=float)
-    if not np.isfinite(a).all():
+    # a scalar (a rate of 0.0) by math.isfinite: numpy's all() of a 0-d array costs 2.5 µs
+    if not (math.isfinite(a) if a.ndim == 0 else np.isfinite(a).all()):
         bad = np.argwhere(~np.isfinite(a))
         where = f" at index {tuple(int(j) for j in bad[0])}" if a.ndim else ""
         raise ValueError(f"leg {name} is NaN or infinite{where}")

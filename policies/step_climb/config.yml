@@ -17,7 +17,7 @@ policy_kwargs: dict(log_std_init=-1.0, net_arch=dict(pi=[128, 128], vf=[128, 128
 normalize: true
 env_kwargs:
   step_height_range:
-  - 0.15
+  - 0.1
   - 0.2
   reward_weights:
     success: 10.0
@@ -77,9 +77,9 @@ training:
   warm_start:
     policy: gentle_climb
     env_steps: 250000
-    clone_mse: 8.7e-05
+    clone_mse: 8.9e-05
   env_steps: 100352
-  wall_minutes_this_session: 7.15
+  wall_minutes_this_session: 16.97
   final_step_height_range: null
   final_curriculum_state: {}
   success_window_episodes: 100

@@ -23,12 +23,13 @@ max_grad_norm: 0.5
 policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
 normalize: true         # VecNormalize on observations and rewards
 env_kwargs:
-  # 1.5 to 2 wheel radii, the bar's height at the top: cloned over 0.05-0.20 m (the script climbs
+  # 1 to 2 wheel radii, the bar's height at the top: cloned over 0.05-0.20 m (the script climbs
   # every height; below 0.12 m it rolls up) the clone climbed 0.20 m in 32 of 100 nominal episodes
   # (runs/sc_s15c); at 0.20 m alone in 100 of 100, but no other height (runs/sc_s15d); over
   # 0.15-0.20 m, the script's climbs alone, 99 of 100 at 0.20 m, 43 of 50 at 0.15 m and 37 of 50
-  # at 0.10 m (runs/sc_s16a, this config; README, Shipped policies)
-  step_height_range: [0.15, 0.20]
+  # at 0.10 m (runs/sc_s16a); over 0.10-0.20 m, a few rolls among the climbs, 97 of 100 at 0.20 m
+  # and 50 of 50 at 0.10 m and at 0.15 m (runs/sc_s17a, this config; README, Shipped policies)
+  step_height_range: [0.10, 0.20]
   # deployable motion: a once-only success bonus, effort, energy, impact, saturation and
   # smoothness charges (signed weights, per second), and a randomised robot and world every
   # episode. These are the weights the RL runs trained with (their trials of peak charges, cost

@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 
 import wheelleg  # noqa: F401  (registers the ids)
+from wheelleg.training.validation import float_flag
 
 SETTLE_STEPS, FALL_STEPS = 50, 40
 """Control steps (20 ms) standing at the lift, then falling and landing."""
@@ -51,13 +52,11 @@ def drop_peak(env: gym.Env, height: float, lift: float, seed: int = 0) -> float 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--heights", type=float, nargs="+", default=[0.04, 0.08, 0.15, 0.20], help="m")
-    parser.add_argument("--lifts", type=float, nargs="+", default=[-0.9, -0.5, 0.0, 0.2], help="lift action, -1..1")
+    parser.add_argument("--heights", type=float_flag(0.0, 0.5), nargs="+", default=[0.04, 0.08, 0.15, 0.20],
+                        help="m, 0..0.5")
+    parser.add_argument("--lifts", type=float_flag(-1.0, 1.0), nargs="+", default=[-0.9, -0.5, 0.0, 0.2],
+                        help="lift action, -1..1")
     args = parser.parse_args(argv)
-    for name, values, lo, hi in (("--heights", args.heights, 0.0, 0.5), ("--lifts", args.lifts, -1.0, 1.0)):
-        bad = [v for v in values if not lo <= v <= hi]
-        if bad:
-            parser.error(f"{name} must lie in [{lo}, {hi}], got {bad}")
     env = gym.make("WheelLeg/Traverse-v0", terrain_types=("flat",), start_level=0, curriculum=False,
                    zero_command_prob=1.0, action_filter_hz=4.0)
     print("peak wheel normal force over every substep, robot weights (fall: the trunk met the ground)")

@@ -28,6 +28,7 @@ changes no other model in the process, and there is no global MuJoCo callback to
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import namedtuple
 
@@ -54,7 +55,6 @@ the signed mechanical work (J), the electrical energy (J), the largest load (|F|
 its direction) and the substeps counted."""
 READING = namedtuple("MotorReading", ("temperature", "power_mech", "power_elec", "load"))(0, 1, 2, 3)
 """The rows of :meth:`MotorBank.readings`."""
-_READING_COLUMNS = np.array([STATE.temperature, STATE.work, STATE.energy, STATE.load])  # in READING's order
 
 
 LEG_MOTORS = 8
@@ -133,6 +133,27 @@ def substep(motors, state, qvel, actuator_force, forcerange, dt, account, sensor
         row[STATE.lo], row[STATE.hi] = lo, hi
         row[STATE.speed] = v
         forcerange[a, 0], forcerange[a, 1] = lo, hi
+
+
+@kernel
+def _readings(state, dt, out):
+    """Fill ``out`` (len(READING), motors) from the motor ``state`` (motors, len(STATE)): see
+    :meth:`MotorBank.readings`; ``dt``: the physics substep, s."""
+    period = state[0, STATE.substeps] * dt  # the last control period, s: its substeps accounted
+    for i in range(state.shape[0]):
+        row = state[i]
+        out[READING.temperature, i] = row[STATE.temperature]
+        out[READING.power_mech, i] = row[STATE.work] / period if period else 0.0
+        out[READING.power_elec, i] = row[STATE.energy] / period if period else 0.0
+        out[READING.load, i] = row[STATE.load]
+
+
+@functools.lru_cache(maxsize=None)
+def _readings_entry():
+    """:func:`_readings` through its entry point (:func:`~wheelleg.envs.compiled.entry_point`):
+    the state and ``out`` are C-contiguous float64 (motors, len(STATE)) and (len(READING), motors)
+    arrays at every call. numpy's gather and division took 3.5 µs a step, 10 in a real run."""
+    return entry_point(_readings, np.zeros((1, len(STATE))), 0.0, np.empty((len(READING), 1)))
 
 
 def motor_table(robot) -> np.ndarray:
@@ -223,10 +244,6 @@ class MotorBank:
             mujoco.mj_step(m, data)
         update(table, st, qvel, force, forcerange, dt, True, sensordata, adr, peaks)
 
-    def _period(self) -> float:
-        """Length of the last control period, s: the substeps accounted in it."""
-        return self.state[0, STATE.substeps] * self._dt  # the substeps' own length (model.opt is a slow read)
-
     def power_mech(self) -> np.ndarray:
         """(10,) mean mechanical power over the last control period, W (force × speed, signed)."""
         return self.readings()[READING.power_mech]
@@ -239,14 +256,9 @@ class MotorBank:
         """(4, 10) fresh array, rows by :data:`READING`: winding temperatures (°C), mean mechanical
         and electrical power over the last control period (W; 0 before the first), and load (see
         :meth:`load`). One gather for what every step's ``info`` reports."""
-        r = self.state.T[_READING_COLUMNS]
-        period = self._period()
-        power = slice(READING.power_mech, READING.power_elec + 1)
-        if period:
-            r[power] /= period
-        else:
-            r[power] = 0.0
-        return r
+        out = np.empty((len(READING), self.state.shape[0]))
+        _readings_entry()(self.state, self._dt, out)
+        return out
 
     def load(self) -> np.ndarray:
         """(10,) largest |force| over the available force in its direction in the last control period."""

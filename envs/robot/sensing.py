@@ -24,7 +24,6 @@ read the plain numpy way, and the terrain against MuJoCo ray casts.
 
 from __future__ import annotations
 
-import math
 from collections import namedtuple
 
 import numpy as np
@@ -38,7 +37,8 @@ compiled.drop_stale_cache(__file__, _terrain_map.__file__)
 
 TERRAIN_LOOKAHEAD_M = (0.1, 0.2, 0.3)
 """Where the terrain is sampled ahead of each wheel, m."""
-_LOOKAHEAD = np.array(TERRAIN_LOOKAHEAD_M)
+LOOKAHEAD = np.array(TERRAIN_LOOKAHEAD_M)
+"""(3,) :data:`TERRAIN_LOOKAHEAD_M` as the array :func:`fill_base_observation` takes."""
 
 OBSERVATION_LAYOUT: dict[str, slice] = {}
 """Name -> slice of the base observation."""
@@ -56,13 +56,14 @@ _AT = namedtuple("ObservationStart", list(OBSERVATION_LAYOUT))(*(sl.start for sl
 
 
 @kernel
-def _base_observation(out, trunk_xmat, qpos, qvel, actuator_force, site_xpos, ix, side, effort_scale,
+def fill_base_observation(out, trunk_xmat, qpos, qvel, actuator_force, site_xpos, ix, side, effort_scale,
                       previous_action, blocks, heights, geometry, lookahead, ahead_x, ahead_y):
     """Fill ``out[:BASE_OBS_SIZE]`` (see the module docstring). ``trunk_xmat``: (9,) row-major
     trunk -> world; ``ix``: ``RobotModel.leg_indices``; ``side``: (4,) +1 left, -1 right; ``effort_scale``:
     (F_max, M_max); ``blocks``, ``heights``, ``geometry``: the ground (boxes, heightfield, see
     :func:`~wheelleg.envs.robot.terrain_map.ground_height`); ``lookahead``: m ahead of each wheel along the unit vector
-    (``ahead_x``, ``ahead_y``)."""
+    (``ahead_x``, ``ahead_y``). A task's compiled observation calls it for the base part
+    (:func:`sensed_arrays` gives its arrays from ``trunk_xmat`` to ``effort_scale``)."""
     R = trunk_xmat
     for i in range(3):  # gravity (0, 0, -1) and the trunk velocity, in the trunk frame
         out[_AT.gravity + i] = -R[6 + i]
@@ -87,13 +88,9 @@ def _base_observation(out, trunk_xmat, qpos, qvel, actuator_force, site_xpos, ix
         out[_AT.previous_action + k] = previous_action[k]
 
 
-def base_observation(out, data, trunk_body, ix, side, effort_scale, previous_action, ground,
-                     ahead_yaw: float | None = None) -> None:
-    """Fill ``out[:BASE_OBS_SIZE]`` from MjData (see the module docstring); ``ground``: (boxes,
-    heights, geometry) of :func:`~wheelleg.envs.robot.terrain_map.ground_height` (a
-    :class:`~wheelleg.envs.robot.terrain.Terrain`'s ``(box_array, *surface_arrays)``);
-    ``ahead_yaw``: the direction the terrain is sampled ahead of the wheels, rad about world z
-    (None: world x)."""
-    ax, ay = (1.0, 0.0) if ahead_yaw is None else (math.cos(ahead_yaw), math.sin(ahead_yaw))
-    _base_observation(out, data.xmat[trunk_body], data.qpos, data.qvel, data.actuator_force, data.site_xpos, ix,
-                      side, effort_scale, previous_action, *ground, _LOOKAHEAD, ax, ay)
+def sensed_arrays(data, trunk_body, ix, side, effort_scale) -> tuple:
+    """The arguments of :func:`fill_base_observation` from ``trunk_xmat`` to ``effort_scale``: views
+    into MjData (which keeps its arrays where they are: bound once, they stay live) and the robot's
+    indices and constants. For ``ix``, ``side``, ``effort_scale`` see :func:`fill_base_observation`."""
+    return (data.xmat[trunk_body], data.qpos, data.qvel, data.actuator_force, data.site_xpos, ix, side,
+            effort_scale)

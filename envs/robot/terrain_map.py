@@ -69,7 +69,7 @@ from typing import Mapping
 import mujoco
 import numpy as np
 
-from wheelleg.envs.compiled import kernel
+from wheelleg.envs.compiled import entry_point, kernel
 from wheelleg.envs.robot.params import (INF, NON_NEGATIVE, POSITIVE, check_fields, check_int, check_real,
                                         check_type, check_vector)
 
@@ -827,6 +827,23 @@ def _field_range(heights, hw, hd, dx, dy, last_row, last_col, r, x, y):
     return lo, hi
 
 
+_NO_BOXES = np.zeros((0, len(BOX_COLUMNS)))
+"""The boxes of a :class:`GroundSwitch` update without a pool."""
+
+@kernel
+def _ground_plan(heights, hw, hd, dx, dy, last_row, last_col, r, x, y, boxes):
+    """(plane, height, row) for the robot at (x, y), m (see :class:`GroundSwitch`): whether the
+    plane stands in for the ground within ``r`` of it, at which height (m), and the row of
+    ``boxes`` ((k, 8), :data:`BOX`) whose top it takes the place of, or -1 (then ``height`` is the
+    field's there; ``plane`` False: the field, which is not flat there). The field's arguments
+    are :func:`_field_range`'s."""
+    lo, hi = _field_range(heights, hw, hd, dx, dy, last_row, last_col, r, x, y)
+    k = covering_box(boxes, x, y, r)
+    if k >= 0 and hi <= boxes[k, BOX.top]:
+        return True, boxes[k, BOX.top], k
+    return lo == hi, lo, -1
+
+
 class GroundSwitch:
     """Collide with a plane where the ground round the robot is one flat surface, else with the field.
 
@@ -879,6 +896,7 @@ class GroundSwitch:
         self._nodes = (w / 2, d / 2, w / (ncol - 1), d / (nrow - 1), nrow - 1, ncol - 1)
         self.on_plane: bool | None = None
         """Whether the robot collides with the plane (not the field); None before the first update."""
+        self._plan_entry = None
 
     def field_range(self, x: float, y: float) -> tuple[float, float]:
         """(lowest, highest) field node within ``reach`` of (x, y) along x and y, with the nodes of
@@ -886,14 +904,23 @@ class GroundSwitch:
         hw, hd, dx, dy, last_row, last_col = self._nodes
         return _field_range(self.map.heights, hw, hd, dx, dy, last_row, last_col, self.reach, x, y)
 
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_plan_entry"] = None  # compiled code: a copy binds its own
+        return state
+
     def _plan(self, x: float, y: float, pool):
         """(plane height or None for the field, pool geom the plane stands in for or -1)."""
-        lo, hi = self.field_range(x, y)
-        if pool is not None and len(pool.active):
-            k = covering_box(pool.active, x, y, self.reach)
-            if k >= 0 and hi <= pool.active[k, BOX.top]:
-                return float(pool.active[k, BOX.top]), int(pool.geoms[k])
-        return (float(lo), -1) if lo == hi else (None, -1)
+        boxes = _NO_BOXES if pool is None else pool.active
+        args = (self.map.heights, *self._nodes, self.reach, x, y, boxes)
+        if self._plan_entry is None:
+            # each step: the arguments keep their types (the pool's boxes are C-contiguous (k, 8)
+            # at every placement), so the call skips numba's typing of its eleven (2 of 10 µs a step)
+            self._plan_entry = entry_point(_ground_plan, *args)
+        plane, height, k = self._plan_entry(*args)
+        if not plane:
+            return None, -1
+        return height, -1 if k < 0 else int(pool.geoms[k])
 
     def update(self, x: float, y: float, pool: BoxPool | None = None, pool_changed: bool = False) -> bool:
         """Collide with the plane (at 0 or a box's top) or the field for the robot at world (x,

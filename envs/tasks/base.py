@@ -110,7 +110,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from wheelleg.envs.compiled import kernel
+from wheelleg.envs.compiled import entry_point, kernel
 from wheelleg.envs.control.commander import LegCommander, LegReport
 from wheelleg.envs.robot.model import RobotModel, yaw_of_quat
 from wheelleg.envs.robot.motors import AT_LIMIT, LEG_MOTORS, READING as MOTOR
@@ -197,6 +197,22 @@ def _finite_sum(a, b):
     for x in b:
         total += x
     return math.isfinite(total)
+
+
+_BAD_STATE_WARNINGS = np.array([int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                                 mujoco.mjtWarning.mjWARN_BADQACC)], dtype=np.int64)
+"""The MuJoCo warnings on which it resets a diverged state itself (mjtWarning ids)."""
+
+
+@kernel
+def _diverged(qpos, qvel, warning_number, bad_warnings):
+    """Whether the simulation diverged: MuJoCo counted one of the warnings ``bad_warnings``
+    (mjtWarning ids, into ``warning_number``, MjData's counters) and reset the state itself, or the
+    last substep left ``qpos`` or ``qvel`` non-finite."""
+    for w in bad_warnings:
+        if warning_number[w]:
+            return True
+    return not _finite_sum(qpos, qvel)
 
 
 @kernel
@@ -443,7 +459,6 @@ class WheelLegEnv(gym.Env):
         self._bind_views()
         self._reset_needed = "step() before the first reset()"
         """Why step() must wait for a reset ("" while an episode runs): one flag, tested per step."""
-        self._obs_indices = self.robot.leg_indices
         self._wheel_force_sensors = np.asarray(self.robot.wheel_force_sensors, dtype=np.int64)
         self.robot_weight_n = self.params.total_mass * self.params.gravity
         """The robot's weight, N (the unit of the wheel-force and cost-of-transport metrics)."""
@@ -453,9 +468,18 @@ class WheelLegEnv(gym.Env):
         """The views into MjData read per step (MjData's arrays stay where they are); a copy makes its own."""
         d = self.data
         self._ctrl, self._qpos, self._qvel = d.ctrl, d.qpos, d.qvel
-        # live views of MjData's warning counters (mj_resetData zeroes them)
-        self._bad_state_warnings = [self.data.warning[int(w)] for w in (
-            mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)]
+        self._sensed = sensing.sensed_arrays(d, self.robot.trunk_body, self.robot.leg_indices, self._side,
+                                             self._effort_scale)
+        self._trunk_xmat = self._sensed[0]  # (9,) row-major, trunk -> world
+        self._warning_number = d.warning.number  # a live (strided) view of MjData's warning counters
+        # the kernels called each step, through entry points (their arguments keep their types):
+        # numba's typing of the arguments cost as much as the kernels' work
+        self._diverged_entry = entry_point(_diverged, self._qpos, self._qvel, self._warning_number,
+                                           _BAD_STATE_WARNINGS)
+        # MjData's contact fields are strided views (of its array of contact structs), made anew at
+        # each read: the entry point is compiled for any strides ('A' layout) from strided samples
+        self._touching_entry = entry_point(_touching, np.zeros((1, 4), np.int32)[:, :2], np.zeros((1, 6))[:, :3], 0,
+                                           0, np.zeros(1, np.int64), 0.0)
 
     def _camera_config(self, config: Mapping[str, Any] | None) -> dict[str, Any]:
         """``default_camera_config`` tried on a scratch ``MjvCamera``: MuJoCo would fail on it at the
@@ -794,10 +818,7 @@ class WheelLegEnv(gym.Env):
         except mujoco.FatalError:  # pragma: no cover - MuJoCo raises on hard failures only
             diverged = True
         t2 = time.perf_counter()
-        # on a bad qpos, qvel or qacc MuJoCo resets the state itself and counts a warning; the
-        # sum catches a non-finite state left by the last substep
-        diverged = (diverged or any(w.number for w in self._bad_state_warnings)
-                    or not _finite_sum(self._qpos, self._qvel))
+        diverged = diverged or self._diverged_entry(self._qpos, self._qvel, self._warning_number, _BAD_STATE_WARNINGS)
         self._last_report = report
         if diverged:
             # keep the last good observation; the episode ends here
@@ -864,15 +885,26 @@ class WheelLegEnv(gym.Env):
     # ------------------------------------------------------------------ sensing
     def _observation(self, action: np.ndarray | None = None) -> np.ndarray:
         obs = np.empty(self._obs_size)
-        sensing.base_observation(obs, self.data, self.robot.trunk_body, self._obs_indices, self._side,
-                                 self._effort_scale, self._prev_action if action is None else action, self._ground(),
-                                 self._yaw_unwrapped if self.terrain_ahead_along_heading else None)
-        obs[BASE_OBS_SIZE:] = self._command()
+        self._fill_observation(obs, self._prev_action if action is None else action)
         if self.observation_noise_scale > 0:
             obs += self.np_random.normal(0.0, self.observation_noise_scale, obs.shape)
         if self._randomizer is not None:
             obs += self._randomizer.noise(self.observation_layout, obs.shape[0], self.np_random)
         return obs
+
+    def _fill_observation(self, obs: np.ndarray, action: np.ndarray) -> None:
+        """Write the observation into ``obs`` (``observation_space.shape``) before its noise: the
+        base observation with ``action`` (10,) as its previous action, then :meth:`_command`. A
+        task may fill the whole in one compiled call instead (Traverse does)."""
+        sensing.fill_base_observation(obs, *self._sensed, action, *self._ground(), sensing.LOOKAHEAD,
+                                      *self._terrain_ahead())
+        obs[BASE_OBS_SIZE:] = self._command()
+
+    def _terrain_ahead(self) -> tuple[float, float]:
+        """The unit vector (world x, y) along which the base observation samples the terrain ahead."""
+        if not self.terrain_ahead_along_heading:
+            return 1.0, 0.0
+        return math.cos(self._yaw_unwrapped), math.sin(self._yaw_unwrapped)
 
     def _task_mirror(self) -> tuple[np.ndarray, np.ndarray] | None:
         """(index, sign) of the task's observation part in the mirror (:attr:`command_mirror`), or None."""
@@ -889,7 +921,7 @@ class WheelLegEnv(gym.Env):
 
     def _trunk_yaw_rate(self) -> float:
         """The trunk's yaw rate, rad/s: its angular velocity's world z component."""
-        R = self.data.xmat[self.robot.trunk_body, 6:9].tolist()  # R's last row (row-major, trunk -> world)
+        R = self._trunk_xmat[6:9].tolist()  # R's last row (row-major, trunk -> world)
         w = self._qvel[3:6].tolist()
         return R[0] * w[0] + R[1] * w[1] + R[2] * w[2]
 
@@ -904,14 +936,20 @@ class WheelLegEnv(gym.Env):
         return self._yaw_unwrapped - self._start_yaw
 
     def _fallen(self) -> bool:
-        d, r = self.data, self.robot
-        if d.xmat[r.trunk_body, 8] < self._fall_up_z:  # the trunk's up axis, world z component
+        if self._trunk_xmat[8] < self._fall_up_z:  # the trunk's up axis, world z component
             return True
+        # the trunk box touching the ground is a fall (resting on a step's edge is not)
+        return self._trunk_touches(self._fall_geoms)
+
+    def _trunk_touches(self, geoms: np.ndarray, x_past: float = -math.inf) -> bool:
+        """Whether a contact of this step is between the trunk and one of ``geoms`` (int64 ids) at a
+        world x beyond ``x_past``, m (:func:`_touching`)."""
+        d = self.data
         ncon = d.ncon
-        if ncon:  # the trunk box touching the ground is a fall (resting on a step's edge is not)
-            c = d.contact  # a new view per access
-            return _touching(c.geom, c.pos, ncon, r.trunk_geom, self._fall_geoms)
-        return False
+        if not ncon:
+            return False
+        c = d.contact  # a new view per access
+        return self._touching_entry(c.geom, c.pos, ncon, self.robot.trunk_geom, geoms, x_past)
 
     def _info_base(self, report: LegReport | None, clipped: int, yaw: float | None = None) -> dict[str, Any]:
         """The ``info`` every step returns; ``yaw``: the heading already read this step (rad), if any."""
@@ -921,7 +959,7 @@ class WheelLegEnv(gym.Env):
             att = np.stack([d.qpos[self.robot.qpos_alpha], d.qpos[self.robot.qpos_beta]], axis=-1)
             report = LegReport(att, att.copy(), zeros, zeros, np.ones(4), np.zeros(4, bool))
         readings = motors.readings()
-        xyz = d.qpos[:3].tolist()
+        xyz = self._qpos[:3].tolist()
         # the wheels' peak over the control period's substeps (an impact lasts a few of them, and a
         # reading at the period's end missed most: a policy's worst episode read 5.3 weights, 7.8
         # over every substep); at a reset, the reset state's (no substep taken)
@@ -943,7 +981,7 @@ class WheelLegEnv(gym.Env):
             "motor_power_elec": readings[MOTOR.power_elec],
             "motor_load": readings[MOTOR.load],
             "wheel_normal_force": self._wheel_force.copy(),
-            "trunk_angular_velocity": d.qvel[3:6].copy(),
+            "trunk_angular_velocity": self._qvel[3:6].copy(),
         }
 
     # ------------------------------------------------------------------ rendering
@@ -984,7 +1022,9 @@ class WheelLegEnv(gym.Env):
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         # views into MjData and a GL context cannot be copied; __setstate__ makes the views anew
-        del state["_ctrl"], state["_qpos"], state["_qvel"], state["_bad_state_warnings"]
+        for key in ("_ctrl", "_qpos", "_qvel", "_sensed", "_trunk_xmat", "_warning_number", "_diverged_entry",
+                    "_touching_entry"):
+            del state[key]
         state["_renderer"] = None
         commander = state["commander"] = copy.copy(self.commander)
         commander._bound = None  # its cached views of MjData: it rebinds to the data it is given

@@ -54,7 +54,7 @@ from wheelleg.envs.compiled import kernel
 from wheelleg.envs.robot.model import RobotModel
 from wheelleg.envs.robot.params import RobotParams, check_range, check_real
 from wheelleg.envs.robot.terrain import MAX_BLOCKS, Terrain
-from wheelleg.envs.tasks.base import WheelLegEnv, _touching
+from wheelleg.envs.tasks.base import WheelLegEnv
 from wheelleg.envs.tasks.registry import TASKS
 from wheelleg.envs.tasks.rewards import per_second
 
@@ -218,14 +218,7 @@ class StepClimbEnv(WheelLegEnv):
         return self._on_top
 
     def _fallen(self) -> bool:
-        d = self.data
-        if super()._fallen():
-            return True
-        ncon = d.ncon
-        if not ncon:
-            return False
-        c = d.contact  # a new view per access
-        return _touching(c.geom, c.pos, ncon, self.robot.trunk_geom, self._step_geoms, self.step_edge_x + EDGE_CONTACT_X)
+        return super()._fallen() or self._trunk_touches(self._step_geoms, self.step_edge_x + EDGE_CONTACT_X)
 
     @per_second
     def _reward_progress(self) -> float:

@@ -57,16 +57,44 @@ from typing import Any
 
 import numpy as np
 
+from wheelleg.envs import compiled
+from wheelleg.envs.compiled import entry_point, kernel
+from wheelleg.envs.robot import sensing, terrain_map as _terrain_map
 from wheelleg.envs.robot.model import RobotModel
 from wheelleg.envs.robot.params import check_bool, check_int, check_range, check_real, check_type, check_vector
 from wheelleg.envs.robot.terrain import Terrain
-from wheelleg.envs.robot.terrain_map import (SCAN_POINTS, SCAN_REACH, SCAN_SHAPE, BoxPool, GroundSwitch, TerrainMap, TerrainMapParams,
-                                             generate, ground_scan, upload_to_renderer)
+from wheelleg.envs.robot.terrain_map import (BOX_COLUMNS, SCAN_POINTS, SCAN_REACH, SCAN_SHAPE, BoxPool, GroundSwitch,
+                                             TerrainMap, TerrainMapParams, generate, ground_scan, upload_to_renderer)
 from wheelleg.envs.tasks.base import WheelLegEnv
 from wheelleg.envs.tasks.rewards import per_second
 
 SCAN_SIZE = SCAN_POINTS.shape[0]
 """Values of the height scan (165)."""
+TASK_OBSERVATION = MappingProxyType({"command": 2, "height_scan": SCAN_SIZE})
+"""The task's observation parts after the base one, name -> size (:attr:`TraverseEnv.task_observation`)."""
+_COMMAND_AT = sensing.BASE_OBS_SIZE
+_SCAN_AT = _COMMAND_AT + TASK_OBSERVATION["command"]
+
+compiled.drop_stale_cache(__file__, sensing.__file__, _terrain_map.__file__)
+
+
+@kernel
+def _observe(out, trunk_xmat, qpos, qvel, actuator_force, site_xpos, ix, side, effort_scale, previous_action,
+             boxes, heights, geometry, lookahead, yaw, command, points):
+    """The whole observation into ``out``, in one call: the base observation
+    (:func:`~wheelleg.envs.robot.sensing.fill_base_observation`, its arguments up to ``lookahead``),
+    its terrain sampled ahead along the heading ``yaw`` (rad, unwrapped), then the command (2,) and
+    the height scan at ``points`` (:func:`~wheelleg.envs.robot.terrain_map.ground_scan` about the
+    trunk's x, y and ``yaw``) minus the trunk's height, m."""
+    sensing.fill_base_observation(out, trunk_xmat, qpos, qvel, actuator_force, site_xpos, ix, side, effort_scale,
+                                  previous_action, boxes, heights, geometry, lookahead, math.cos(yaw), math.sin(yaw))
+    for i in range(command.shape[0]):
+        out[_COMMAND_AT + i] = command[i]
+    scan = out[_SCAN_AT:_SCAN_AT + points.shape[0]]
+    ground_scan(boxes, heights, geometry, qpos[0], qpos[1], yaw, points, scan)
+    z = qpos[2]
+    for i in range(scan.shape[0]):
+        scan[i] -= z
 
 
 class TraverseEnv(WheelLegEnv):
@@ -90,7 +118,7 @@ class TraverseEnv(WheelLegEnv):
         **kwargs: :class:`~wheelleg.envs.tasks.base.WheelLegEnv` arguments.
     """
 
-    task_observation = MappingProxyType({"command": 2, "height_scan": SCAN_SIZE})
+    task_observation = TASK_OBSERVATION
     command_size = sum(task_observation.values())
     terrain_ahead_along_heading = True
 
@@ -281,12 +309,27 @@ class TraverseEnv(WheelLegEnv):
         return obs, info
 
     # ------------------------------------------------------------------ observation and state
-    def _ground(self):
-        """The field and the boxes near the robot. Moves the box pool to the robot first (the
-        physics' boxes and the observation's are the same set), which only changes when the
-        robot comes within ``pool_radius`` of another tile."""
+    def _bind_views(self) -> None:
+        super()._bind_views()
+        # every argument keeps its type from step to step (the pool's boxes are a C-contiguous
+        # (k, 8) array at every placement, the command a (2,) one): the call skips numba's typing
+        # of its 17 arguments, the leg indices' records among them
+        self._observe_entry = entry_point(_observe, np.empty(self._obs_size), *self._sensed, np.zeros(10),
+                                          np.zeros((0, len(BOX_COLUMNS))), *self.terrain.surface_arrays,
+                                          sensing.LOOKAHEAD, 0.0, np.zeros(2), SCAN_POINTS)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = super().__getstate__()
+        del state["_observe_entry"]  # compiled code: __setstate__ binds it anew
+        return state
+
+    def _fill_observation(self, obs: np.ndarray, action: np.ndarray) -> None:
+        # the field and the boxes near the robot: the box pool moves to the robot first (the
+        # physics' boxes and the observation's are the same set), which only changes when the
+        # robot comes within pool_radius of another tile
         self._follow(*self._qpos[:2].tolist())
-        return (self._pool.active, *self.terrain.surface_arrays)
+        self._observe_entry(obs, *self._sensed, action, self._pool.active, *self.terrain.surface_arrays,
+                            sensing.LOOKAHEAD, self._yaw_unwrapped, self._command_now, SCAN_POINTS)
 
     def _follow(self, x: float, y: float) -> None:
         """Fit the physics' ground to the robot at world (x, y), m, for the steps to come: the
@@ -298,15 +341,6 @@ class TraverseEnv(WheelLegEnv):
         # inner, symmetric in y) runs its y the other way
         scan = np.arange(SCAN_SIZE).reshape(SCAN_SHAPE)[:, ::-1].reshape(-1)
         return np.concatenate([[0, 1], 2 + scan]), np.concatenate([[1.0, -1.0], np.ones(SCAN_SIZE)])
-
-    def _command(self) -> np.ndarray:
-        out = np.empty(2 + SCAN_SIZE)
-        out[:2] = self._command_now
-        scan = out[2:]  # written in place: the scan, then made relative to the trunk's height
-        x, y, z = self._qpos[:3].tolist()
-        ground_scan(self._pool.active, *self.terrain.surface_arrays, x, y, self._yaw_unwrapped, SCAN_POINTS, scan)
-        scan -= z
-        return out
 
     def _update_task_state(self) -> None:
         # Python floats throughout: numpy's scalar arithmetic costs several times as much, per step

@@ -122,7 +122,8 @@ class LegCommander:
         return state
 
     def _views(self, data: mujoco.MjData) -> tuple:
-        """(data, the kernel's MjViews, (act, ctrl), the command kernel's entry point), bound once per MjData."""
+        """(data, the kernel's MjViews, (act, ctrl), the entry points of the command kernel and of
+        the set-point ramps), bound once per MjData."""
         if self._bound is None or self._bound[0] is not data:
             views = leg_kernel.MjViews(**{name: getattr(data, name) for name in leg_kernel.MjViews._fields})
             # the command kernel's arguments keep their types (the targets through _four, the
@@ -132,7 +133,10 @@ class LegCommander:
                                   self._kernel_indices, views, self.motors.table, self.motors.state, np.zeros(4),
                                   np.zeros(4), np.zeros((4, 4)), np.empty((4, len(leg_kernel.OUTPUT_FIELDS))),
                                   self.CLAMP_ITERATIONS)
-            self._bound = (data, views, (data.act, data.ctrl), command)
+            act, ctrl = data.act, data.ctrl
+            ramp = entry_point(leg_kernel.ramp_setpoints, act, ctrl, self._setpoint_adr, self._rate_adr,
+                               self._ctrl_from, self._ctrl_to, self._lead, 0.0)
+            self._bound = (data, views, (act, ctrl), command, ramp)
         return self._bound
 
     @property
@@ -161,7 +165,7 @@ class LegCommander:
         mujoco.mj_rnePostConstraint(self.robot.model, data)  # fills cfrc_ext, the wheel loads
         k = leg_kernel
         out = np.empty((4, len(k.OUTPUT_FIELDS)))
-        _, views, _, command_kernel = self._views(data)
+        _, views, _, command_kernel, _ = self._views(data)
         if not command_kernel(self._kernel_constants, self.params.record, self._kernel_indices, views,
                               self.motors.table, self.motors.state, alpha_target, beta_target, self._ref, out,
                               self.CLAMP_ITERATIONS):
@@ -185,9 +189,9 @@ class LegCommander:
         load, ``F / kp`` and ``M / kp`` (effort feed-forward): at zero tracking error the servos push
         what the leg's own gravity and inertia need; the wheel load is taken by the servo stiffness.
         """
-        act, ctrl = self._views(data)[2]
-        leg_kernel.ramp_setpoints(act, ctrl, self._setpoint_adr, self._rate_adr, self._ctrl_from, self._ctrl_to,
-                                  self._lead, n_substeps * self.robot.model.opt.timestep)
+        _, _, (act, ctrl), _, ramp_setpoints = self._views(data)
+        ramp_setpoints(act, ctrl, self._setpoint_adr, self._rate_adr, self._ctrl_from, self._ctrl_to,
+                       self._lead, n_substeps * self.robot.model.opt.timestep)
 
     def step(self, data: mujoco.MjData, alpha_target, beta_target, n_substeps: int) -> LegReport:
         """Command, then advance the physics ``n_substeps`` steps with ramped set-points."""

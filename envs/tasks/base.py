@@ -474,6 +474,9 @@ class WheelLegEnv(gym.Env):
         self._warning_number = d.warning.number  # a live (strided) view of MjData's warning counters
         # the kernels called each step, through entry points (their arguments keep their types):
         # numba's typing of the arguments cost as much as the kernels' work
+        self._map_entry = entry_point(_map_action, np.zeros(10), self._action_scale, self._side, np.empty(10),
+                                      np.empty(4), np.empty(4), self._ctrl, self._diff_adr)
+        self._ramp_entry = entry_point(_ramp_limit, self._ctrl, self._diff_adr, np.zeros(2), 0.0)
         self._diverged_entry = entry_point(_diverged, self._qpos, self._qvel, self._warning_number,
                                            _BAD_STATE_WARNINGS)
         # MjData's contact fields are strided views (of its array of contact structs), made anew at
@@ -789,7 +792,7 @@ class WheelLegEnv(gym.Env):
         if self._reset_needed:
             raise ResetNeeded(f"{type(self).__name__}.step(): {self._reset_needed}; call reset() first")
         t0 = time.perf_counter()
-        a = np.asarray(action, dtype=np.float64)
+        a = np.ascontiguousarray(action, dtype=np.float64)  # the layout _map_action's entry point reads
         if a.shape != (10,):
             raise ValueError(f"action must have shape (10,), got {a.shape}")
         d = self.data
@@ -799,15 +802,16 @@ class WheelLegEnv(gym.Env):
         # first substeps, and the drives' acceleration limit ramps from them
         previous = self._ctrl[self._diff_adr]
         held = {int(i): float(v) for i, v in zip(self._diff_adr, previous)} if latency else None
-        clipped = _map_action(a, self._action_scale, self._side, clipped_a, alpha, beta, self._ctrl, self._diff_adr)
+        clipped = self._map_entry(a, self._action_scale, self._side, clipped_a, alpha, beta, self._ctrl, self._diff_adr)
         if clipped < 0:
             raise ValueError(f"action has NaN or inf entries: {a.tolist()}")
         self._raw_action = a
         a = applied = clipped_a
         if self._filter_gain != 1.0:  # the robot gets the filtered action: map that one instead
             self._applied = applied = self._applied + self._filter_gain * (a - self._applied)
-            _map_action(applied, self._action_scale, self._side, np.empty(10), alpha, beta, self._ctrl, self._diff_adr)
-        _ramp_limit(self._ctrl, self._diff_adr, previous, self._wheel_step)
+            self._map_entry(applied, self._action_scale, self._side, np.empty(10), alpha, beta, self._ctrl,
+                            self._diff_adr)
+        self._ramp_entry(self._ctrl, self._diff_adr, previous, self._wheel_step)
         if self._randomizer is not None:
             self._randomizer.push(d, self.np_random)
         report = self.commander.command(d, alpha, beta)
@@ -1022,8 +1026,8 @@ class WheelLegEnv(gym.Env):
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         # views into MjData and a GL context cannot be copied; __setstate__ makes the views anew
-        for key in ("_ctrl", "_qpos", "_qvel", "_sensed", "_trunk_xmat", "_warning_number", "_diverged_entry",
-                    "_touching_entry"):
+        for key in ("_ctrl", "_qpos", "_qvel", "_sensed", "_trunk_xmat", "_warning_number", "_map_entry",
+                    "_ramp_entry", "_diverged_entry", "_touching_entry"):
             del state[key]
         state["_renderer"] = None
         commander = state["commander"] = copy.copy(self.commander)

@@ -420,3 +420,21 @@ def test_planned_speeds_leave_force_to_move_the_leg():
     for speed, m in ((a.screw_speed_max, a.screw_motor), (a.drive_speed_max, a.drive_motor)):
         current = min(m.peak_current, (m.bus_voltage - m.torque_constant * m.ratio * speed) / m.resistance)
         assert current >= 0.5 * m.peak_current, (speed, current)
+
+
+def test_set_stance_closes_every_leg_loop_and_refuses_an_infeasible_attitude():
+    """The stance's chain coordinates (mech.chain_pose) close each leg's loop in MuJoCo's own
+    kinematics (the piston tip on its platform's B1), at the attitudes given; an attitude outside
+    the feasible set raises, naming the limit."""
+    rm = RobotModel.build()
+    d = mujoco.MjData(rm.model)
+    P = rm.params
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        alpha, beta = P.stance_alpha + rng.uniform(-0.3, 0.3, 4), rng.uniform(-0.3, 0.3, 4)
+        rm.set_stance(d, alpha, beta)
+        assert np.all(rm.loop_gap(d) < 1e-12)
+        np.testing.assert_array_equal(d.qpos[rm.qpos_alpha], alpha)
+        np.testing.assert_array_equal(d.qpos[rm.qpos_beta], beta)
+    with pytest.raises(ValueError, match=r"index \(2,\): alpha outside alpha_limits"):
+        rm.set_stance(d, [P.stance_alpha, P.stance_alpha, P.leg.alpha_limits[1] + 0.1, P.stance_alpha])

@@ -56,6 +56,7 @@ __all__ = [
     "wheel_centre",
     "b1_position",
     "inverse_kinematics",
+    "chain_pose",
     "forward_kinematics",
     "chain_length",
     "chain_kinematics",
@@ -279,6 +280,28 @@ def chain_kinematics(alpha, beta, dalpha, dbeta, ddalpha=0.0, ddbeta=0.0, *, par
         S1=vec("S"), P=vec("P"), B1=vec("B"), V_B1=vec("V"), a_B1=vec("a"), omega=vec("w"),
         omega_dot=vec("dw"), omega_chain=vec("w1"), omega_chain_dot=vec("dw1"),
     )
+
+
+def chain_pose(alpha, beta, params: LegParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(l1, theta, phi) of the leg at rest at the attitudes ``alpha``, ``beta`` (rad, 1-D, of one
+    length): those fields of :func:`chain_kinematics` at zero rates, from the same kernel, and its
+    ``ValueError`` for an infeasible attitude. For a pose to put the model in (a reset):
+    chain_kinematics' checks of its six inputs, the feasibility's seven masks and its 18 fields
+    took 0.2 ms of a 0.7 ms reset."""
+    a = np.ascontiguousarray(_finite("alpha", alpha))
+    b = np.ascontiguousarray(_finite("beta", beta))
+    if a.ndim != 1 or a.shape != b.shape:
+        raise ValueError(f"alpha and beta must be 1-D of one length, got shapes {a.shape} and {b.shape}")
+    flags, l1 = np.empty(a.shape, np.int64), np.empty(a.shape)
+    kernels.limit_flags_batch(a, b, params.record, flags, l1)
+    if flags.any():
+        feasibility(a, b, params).raise_if_infeasible()
+    rows = np.zeros((a.shape[0], 6))  # (alpha, beta, rates, accelerations), as chain_kinematics' rows
+    rows[:, 0], rows[:, 1] = a, b
+    out = np.empty((a.shape[0], len(kernels.KINEMATICS_COLUMNS)))
+    kernels.kinematics_batch(rows, params.record, out)
+    col = _KINEMATICS_COLUMN
+    return out[:, col["l1"]], out[:, col["theta"]], out[:, col["phi"]]
 
 
 _KINEMATICS_COLUMN = {name: j for j, name in enumerate(kernels.KINEMATICS_COLUMNS)}

@@ -231,20 +231,20 @@ class RobotModel:
         p = self.params.leg
         alpha = np.broadcast_to(np.asarray(alpha, float), (4,))
         beta = np.broadcast_to(np.asarray(beta, float), (4,))
-        k = mech.chain_kinematics(alpha, beta, 0.0, 0.0, params=p)
+        l1, theta, phi = mech.chain_pose(alpha, beta, p)
         qpos, act, ctrl = data.qpos, data.act, data.ctrl  # MjData hands out a new view per read
         qpos[self.qpos_alpha] = alpha
         qpos[self.qpos_beta] = beta
-        qpos[self.qpos_theta] = k.theta
-        qpos[self.qpos_phi] = k.phi
-        qpos[self.qpos_l1] = k.l1
+        qpos[self.qpos_theta] = theta
+        qpos[self.qpos_phi] = phi
+        qpos[self.qpos_l1] = l1
         if not self.fixed_trunk:
             z = self.params.nominal_ride_height if trunk_xyz is None else trunk_xyz[2]
             xyz = (0.0, 0.0, z) if trunk_xyz is None else trunk_xyz
             qpos[0:3] = xyz
             qpos[3:7] = trunk_quat
         data.qvel[:] = 0.0
-        act[self.setpoint_screw] = k.l1
+        act[self.setpoint_screw] = l1
         act[self.setpoint_drive] = beta
         ctrl[self.act_screw] = 0.0
         ctrl[self.act_drive] = 0.0

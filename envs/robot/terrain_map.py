@@ -1041,8 +1041,11 @@ class BoxPool:
     def _span(self, x: float, y: float) -> tuple[int, int, int, int]:
         """(first col, last col, first row, last row) of the tiles within ``pool_radius`` of (x, y)."""
         hw, hd, t, r, last_col, last_row = self._grid
-        return (max(int(math.floor((x - r + hw) / t)), 0), min(int(math.floor((x + r + hw) / t)), last_col),
-                max(int(math.floor((y - r + hd) / t)), 0), min(int(math.floor((y + r + hd) / t)), last_row))
+        # math.floor gives an int (and raises on NaN); the conditionals cost less than max and min
+        c0, c1 = math.floor((x - r + hw) / t), math.floor((x + r + hw) / t)
+        r0, r1 = math.floor((y - r + hd) / t), math.floor((y + r + hd) / t)
+        return (c0 if c0 > 0 else 0, c1 if c1 < last_col else last_col,
+                r0 if r0 > 0 else 0, r1 if r1 < last_row else last_row)
 
     def near_tiles(self, x: float, y: float) -> tuple[int, ...]:
         """Indices (level-major) of the tiles within ``pool_radius`` of (x, y) along x and y."""

@@ -477,6 +477,10 @@ class WheelLegEnv(gym.Env):
         self._map_entry = entry_point(_map_action, np.zeros(10), self._action_scale, self._side, np.empty(10),
                                       np.empty(4), np.empty(4), self._ctrl, self._diff_adr)
         self._ramp_entry = entry_point(_ramp_limit, self._ctrl, self._diff_adr, np.zeros(2), 0.0)
+        # the reward terms' kernels: compiled for any strides ('A' layout; the report's forces are a
+        # strided view of the leg kernel's output)
+        self._effort_entry = entry_point(_mean_square_effort, np.zeros((4, 4))[:, :2], self._effort_scale)
+        self._change_entry = entry_point(_mean_square_change, np.zeros(20)[::2], np.zeros(20)[::2])
         self._diverged_entry = entry_point(_diverged, self._qpos, self._qvel, self._warning_number,
                                            _BAD_STATE_WARNINGS)
         # MjData's contact fields are strided views (of its array of contact structs), made anew at
@@ -625,16 +629,16 @@ class WheelLegEnv(gym.Env):
 
     @per_second
     def _reward_effort(self) -> float:
-        return _mean_square_effort(self._last_report.actuator_force, self._effort_scale)
+        return self._effort_entry(self._last_report.actuator_force, self._effort_scale)
 
     @per_second
     def _reward_action_rate(self) -> float:
-        return _mean_square_change(self._action, self._prev_action)
+        return self._change_entry(self._action, self._prev_action)
 
     @per_second
     def _reward_action_smoothness(self) -> float:
         """Mean squared second difference of the policy's action (Wheel-Legged-Gym's action_smooth)."""
-        return _mean_square_change(self._action - self._prev_action, self._prev_action - self._prev_prev_action)
+        return self._change_entry(self._action - self._prev_action, self._prev_action - self._prev_prev_action)
 
     @per_second
     def _reward_motor_power(self) -> float:
@@ -1027,7 +1031,7 @@ class WheelLegEnv(gym.Env):
         state = self.__dict__.copy()
         # views into MjData and a GL context cannot be copied; __setstate__ makes the views anew
         for key in ("_ctrl", "_qpos", "_qvel", "_sensed", "_trunk_xmat", "_warning_number", "_map_entry",
-                    "_ramp_entry", "_diverged_entry", "_touching_entry"):
+                    "_ramp_entry", "_effort_entry", "_change_entry", "_diverged_entry", "_touching_entry"):
             del state[key]
         state["_renderer"] = None
         commander = state["commander"] = copy.copy(self.commander)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
@@ -558,3 +559,22 @@ def test_the_default_camera_follows_the_trunk():
     moved = centre_distance()
     assert 0.5 < first < 2.3 and moved == pytest.approx(first, abs=0.1), (first, moved)
     env.close()
+
+
+def test_the_trunk_contact_test_reads_every_contact_of_mjdata():
+    """The contact test's compiled entry point (``_touching``, behind the falls) reads MjData's
+    contact list, strided views of its contact structs, as the list reads in Python: for every
+    geom in contact, against each geom of the model, beyond three x."""
+    env = gym.make("WheelLeg/Traverse-v0", terrain_types=("flat",))
+    env.reset(seed=0)
+    u = env.unwrapped
+    x, y = u.data.qpos[:2]
+    u.robot.set_stance(u.data, u.params.stance_alpha, trunk_xyz=(x, y, 0.02))  # trunk and wheels on the ground
+    c = u.data.contact
+    contacts = [(int(g0), int(g1), float(px)) for (g0, g1), px in zip(c.geom, c.pos[:, 0])]
+    assert len({g for g0, g1, _ in contacts for g in (g0, g1)}) > 4, contacts  # several contacts, many pairs
+    for a in sorted({g for g0, g1, _ in contacts for g in (g0, g1)}):
+        for b in range(u.model.ngeom):
+            for x_past in (-math.inf, x, x + 0.3):
+                expected = any({g0, g1} == {a, b} and px > x_past for g0, g1, px in contacts)
+                assert u._touching_entry(c.geom, c.pos, u.data.ncon, a, np.array([b]), x_past) == expected, (a, b)

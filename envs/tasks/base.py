@@ -485,7 +485,8 @@ class WheelLegEnv(gym.Env):
                                            _BAD_STATE_WARNINGS)
         # MjData's contact fields are strided views (of its array of contact structs), made anew at
         # each read: the entry point is compiled for any strides ('A' layout) from strided samples
-        self._touching_entry = entry_point(_touching, np.zeros((1, 4), np.int32)[:, :2], np.zeros((1, 6))[:, :3], 0,
+        # (of two rows: numpy calls a one-row slice contiguous, and numba would type it so)
+        self._touching_entry = entry_point(_touching, np.zeros((2, 4), np.int32)[:, :2], np.zeros((2, 6))[:, :3], 0,
                                            0, np.zeros(1, np.int64), 0.0)
 
     def _camera_config(self, config: Mapping[str, Any] | None) -> dict[str, Any]:

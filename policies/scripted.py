@@ -30,7 +30,7 @@ import numpy as np
 
 from wheelleg.envs.control.commander import LegCommander
 from wheelleg.envs.robot.model import RobotModel, yaw_of_quat
-from wheelleg.envs.robot.params import RobotParams
+from wheelleg.envs.robot.params import RobotParams, check_real
 from wheelleg.envs.tasks.base import action_filter_gain
 from wheelleg.envs.tasks.step_climb import on_top_of_step
 from wheelleg.envs.robot.terrain import Terrain
@@ -293,23 +293,50 @@ class TerrainDrive(CommandDrive):
     legs did not reach their swing against the scrubbing wheels, and from 0.63 rad on the RUPU
     drives sat at their force limit in every step (driving at 0.3 m/s on flat ground, the steer
     held).
+
+    The legs also keep all four wheels loaded (:attr:`WARP`). A rigid trunk on four wheels stands
+    on three of them: where the ground is not one plane (a box, a slope's foot, a step met at an
+    angle) it rocks on a diagonal, two wheels carrying it and two in the air (standing before an
+    angled step down, the trunk raised, two wheels carried half the robot each for 1.5 s). Every
+    step the lifts' warp moves by ``warp_gain`` times the warp of the screws' efforts (F / F_max,
+    the observation's ``effort``; beyond ``warp_dead``), at most ``warp_rate`` a step: the
+    lightly loaded diagonal is pressed down, the other drawn up, and heave, pitch and roll stay
+    the stance's. It never presses a wheel down into a hole: not while the ground's own warp at
+    the wheels (the scan there, :func:`scan_at`) puts a wheel it would press more than ``hole_m``
+    below the others' plane (pressed into a ditch, the wheels fell in: ditch levels 7-8, 3 of 10
+    crossed against 7). Over 5 episodes a cell at 1 m/s (seed 9000), it crossed every slope up of
+    levels 4-9 (without: 4 of 5 each), curbs of level 4 (4 of 5) and boxes of levels 4 and 7 (4
+    of 5); ``warp_gain`` 0 turns it off.
     """
+
+    WARP = np.array([1.0, -1.0, -1.0, 1.0])
+    """The lifts' warp mode (fl, fr, rl, rr): the one leg motion that moves no plane through the
+    hips, so the trunk's heave, pitch and roll do not fix it and only the wheel loads tell it."""
 
     def __init__(self, high_lift: float = -0.9, lift_rate: float = 0.04, rise_m: float = 0.05,
                  drop_m: float = 0.06, profile_half_width: float = 0.2,
                  drop_enter: tuple[float, float] = (0.0, 0.8), drop_hold: tuple[float, float] = (-0.4, 1.0),
                  rise_window: tuple[float, float] = (-0.4, 0.8), filter_hz: float | None = 4.0,
                  min_speed: float = 0.2, max_swing: float = 0.5, max_rise: float = 0.125,
-                 stop_x: float = 0.37, stop_gain: float = 2.0, params: RobotParams | None = None):
+                 stop_x: float = 0.37, stop_gain: float = 2.0, warp_gain: float = 0.1, warp_dead: float = 0.02,
+                 warp_rate: float = 0.1, hole_m: float = 0.04, params: RobotParams | None = None):
         super().__init__(min_speed, max_swing, params)
         P = params or RobotParams()
         self.high_lift, self.lift_rate, self.rise_m, self.drop_m = high_lift, lift_rate, rise_m, drop_m
         self.max_rise, self.stop_x, self.stop_gain = max_rise, stop_x, stop_gain
         self.drop_enter, self.drop_hold, self.rise_window = drop_enter, drop_hold, rise_window
+        self.warp_gain = check_real("warp_gain", warp_gain, 0.0)
+        self.warp_dead = check_real("warp_dead", warp_dead, 0.0)
+        self.warp_rate = check_real("warp_rate", warp_rate, 0.0, low_open=True)
+        self.hole_m = check_real("hole_m", hole_m, 0.0, unit="m")
         self.gain = action_filter_gain(filter_hz, P.sim.control_period)
         from wheelleg.envs.robot.terrain_map import SCAN_Y
 
         self._columns = np.abs(SCAN_Y) <= profile_half_width + 1e-9
+        self._params = P
+        self._hips = np.array([P.hip_position(n) for n in P.LEG_NAMES])
+        self._rotations = np.array([P.leg_rotation(n) for n in P.LEG_NAMES])
+        self._sides = np.array([P.leg_side(n) for n in P.LEG_NAMES], dtype=float)
 
     def features(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(x (m, heading frame) of each profile change, its rise (m, > 0 up), the profile) from one
@@ -357,15 +384,64 @@ class TerrainDrive(CommandDrive):
                 return float(x[i])
         return None
 
+    def wheel_xy(self, obs: np.ndarray) -> np.ndarray:
+        """(4, 2) the wheel centres' (x, y), m, in the trunk frame, from the observed attitudes (the
+        trunk taken level: the scan's heading frame)."""
+        from wheelleg.envs import mechanism as mech
+        from wheelleg.envs.robot.sensing import OBSERVATION_LAYOUT
+
+        att = np.asarray(obs[OBSERVATION_LAYOUT["attitude"]], dtype=np.float64).reshape(4, 2)
+        centre = mech.wheel_centre(att[:, 0], att[:, 1] * self._sides, self._params.leg)  # swing = side * beta
+        return (self._hips + np.einsum("kij,kj->ki", self._rotations, centre))[:, :2]
+
+    def warp_step(self, obs: np.ndarray) -> float:
+        """The change of the lifts' warp this step (see the class docstring), in lift action units."""
+        from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT
+        from wheelleg.envs.robot.terrain_map import SCAN_SHAPE
+
+        force = np.asarray(obs[OBSERVATION_LAYOUT["effort"]], dtype=np.float64)[0::2]  # F / F_max per leg
+        error = float(force @ self.WARP) / 4
+        error = math.copysign(max(abs(error) - self.warp_dead, 0.0), error)
+        step = float(np.clip(self.warp_gain * error, -self.warp_rate, self.warp_rate))
+        if step:
+            scan = np.asarray(obs[BASE_OBS_SIZE + 2:], dtype=np.float64).reshape(SCAN_SHAPE)
+            ground = scan_at(scan, self.wheel_xy(obs))
+            # on four corners of a rectangle, the heights off their best plane are +-(their warp)
+            off_plane = float(ground @ self.WARP) / 4 * self.WARP
+            if np.any((step * self.WARP < 0) & (off_plane < -self.hole_m)):  # a lift down: pressed
+                step = 0.0
+        return step
+
     def action_for(self, obs: np.ndarray, index: int, start: bool) -> np.ndarray:
         a = super().action_for(obs, index, start).copy()
         features, lifts = self.features(obs), self._lifts(obs)  # once a step: the stance and the stop read both
         target = self.high_lift if self._stance(features, lifts) == "high" else 0.0
-        a[[0, 2, 4, 6]] = _through_filter(lifts, target, self.lift_rate, self.gain)
+        # the stance moves the lifts less their warp (heave, pitch, roll); the warp moves on its own
+        warp = float(lifts @ self.WARP) / 4
+        rest = lifts - warp * self.WARP
+        rest += np.clip(target - rest, -self.lift_rate, self.lift_rate)
+        if self.warp_gain:
+            warp += self.warp_step(obs)
+        executed = np.clip(rest + warp * self.WARP, -1.0, 1.0)
+        a[[0, 2, 4, 6]] = np.clip(lifts + (executed - lifts) / self.gain, -1.0, 1.0)
         edge = self._blocking_rise(features)
         if edge is not None:  # forward no faster than stops the front wheels stop_x short of it
             a[8:] = np.minimum(a[8:], max(0.0, self.stop_gain * (edge - self.stop_x)) * self.speed_to_action)
         return a
+
+
+def scan_at(scan: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """The height scan ``scan`` (:data:`~wheelleg.envs.robot.terrain_map.SCAN_SHAPE`, m) read at
+    the points ``xy`` (n, 2) m of its frame: bilinear between its grid points, held at its edges."""
+    from wheelleg.envs.robot.terrain_map import SCAN_SHAPE, SCAN_X, SCAN_Y
+
+    fx = np.clip((xy[:, 0] - SCAN_X[0]) / (SCAN_X[1] - SCAN_X[0]), 0.0, SCAN_SHAPE[0] - 1.0)
+    fy = np.clip((xy[:, 1] - SCAN_Y[0]) / (SCAN_Y[1] - SCAN_Y[0]), 0.0, SCAN_SHAPE[1] - 1.0)
+    i = np.minimum(fx.astype(int), SCAN_SHAPE[0] - 2)
+    j = np.minimum(fy.astype(int), SCAN_SHAPE[1] - 2)
+    u, v = fx - i, fy - j
+    return ((1 - u) * (1 - v) * scan[i, j] + u * (1 - v) * scan[i + 1, j]
+            + (1 - u) * v * scan[i, j + 1] + u * v * scan[i + 1, j + 1])
 
 
 class KTurn(FixedActionPolicy):

@@ -121,3 +121,75 @@ def test_its_capped_steer_keeps_the_swing_drives_off_their_limit():
     # a tight turn asked at 0.3 m/s: steer atan(1.0 * 0.44 / 0.6) = 0.63 rad, past what the drives hold
     assert _swing_drives_at_limit(CommandDrive()) > 0.5
     assert _swing_drives_at_limit(TerrainDrive()) == 0.0
+
+
+def test_scan_at_interpolates_a_plane_exactly_and_holds_it_at_the_edges():
+    from wheelleg.envs.robot.terrain_map import SCAN_SHAPE, SCAN_X, SCAN_Y
+    from wheelleg.policies.scripted import scan_at
+
+    X_, Y_ = np.meshgrid(SCAN_X, SCAN_Y, indexing="ij")
+    scan = 0.3 - 0.2 * X_ + 0.05 * Y_
+    assert scan.shape == SCAN_SHAPE
+    inside = np.array([[0.22, 0.385], [-0.22, -0.385], [0.95, -0.45], [-0.4, 0.5]])
+    np.testing.assert_allclose(scan_at(scan, inside), 0.3 - 0.2 * inside[:, 0] + 0.05 * inside[:, 1], atol=1e-12)
+    # beyond the grid: the edge's value (x = 1.0 and y = -0.5)
+    np.testing.assert_allclose(scan_at(scan, np.array([[1.3, -0.9]])), [0.3 - 0.2 * 1.0 + 0.05 * -0.5], atol=1e-12)
+
+
+def _unloaded_front_left(ground_of_xy) -> np.ndarray:
+    """A raw observation of the robot at the stance, its front left wheel carrying nothing (its
+    screw's effort 0, the others' 0.25 of their force limit), the ground ``ground_of_xy(x, y)``."""
+    from wheelleg.envs.robot.terrain_map import SCAN_POINTS
+
+    obs = observation(lambda x: 0.0)
+    obs[OBSERVATION_LAYOUT["effort"]][0::2] = [0.0, 0.25, 0.25, 0.25]
+    obs[BASE_OBS_SIZE + 2:] = [ground_of_xy(x, y) - TRUNK_HEIGHT for x, y in SCAN_POINTS]
+    return obs
+
+
+def test_the_lightly_loaded_diagonal_is_pressed_down_but_never_into_a_hole():
+    drive = TerrainDrive(warp_gain=0.1, warp_dead=0.02, warp_rate=0.1, hole_m=0.04)
+    # the efforts' warp: (0 - 0.25 - 0.25 + 0.25) / 4, less the dead band, times the gain
+    expected = 0.1 * (-0.0625 + 0.02)
+    flat = _unloaded_front_left(lambda x, y: 0.0)
+    assert drive.warp_step(flat) == pytest.approx(expected)
+    lifts = drive.action_for(flat, 0, False)[LIFTS]
+    assert lifts[0] < lifts[1] and lifts[3] < lifts[2]  # fl and rr pressed down, fr and rl drawn up
+    # the same loads over a 0.2 m deep hole under the front left wheel's whole quadrant
+    hole = _unloaded_front_left(lambda x, y: -0.2 if x > 0 and y > 0 else 0.0)
+    assert drive.warp_step(hole) == 0.0
+    lifts = drive.action_for(hole, 0, False)[LIFTS]
+    np.testing.assert_allclose(lifts, lifts[0], atol=1e-7)  # all four alike: no warp (the hole ahead raises them)
+    # off: the lifts stay at the stance whatever the loads
+    np.testing.assert_allclose(TerrainDrive(warp_gain=0.0).action_for(flat, 0, False)[LIFTS], 0.0, atol=1e-7)
+
+
+def _slope_crossing(policy, seed: int) -> tuple[bool, int]:
+    """(crossed, control steps with two wheels off the ground) on a 15° slope up (level 6) at 1 m/s;
+    the wheel loads are MuJoCo's (the touch sensors of ``info``), not the efforts the teacher reads."""
+    env = gym.make("WheelLeg/Traverse-v0", terrain_types=("slope_up",), start_level=6, curriculum=False,
+                   end_on_success=True, zero_command_prob=0.0, action_filter_hz=4.0)
+    obs, _ = env.reset(seed=seed, options={"command": (1.0, 0.0)})
+    weight, two_off = env.unwrapped.robot_weight_n, 0
+    for t in range(600):
+        action, _ = policy.predict(obs[None], episode_start=np.array([t == 0]))
+        obs, _, terminated, truncated, info = env.step(action[0])
+        two_off += int(np.sort(info["wheel_normal_force"])[1] < 0.02 * weight)
+        if terminated or truncated:
+            break
+    env.close()
+    return bool(info["is_success"]), two_off
+
+
+def test_keeping_four_wheels_loaded_crosses_a_slope_where_the_rigid_stance_rocks_and_stalls():
+    # without the warp the robot rocks on a diagonal at the slope's foot and its two loaded wheels stall
+    crossed, two_off = _slope_crossing(TerrainDrive(warp_gain=0.0), 9003)
+    assert not crossed and two_off > 100
+    crossed, two_off = _slope_crossing(TerrainDrive(), 9003)
+    assert crossed and two_off < 20
+
+
+@pytest.mark.parametrize("name, value", [("warp_gain", -0.1), ("warp_dead", -0.01), ("warp_rate", 0.0), ("hole_m", -0.04)])
+def test_a_bad_warp_argument_is_named(name, value):
+    with pytest.raises(ValueError, match=name):
+        TerrainDrive(**{name: value})

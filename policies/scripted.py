@@ -303,10 +303,11 @@ class TerrainDrive(CommandDrive):
     lightly loaded diagonal is pressed down, the other drawn up, and heave, pitch and roll stay
     the stance's. It never presses a wheel down into a hole: not while the ground's own warp at
     the wheels (the scan there, :func:`scan_at`) puts a wheel it would press more than ``hole_m``
-    below the others' plane (pressed into a ditch, the wheels fell in: ditch levels 7-8, 3 of 10
-    crossed against 7). Over 5 episodes a cell at 1 m/s (seed 9000), it crossed every slope up of
-    levels 4-9 (without: 4 of 5 each), curbs of level 4 (4 of 5) and boxes of levels 4 and 7 (4
-    of 5); ``warp_gain`` 0 turns it off.
+    below the others' plane (pressed into a ditch, the wheels fell in: a variant without the
+    check crossed ditches of levels 7-8 in 2 of 12 episodes, against 8 of 12). With it, ``python
+    -m wheelleg.training.capability scripted:terrain_drive --task traverse --episodes 10 --seed
+    9000 --env-kwargs '{"action_filter_hz": 4.0}'`` crosses every slope up of levels 0-9 (9 of 10
+    at levels 4 and 5 without it) and curbs of level 4 (9 of 10); ``warp_gain`` 0 turns it off.
     """
 
     WARP = np.array([1.0, -1.0, -1.0, 1.0])

@@ -299,7 +299,10 @@ class TerrainDrive(CommandDrive):
     angle) it rocks on a diagonal, two wheels carrying it and two in the air (standing before an
     angled step down, the trunk raised, two wheels carried half the robot each for 1.5 s). Every
     step the lifts' warp moves by ``warp_gain`` times the warp of the screws' efforts (F / F_max,
-    the observation's ``effort``; beyond ``warp_dead``), at most ``warp_rate`` a step: the
+    the observation's ``effort``; beyond ``warp_dead``, 0.05: the randomised observation's noise,
+    5 % of the peak an entry, is 2.5 % on their warp, and at 0.02 it kept the legs moving, a leg
+    motor at its envelope in 11 % of the randomised bar episodes' steps, against 6.5 % at 0.05 and
+    4.1 % without the warp), at most ``warp_rate`` a step: the
     lightly loaded diagonal is pressed down, the other drawn up, and heave, pitch and roll stay
     the stance's. It never presses a wheel down into a hole: not while the ground's own warp at
     the wheels (the scan there, :func:`scan_at`) puts a wheel it would press more than ``hole_m``
@@ -307,7 +310,7 @@ class TerrainDrive(CommandDrive):
     check crossed ditches of levels 7-8 in 2 of 12 episodes, against 8 of 12). With it, ``python
     -m wheelleg.training.capability scripted:terrain_drive --task traverse --episodes 10 --seed
     9000 --env-kwargs '{"action_filter_hz": 4.0}'`` crosses every slope up of levels 0-9 (9 of 10
-    at levels 4 and 5 without it) and curbs of level 4 (9 of 10); ``warp_gain`` 0 turns it off.
+    at levels 4 and 5 without it); ``warp_gain`` 0 turns it off.
     """
 
     WARP = np.array([1.0, -1.0, -1.0, 1.0])
@@ -319,7 +322,7 @@ class TerrainDrive(CommandDrive):
                  drop_enter: tuple[float, float] = (0.0, 0.8), drop_hold: tuple[float, float] = (-0.4, 1.0),
                  rise_window: tuple[float, float] = (-0.4, 0.8), filter_hz: float | None = 4.0,
                  min_speed: float = 0.2, max_swing: float = 0.5, max_rise: float = 0.125,
-                 stop_x: float = 0.37, stop_gain: float = 2.0, warp_gain: float = 0.1, warp_dead: float = 0.02,
+                 stop_x: float = 0.37, stop_gain: float = 2.0, warp_gain: float = 0.1, warp_dead: float = 0.05,
                  warp_rate: float = 0.1, hole_m: float = 0.04, params: RobotParams | None = None):
         super().__init__(min_speed, max_swing, params)
         P = params or RobotParams()

@@ -37,8 +37,8 @@ warm_start:
   critic_steps: 100000
   batch_size: 256
   learning_rate: 0.001
-  dagger_rounds: 2
-  dagger_steps: 50000
+  dagger_rounds: 4
+  dagger_steps: 100000
   policy: terrain_drive
 caps: null
 regularisation_ramp: null
@@ -73,15 +73,15 @@ policy_architecture:
 training:
   warm_start:
     policy: terrain_drive
-    env_steps: 300000
-    clone_mse: 0.000361
+    env_steps: 600000
+    clone_mse: 0.000387
   env_steps: 100352
-  wall_minutes_this_session: 9.95
+  wall_minutes_this_session: 28.56
   final_step_height_range: null
   final_curriculum_state:
     terrain_level:
+    - 8
+    - 7
+    - 5
     - 3
-    - 5
-    - 6
-    - 5
   success_window_episodes: 100

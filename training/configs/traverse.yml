@@ -28,10 +28,11 @@ env_kwargs:
   action_filter_hz: 4.0   # the teacher's filter_hz
   randomize: true
 # 200 k recorded teacher steps in the training envs (the env's own terrain curriculum moves their
-# levels as the teacher crosses), 2 DAgger rounds of 50 k (the clone drives, the teacher labels),
-# the actor held past n_timesteps
+# levels as the teacher crosses), 4 DAgger rounds of 100 k (the clone drives, the teacher labels;
+# session 18: 2 of 50 k ended the bar episodes on level 5.39, 4 of 100 k on 5.99), the actor held
+# past n_timesteps
 warm_start: {policy: terrain_drive, steps: 200000, epochs: 20, log_std: -2.3, critic_steps: 100000,
-             dagger_rounds: 2, dagger_steps: 50000}
+             dagger_rounds: 4, dagger_steps: 100000}
 caps: null
 regularisation_ramp: null
 curriculum: null        # the terrain curriculum is the env's own; the training logs its mean level

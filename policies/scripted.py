@@ -30,7 +30,7 @@ import numpy as np
 
 from wheelleg.envs.control.commander import LegCommander
 from wheelleg.envs.robot.model import RobotModel, yaw_of_quat
-from wheelleg.envs.robot.params import RobotParams, check_real
+from wheelleg.envs.robot.params import RobotParams, check_range, check_real
 from wheelleg.envs.tasks.base import action_filter_gain
 from wheelleg.envs.tasks.step_climb import on_top_of_step
 from wheelleg.envs.robot.terrain import Terrain
@@ -273,7 +273,7 @@ class TerrainDrive(CommandDrive):
       centre of mass higher, the robot rolled up fewer steps (stairs up level 3: 4 of 10 against 10).
 
     Before a rise higher than ``max_rise`` above the ground it stands on (:meth:`blocking_rise`;
-    0.125 m, which the wheels do not roll up) it stops: the forward drive is capped at
+    0.14 m, which the wheels do not roll up) it stops: the forward drive is capped at
     ``stop_gain`` (1/s) times the gap between the rise and ``stop_x`` ahead of the trunk centre
     (0.37 m: the front wheels' rims 5 cm short of it). Driven into a 0.14 m curb at 1.5 m/s the
     command drive's wheels slammed at 2.8-3.4 robot weights, or the robot fell.
@@ -311,6 +311,22 @@ class TerrainDrive(CommandDrive):
     -m wheelleg.training.capability scripted:terrain_drive --task traverse --episodes 10 --seed
     9000 --env-kwargs '{"action_filter_hz": 4.0}'`` crosses every slope up of levels 0-9 (9 of 10
     at levels 4 and 5 without it); ``warp_gain`` 0 turns it off.
+
+    The rear wheels climb with the front ones' help (:meth:`rear_climb`). Driving forward, while a
+    riser of more than ``climb_rise`` (0.06 m: the profile's change, and that less the mean of the
+    changes 0.2 m before and after it, which a slope of constant grade cancels; on the change alone a 25°
+    slope's 0.093 m counts, and slopes up of level 7 were crossed in 8 of 10 episodes) lies within ``climb_window`` (m) ahead of the rear wheels' mean x, the front legs swing
+    back by ``climb_swing`` (swing action units, on top of the steer, at most ``climb_rate`` a step)
+    and their lifts go to ``climb_lift`` (pressed down: the trunk's front raised). A rise higher
+    than the wheel's radius is rolled up only by the friction on its face, the wheel pushed into
+    it by the other axle, so the rear axle climbs when the front carries at least as much as the
+    rear; the swing puts the trunk's centre of mass nearer the front wheels, and the pressed
+    front legs level the trunk (pitched up, its centre of mass moves back) and keep its nose over
+    the next riser. On stairs whose tread is near the wheelbase (level 4: 0.111 m rises on 0.467 m
+    treads, the wheelbase 0.44 m) the front wheels met riser 2 while the rear ones sat on riser 1's
+    corner, each axle waiting for the other to push: a scratch grid (3 episodes a cell at 1 m/s
+    from seed 9000) crossed stairs up of levels 4 and 5 in 0 of 3 without the rule, 3 of 3 with
+    it; the front legs swung back without the press, the trunk's nose met riser 2 at level 5.
     """
 
     WARP = np.array([1.0, -1.0, -1.0, 1.0])
@@ -321,11 +337,18 @@ class TerrainDrive(CommandDrive):
                  drop_m: float = 0.06, profile_half_width: float = 0.2,
                  drop_enter: tuple[float, float] = (0.0, 0.8), drop_hold: tuple[float, float] = (-0.4, 1.0),
                  rise_window: tuple[float, float] = (-0.4, 0.8), filter_hz: float | None = 4.0,
-                 min_speed: float = 0.2, max_swing: float = 0.5, max_rise: float = 0.125,
+                 min_speed: float = 0.2, max_swing: float = 0.5, max_rise: float = 0.14,
                  stop_x: float = 0.37, stop_gain: float = 2.0, warp_gain: float = 0.1, warp_dead: float = 0.05,
-                 warp_rate: float = 0.1, hole_m: float = 0.04, params: RobotParams | None = None):
+                 warp_rate: float = 0.1, hole_m: float = 0.04, climb_window: tuple[float, float] = (-0.05, 0.3),
+                 climb_rise: float = 0.06, climb_swing: float = 0.6, climb_lift: float = -0.9,
+                 climb_rate: float = 0.03, params: RobotParams | None = None):
         super().__init__(min_speed, max_swing, params)
         P = params or RobotParams()
+        self.climb_window = check_range("climb_window", climb_window, -1.0, 1.0, unit="m", strict=True)
+        self.climb_rise = check_real("climb_rise", climb_rise, 0.0, low_open=True, unit="m")
+        self.climb_swing = check_real("climb_swing", climb_swing, 0.0, 1.0, unit="(swing action units)")
+        self.climb_lift = check_real("climb_lift", climb_lift, -1.0, 1.0, unit="(lift action units)")
+        self.climb_rate = check_real("climb_rate", climb_rate, 0.0, low_open=True)
         self.high_lift, self.lift_rate, self.rise_m, self.drop_m = high_lift, lift_rate, rise_m, drop_m
         self.max_rise, self.stop_x, self.stop_gain = max_rise, stop_x, stop_gain
         self.drop_enter, self.drop_hold, self.rise_window = drop_enter, drop_hold, rise_window
@@ -398,6 +421,27 @@ class TerrainDrive(CommandDrive):
         centre = mech.wheel_centre(att[:, 0], att[:, 1] * self._sides, self._params.leg)  # swing = side * beta
         return (self._hips + np.einsum("kij,kj->ki", self._rotations, centre))[:, :2]
 
+    def rear_climb(self, obs: np.ndarray) -> bool:
+        """Whether the rear wheels climb (see the class docstring): driving forward, a riser of more
+        than ``climb_rise`` within ``climb_window`` of their mean x (the observed attitudes'), for one
+        raw observation."""
+        return self._rear_climb(obs, self.features(obs))
+
+    def _rear_climb(self, obs: np.ndarray, features) -> bool:
+        from wheelleg.envs.robot.sensing import BASE_OBS_SIZE
+
+        if obs[BASE_OBS_SIZE] <= 0.0:
+            return False
+        x, change, _ = features
+        # a riser, not a slope: the change, and the change less the mean of the changes 0.2 m before
+        # and after it (held at the scan's ends), which a slope of constant grade cancels (the
+        # second alone is positive beside a drop)
+        padded = np.concatenate([change[:1], change[:1], change, change[-1:], change[-1:]])
+        excess = change - (padded[:-4] + padded[4:]) / 2
+        rear = float(self.wheel_xy(obs)[2:, 0].mean())
+        rise = x[(change > self.climb_rise) & (excess > self.climb_rise)] - rear
+        return bool(np.any((rise >= self.climb_window[0]) & (rise <= self.climb_window[1])))
+
     def warp_step(self, obs: np.ndarray) -> float:
         """The change of the lifts' warp this step (see the class docstring), in lift action units."""
         from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT
@@ -417,9 +461,21 @@ class TerrainDrive(CommandDrive):
         return step
 
     def action_for(self, obs: np.ndarray, index: int, start: bool) -> np.ndarray:
+        from wheelleg.envs.robot.sensing import OBSERVATION_LAYOUT
+
         a = super().action_for(obs, index, start).copy()
         features, lifts = self.features(obs), self._lifts(obs)  # once a step: the stance and the stop read both
-        target = self.high_lift if self._stance(features, lifts) == "high" else 0.0
+        target = np.full(4, self.high_lift if self._stance(features, lifts) == "high" else 0.0)
+        climb = self._rear_climb(obs, features)
+        if climb:
+            target[:2] = self.climb_lift
+        # the front legs' swing back is the sum of their executed swings (the steer's (s, -s) cancels):
+        # moved at climb_rate through the filter, on top of the steer, which keeps its own dynamics
+        back = -float(np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)[[1, 3]].sum()) / 2
+        if climb or back:
+            back = float(_through_filter(np.array([back]), np.array([self.climb_swing if climb else 0.0]),
+                                         self.climb_rate, self.gain)[0])
+            a[[1, 3]] = np.clip(a[[1, 3]] - back, -1.0, 1.0)
         # the stance moves the lifts less their warp (heave, pitch, roll); the warp moves on its own
         warp = float(lifts @ self.WARP) / 4
         rest = lifts - warp * self.WARP

@@ -85,11 +85,11 @@ def test_the_lift_moves_towards_the_stance_at_its_rate_through_the_filter():
         observation(step(0.45, -0.12)), 0, False)[[1, 3, 5, 7, 8, 9]])
 
 
-def _crosses(policy, seed: int) -> bool:
-    env = gym.make("WheelLeg/Traverse-v0", terrain_types=("step_down",), start_level=4, curriculum=False,
+def _crosses(policy, seed: int, terrain: str = "step_down", level: int = 4, steps: int = 500) -> bool:
+    env = gym.make("WheelLeg/Traverse-v0", terrain_types=(terrain,), start_level=level, curriculum=False,
                    end_on_success=True, zero_command_prob=0.0, action_filter_hz=4.0)
     obs, _ = env.reset(seed=seed, options={"command": (1.0, 0.0)})
-    for t in range(500):
+    for t in range(steps):
         action, _ = policy.predict(obs[None], episode_start=np.array([t == 0]))
         obs, _, terminated, truncated, info = env.step(action[0])
         if terminated or truncated:
@@ -193,3 +193,62 @@ def test_keeping_four_wheels_loaded_crosses_a_slope_where_the_rigid_stance_rocks
 def test_a_bad_warp_argument_is_named(name, value):
     with pytest.raises(ValueError, match=name):
         TerrainDrive(**{name: value})
+
+
+@pytest.mark.parametrize("ground, command, expected", [
+    (step(-0.15, 0.12), (1.0, 0.0), True),     # a riser just ahead of the rear wheels (x -0.22)
+    (step(-0.15, 0.12), (-0.4, 0.0), False),   # ... driving backward: they are not climbing it
+    (step(0.45, 0.12), (1.0, 0.0), False),     # ahead of the front wheels: the front axle's rise
+    (step(-0.15, -0.12), (1.0, 0.0), False),   # a drop is no climb
+    (lambda x: 0.0, (1.0, 0.0), False),
+])
+def test_the_rear_climb_is_read_from_the_scan_at_the_rear_wheels(ground, command, expected):
+    # at the zero attitude the rear wheel centres are 0.22 m behind the trunk centre (the hips'
+    # x); the step at -0.15 m changes the profile at rows -0.2 and -0.1: 0.02 and 0.12 m ahead of them
+    assert TerrainDrive().rear_climb(observation(ground, command=command)) is expected
+
+
+@pytest.mark.parametrize("yaw_rate", [0.0, 1.0])
+def test_climbing_rear_wheels_swing_the_front_legs_back_and_press_them_at_their_rates(yaw_rate):
+    from wheelleg.envs.tasks.base import action_filter_gain
+
+    gain = action_filter_gain(4.0, 0.02)
+    drive = TerrainDrive(climb_swing=0.6, climb_lift=-0.9, climb_rate=0.03, lift_rate=0.04, filter_hz=4.0)
+    obs = observation(step(-0.15, 0.12), command=(1.0, yaw_rate))
+    a = drive.action_for(obs, 0, False)
+    steer = CommandDrive(max_swing=0.5).action_for(obs, 0, False)
+    # through the filter (executed = previous + gain * (action - previous), previous 0) the front
+    # swings move 0.03 back on top of the steer, the rear ones are the steer's
+    np.testing.assert_allclose(gain * (a[[1, 3]] - steer[[1, 3]]), -0.03, atol=1e-6)
+    np.testing.assert_allclose(a[[5, 7]], steer[[5, 7]], atol=1e-7)
+    # the front lifts move 0.04 towards -0.9, the rear ones stay at the stance (no load warp: efforts 0)
+    np.testing.assert_allclose(gain * a[LIFTS], [-0.04, -0.04, 0.0, 0.0], atol=1e-6)
+    # once the rise is behind them, the swing returns at the same rate from where it is
+    obs = observation(lambda x: 0.0, command=(1.0, yaw_rate))
+    obs[OBSERVATION_LAYOUT["previous_action"]][[1, 3]] = [-0.3, -0.3]
+    a = drive.action_for(obs, 0, False)
+    np.testing.assert_allclose(-0.3 + gain * (a[[1, 3]] + 0.3) - steer[[1, 3]] * gain, -0.27, atol=1e-6)
+
+
+def test_stairs_whose_tread_is_near_the_wheelbase_are_climbed_with_the_front_axle_helping():
+    # level 4: 0.111 m risers 0.467 m apart, the wheelbase 0.44 m; without the rule the front wheels
+    # meet riser 2 while the rear ones sit on riser 1's corner, and neither axle can push the other
+    assert not _crosses(TerrainDrive(climb_swing=0.0, climb_lift=0.0), 9000, "stairs_up", 4, 600)
+    assert _crosses(TerrainDrive(), 9000, "stairs_up", 4, 600)
+
+
+@pytest.mark.parametrize("name, value", [("climb_window", (0.3, -0.05)), ("climb_window", (0.1,)),
+                                         ("climb_rise", 0.0), ("climb_swing", 1.5), ("climb_lift", -2.0),
+                                         ("climb_rate", 0.0)])
+def test_a_bad_climb_argument_is_named(name, value):
+    with pytest.raises((ValueError, TypeError), match=name):
+        TerrainDrive(**{name: value})
+
+
+def test_a_slope_is_no_riser_to_climb():
+    # the steepest slope (25°) changes the profile by 0.093 m every 0.2 m, under the rear wheels too;
+    # a riser is a change over the slope around it
+    grade = np.tan(np.radians(25))
+    slope = lambda x: grade * (x + 0.4)
+    assert not TerrainDrive(climb_rise=0.02).rear_climb(observation(slope))
+    assert TerrainDrive(climb_rise=0.06).rear_climb(observation(lambda x: slope(x) + (0.08 if x > -0.15 else 0.0)))

@@ -302,7 +302,9 @@ class TerrainDrive(CommandDrive):
     the observation's ``effort``; beyond ``warp_dead``, 0.05: the randomised observation's noise,
     5 % of the peak an entry, is 2.5 % on their warp, and at 0.02 it kept the legs moving, a leg
     motor at its envelope in 11 % of the randomised bar episodes' steps, against 6.5 % at 0.05 and
-    4.1 % without the warp), at most ``warp_rate`` a step: the
+    4.1 % without the warp), at most ``warp_rate`` a step (0.02; at 0.1 it rang at 25 Hz on the
+    stiffer randomised robots, the screws swinging between their force limits every step: a
+    randomised bar episode with 56-71 % of its steps at the envelope, none at 0.02): the
     lightly loaded diagonal is pressed down, the other drawn up, and heave, pitch and roll stay
     the stance's. It never presses a wheel down into a hole: not while the ground's own warp at
     the wheels (the scan there, :func:`scan_at`) puts a wheel it would press more than ``hole_m``
@@ -339,7 +341,7 @@ class TerrainDrive(CommandDrive):
                  rise_window: tuple[float, float] = (-0.4, 0.8), filter_hz: float | None = 4.0,
                  min_speed: float = 0.2, max_swing: float = 0.5, max_rise: float = 0.14,
                  stop_x: float = 0.37, stop_gain: float = 2.0, warp_gain: float = 0.1, warp_dead: float = 0.05,
-                 warp_rate: float = 0.1, hole_m: float = 0.04, climb_window: tuple[float, float] = (-0.05, 0.3),
+                 warp_rate: float = 0.02, hole_m: float = 0.04, climb_window: tuple[float, float] = (-0.05, 0.3),
                  climb_rise: float = 0.06, climb_swing: float = 0.6, climb_lift: float = -0.9,
                  climb_rate: float = 0.03, params: RobotParams | None = None):
         super().__init__(min_speed, max_swing, params)

@@ -252,3 +252,30 @@ def test_a_slope_is_no_riser_to_climb():
     slope = lambda x: grade * (x + 0.4)
     assert not TerrainDrive(climb_rise=0.02).rear_climb(observation(slope))
     assert TerrainDrive(climb_rise=0.06).rear_climb(observation(lambda x: slope(x) + (0.08 if x > -0.15 else 0.0)))
+
+
+def _ringing(warp_rate: float, stiffness: float) -> float:
+    """The largest screw effort (F / F_max) over steps 50-99 of the warp loop closed on a stiff
+    robot written out here: the efforts' warp is -stiffness times the executed lifts' warp (a rigid
+    trunk on four wheels on flat ground), about 0.25 a leg, clipped at the force limit."""
+    from wheelleg.envs.tasks.base import action_filter_gain
+
+    drive, gain, mode = TerrainDrive(warp_rate=warp_rate), action_filter_gain(4.0, 0.02), TerrainDrive.WARP
+    warp, peaks = 0.05, []
+    for _ in range(100):
+        obs = observation(lambda x: 0.0, command=(0.0, 0.0))
+        obs[OBSERVATION_LAYOUT["previous_action"]][LIFTS] = warp * mode
+        effort = np.clip(0.25 - stiffness * warp * mode, -1.0, 1.0)
+        obs[OBSERVATION_LAYOUT["effort"]][0::2] = effort
+        lifts = drive.action_for(obs, 0, False)[LIFTS]
+        warp = float((warp * mode + gain * (lifts - warp * mode)) @ mode) / 4  # through the filter
+        peaks.append(np.abs(effort).max())
+    return max(peaks[50:])
+
+
+def test_the_warp_rings_no_screw_to_its_force_limit_on_a_stiff_robot():
+    # the randomised robot that rang swung its efforts' warp by 1.6 for 0.08 of executed warp, both
+    # clipped by the force limit: stiffer than 20. At 0.1 a step the loop rings at the limit
+    assert _ringing(0.1, 25.0) == pytest.approx(1.0)
+    assert _ringing(0.02, 25.0) < 0.6
+    assert _ringing(0.02, 10.0) < 0.35  # a softer robot settles into the dead band

@@ -315,20 +315,23 @@ class TerrainDrive(CommandDrive):
     at levels 4 and 5 without it); ``warp_gain`` 0 turns it off.
 
     The rear wheels climb with the front ones' help (:meth:`rear_climb`). Driving forward, while a
-    riser of more than ``climb_rise`` (0.06 m: the profile's change, and that less the mean of the
-    changes 0.2 m before and after it, which a slope of constant grade cancels; on the change alone a 25°
-    slope's 0.093 m counts, and slopes up of level 7 were crossed in 8 of 10 episodes) lies within ``climb_window`` (m) ahead of the rear wheels' mean x, the front legs swing
-    back by ``climb_swing`` (swing action units, on top of the steer, at most ``climb_rate`` a step)
-    and their lifts go to ``climb_lift`` (pressed down: the trunk's front raised). A rise higher
-    than the wheel's radius is rolled up only by the friction on its face, the wheel pushed into
-    it by the other axle, so the rear axle climbs when the front carries at least as much as the
-    rear; the swing puts the trunk's centre of mass nearer the front wheels, and the pressed
-    front legs level the trunk (pitched up, its centre of mass moves back) and keep its nose over
-    the next riser. On stairs whose tread is near the wheelbase (level 4: 0.111 m rises on 0.467 m
-    treads, the wheelbase 0.44 m) the front wheels met riser 2 while the rear ones sat on riser 1's
-    corner, each axle waiting for the other to push: a scratch grid (3 episodes a cell at 1 m/s
-    from seed 9000) crossed stairs up of levels 4 and 5 in 0 of 3 without the rule, 3 of 3 with
-    it; the front legs swung back without the press, the trunk's nose met riser 2 at level 5.
+    riser of more than ``climb_rise`` lies within ``climb_window`` (m) ahead of the rear wheels'
+    mean x, the front legs swing back by ``climb_swing`` (swing action units, on top of the steer,
+    at most ``climb_rate`` a step) and their lifts go to ``climb_lift`` (pressed down: the trunk's
+    front raised). A riser is a change of the profile of more than ``climb_rise`` (0.06 m), and as
+    much over the mean of the changes 0.2 m before and after it, which a slope of constant grade
+    cancels (on the change alone a 25° slope's 0.093 m counted, and slopes up of level 7 were
+    crossed in 8 of 10 episodes). A rise higher than the wheel's radius is rolled up only by the
+    friction on its face, the wheel pushed into it by the other axle, so the rear axle climbs when
+    the front carries at least as much as the rear; the swing puts the trunk's centre of mass
+    nearer the front wheels, and the pressed front legs level the trunk (pitched up, its centre of
+    mass moves back) and keep its nose over the next riser. On stairs whose tread is near the
+    wheelbase (level 4: 0.111 m rises on 0.467 m treads, the wheelbase 0.44 m) the front wheels met
+    riser 2 while the rear ones sat on riser 1's corner, each axle waiting for the other to push.
+    With the rule the capability command above crosses stairs up of levels 4 and 5 in 10 and 9 of
+    10 episodes (1 and 0 without), curbs of level 4 in 10 (7); with the front legs swung back but
+    not pressed, the trunk's nose met riser 2 at level 5. The swing loads the RUPU drives: on stairs
+    up of level 3 a leg motor is at its envelope in about 18 % of the steps (7.5 % without the rule).
     """
 
     WARP = np.array([1.0, -1.0, -1.0, 1.0])

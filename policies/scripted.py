@@ -443,8 +443,10 @@ class TerrainDrive(CommandDrive):
         # second alone is positive beside a drop)
         padded = np.concatenate([change[:1], change[:1], change, change[-1:], change[-1:]])
         excess = change - (padded[:-4] + padded[4:]) / 2
-        rear = float(self.wheel_xy(obs)[2:, 0].mean())
-        rise = x[(change > self.climb_rise) & (excess > self.climb_rise)] - rear
+        risers = x[(change > self.climb_rise) & (excess > self.climb_rise)]
+        if not risers.size:  # most steps: no riser, and no need for the wheels' kinematics
+            return False
+        rise = risers - float(self.wheel_xy(obs)[2:, 0].mean())
         return bool(np.any((rise >= self.climb_window[0]) & (rise <= self.climb_window[1])))
 
     def warp_step(self, obs: np.ndarray) -> float:

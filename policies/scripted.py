@@ -273,7 +273,8 @@ class TerrainDrive(CommandDrive):
       centre of mass higher, the robot rolled up fewer steps (stairs up level 3: 4 of 10 against 10).
 
     Before a rise higher than ``max_rise`` above the ground it stands on (:meth:`blocking_rise`;
-    0.14 m, which the wheels do not roll up) it stops: the forward drive is capped at
+    0.17 m: curbs of 0.167 m, level 6, are climbed with the rear climb below, of 0.191 m not;
+    0.14 m until session 20) it stops: the forward drive is capped at
     ``stop_gain`` (1/s) times the gap between the rise and ``stop_x`` ahead of the trunk centre
     (0.37 m: the front wheels' rims 5 cm short of it). Driven into a 0.14 m curb at 1.5 m/s the
     command drive's wheels slammed at 2.8-3.4 robot weights, or the robot fell.
@@ -318,20 +319,37 @@ class TerrainDrive(CommandDrive):
     riser of more than ``climb_rise`` lies within ``climb_window`` (m) ahead of the rear wheels'
     mean x, the front legs swing back by ``climb_swing`` (swing action units, on top of the steer,
     at most ``climb_rate`` a step) and their lifts go to ``climb_lift`` (pressed down: the trunk's
-    front raised). A riser is a change of the profile of more than ``climb_rise`` (0.06 m), and as
-    much over the mean of the changes 0.2 m before and after it, which a slope of constant grade
-    cancels (on the change alone a 25° slope's 0.093 m counted, and slopes up of level 7 were
-    crossed in 8 of 10 episodes). A rise higher than the wheel's radius is rolled up only by the
+    front raised). A riser is a change of the profile of more than ``climb_rise`` (by default the
+    wheel's radius, 0.1 m), and as much over the mean of the changes 0.2 m before and after it,
+    which a slope of constant grade cancels (on the change alone a 25° slope's 0.093 m counted, and
+    slopes up of level 7 were crossed in 8 of 10 episodes). A rise lower than the wheel's radius
+    meets the wheel below its axle and the wheel rolls up it; a higher one is rolled up only by the
     friction on its face, the wheel pushed into it by the other axle, so the rear axle climbs when
     the front carries at least as much as the rear; the swing puts the trunk's centre of mass
-    nearer the front wheels, and the pressed front legs level the trunk (pitched up, its centre of
-    mass moves back) and keep its nose over the next riser. On stairs whose tread is near the
-    wheelbase (level 4: 0.111 m rises on 0.467 m treads, the wheelbase 0.44 m) the front wheels met
-    riser 2 while the rear ones sat on riser 1's corner, each axle waiting for the other to push.
-    With the rule the capability command above crosses stairs up of levels 4 and 5 in 10 and 9 of
-    10 episodes (1 and 0 without), curbs of level 4 in 10 (7); with the front legs swung back but
-    not pressed, the trunk's nose met riser 2 at level 5. The swing loads the RUPU drives: on stairs
-    up of level 3 a leg motor is at its envelope in about 18 % of the steps (7.5 % without the rule).
+    nearer the front wheels. On stairs (a riser more than ``climb_rise`` within ``stairs_window``
+    ahead of the front wheels too) the front legs also press down (``climb_lift``), which keeps the
+    trunk's nose over the next riser: on stairs whose tread is near the wheelbase (level 4: 0.111 m
+    rises on 0.467 m treads, the wheelbase 0.44 m) the front wheels met riser 2 while the rear ones
+    sat on riser 1's corner, each axle waiting for the other to push; with the front legs swung
+    back but not pressed, the trunk's nose met riser 2 at level 5. On a curb (no riser ahead of the
+    front wheels) the front legs keep the stance and the rear legs swing back too (``curb_swing``,
+    at ``climb_rate``): the trunk, and its centre of mass, move ahead over the front wheels, and the
+    pitch the press would add (moving the centre of mass back) stays out. On 5 curbs of level 5
+    (0.142 m, 1 m/s, seeds 9000-9004, the stop lifted to 0.17 m) session 19's rule crossed 2: the
+    rear wheels stuck against the face for the rest of two episodes, and the trunk's nose met the
+    face in one (a fall). With the nose rule below, the front legs pressed or at the stance, 1 of 5;
+    both axles swung back, 5 of 5, and 5 of 5 at level 6 (0.167 m), but stairs up of levels 4-5
+    lost every crossing to the rear swing until it was kept to curbs. A rise higher than
+    ``nose_rise`` (0.135 m; at the stance the trunk's underside is 0.126 m up, its front face 2 cm
+    behind the front wheels' rims) within ``nose_window`` of the front wheels presses the front legs
+    down too.
+
+    The capability command above crosses stairs up of levels 4 and 5 in 10 and 7 of 10 episodes (1
+    and 0 without the rear climb) and curbs of levels 4-6 in 10 each (session 19, the stop at 0.14
+    m and no curb rule: 10, 1, 0). The swing loads the RUPU drives, so it is kept for the rises that
+    need it: with ``climb_rise`` 0.06 m it swung on the 0.093 m risers of level 3 too, and a leg
+    motor was at its envelope in 18 % of those stairs' steps (7.5 % at 0.1 m, and the same
+    crossings; the clone of that teacher, 15 %).
     """
 
     WARP = np.array([1.0, -1.0, -1.0, 1.0])
@@ -342,18 +360,25 @@ class TerrainDrive(CommandDrive):
                  drop_m: float = 0.06, profile_half_width: float = 0.2,
                  drop_enter: tuple[float, float] = (0.0, 0.8), drop_hold: tuple[float, float] = (-0.4, 1.0),
                  rise_window: tuple[float, float] = (-0.4, 0.8), filter_hz: float | None = 4.0,
-                 min_speed: float = 0.2, max_swing: float = 0.5, max_rise: float = 0.14,
+                 min_speed: float = 0.2, max_swing: float = 0.5, max_rise: float = 0.17,
                  stop_x: float = 0.37, stop_gain: float = 2.0, warp_gain: float = 0.1, warp_dead: float = 0.05,
                  warp_rate: float = 0.02, hole_m: float = 0.04, climb_window: tuple[float, float] = (-0.05, 0.3),
-                 climb_rise: float = 0.06, climb_swing: float = 0.6, climb_lift: float = -0.9,
-                 climb_rate: float = 0.03, params: RobotParams | None = None):
+                 climb_rise: float | None = None, climb_swing: float = 0.6, climb_lift: float = -0.9,
+                 climb_rate: float = 0.03, stairs_window: tuple[float, float] = (0.0, 0.5),
+                 curb_swing: float = 0.6, nose_rise: float = 0.135,
+                 nose_window: tuple[float, float] = (-0.1, 0.4), params: RobotParams | None = None):
         super().__init__(min_speed, max_swing, params)
         P = params or RobotParams()
         self.climb_window = check_range("climb_window", climb_window, -1.0, 1.0, unit="m", strict=True)
-        self.climb_rise = check_real("climb_rise", climb_rise, 0.0, low_open=True, unit="m")
+        self.climb_rise = check_real("climb_rise", P.wheel.radius if climb_rise is None else climb_rise, 0.0,
+                                     low_open=True, unit="m")
         self.climb_swing = check_real("climb_swing", climb_swing, 0.0, 1.0, unit="(swing action units)")
         self.climb_lift = check_real("climb_lift", climb_lift, -1.0, 1.0, unit="(lift action units)")
         self.climb_rate = check_real("climb_rate", climb_rate, 0.0, low_open=True)
+        self.stairs_window = check_range("stairs_window", stairs_window, -1.0, 1.0, unit="m", strict=True)
+        self.curb_swing = check_real("curb_swing", curb_swing, 0.0, 1.0, unit="(swing action units)")
+        self.nose_rise = check_real("nose_rise", nose_rise, 0.0, low_open=True, unit="m")
+        self.nose_window = check_range("nose_window", nose_window, -1.0, 1.0, unit="m", strict=True)
         self.high_lift, self.lift_rate, self.rise_m, self.drop_m = high_lift, lift_rate, rise_m, drop_m
         self.max_rise, self.stop_x, self.stop_gain = max_rise, stop_x, stop_gain
         self.drop_enter, self.drop_hold, self.rise_window = drop_enter, drop_hold, rise_window
@@ -430,24 +455,36 @@ class TerrainDrive(CommandDrive):
         """Whether the rear wheels climb (see the class docstring): driving forward, a riser of more
         than ``climb_rise`` within ``climb_window`` of their mean x (the observed attitudes'), for one
         raw observation."""
-        return self._rear_climb(obs, self.features(obs))
+        return self._climb(obs, self.features(obs))[0] is not None
 
-    def _rear_climb(self, obs: np.ndarray, features) -> bool:
+    def climb(self, obs: np.ndarray) -> tuple[str | None, bool]:
+        """(the rear climb: ``"stairs"``, ``"curb"`` or None; whether the front wheels meet a rise that
+        would meet the trunk's nose) for one raw observation (see the class docstring)."""
+        return self._climb(obs, self.features(obs))
+
+    def _climb(self, obs: np.ndarray, features) -> tuple[str | None, bool]:
         from wheelleg.envs.robot.sensing import BASE_OBS_SIZE
 
-        if obs[BASE_OBS_SIZE] <= 0.0:
-            return False
         x, change, _ = features
+        if obs[BASE_OBS_SIZE] <= 0.0 or not np.any(change > self.climb_rise):
+            return None, False  # most steps: no riser, and no need for the wheels' kinematics
+        wheels = self.wheel_xy(obs)[:, 0]
+        front, rear = float(wheels[:2].mean()), float(wheels[2:].mean())
+
+        def within(points, start, window):
+            ahead = points - start
+            return bool(np.any((ahead >= window[0]) & (ahead <= window[1])))
+
         # a riser, not a slope: the change, and the change less the mean of the changes 0.2 m before
         # and after it (held at the scan's ends), which a slope of constant grade cancels (the
         # second alone is positive beside a drop)
         padded = np.concatenate([change[:1], change[:1], change, change[-1:], change[-1:]])
         excess = change - (padded[:-4] + padded[4:]) / 2
-        risers = x[(change > self.climb_rise) & (excess > self.climb_rise)]
-        if not risers.size:  # most steps: no riser, and no need for the wheels' kinematics
-            return False
-        rise = risers - float(self.wheel_xy(obs)[2:, 0].mean())
-        return bool(np.any((rise >= self.climb_window[0]) & (rise <= self.climb_window[1])))
+        nose = within(x[change > self.nose_rise], front, self.nose_window)
+        if not within(x[(change > self.climb_rise) & (excess > self.climb_rise)], rear, self.climb_window):
+            return None, nose
+        stairs = within(x[change > self.climb_rise], front, self.stairs_window)
+        return ("stairs" if stairs else "curb"), nose
 
     def warp_step(self, obs: np.ndarray) -> float:
         """The change of the lifts' warp this step (see the class docstring), in lift action units."""
@@ -473,16 +510,18 @@ class TerrainDrive(CommandDrive):
         a = super().action_for(obs, index, start).copy()
         features, lifts = self.features(obs), self._lifts(obs)  # once a step: the stance and the stop read both
         target = np.full(4, self.high_lift if self._stance(features, lifts) == "high" else 0.0)
-        climb = self._rear_climb(obs, features)
-        if climb:
+        climb, nose = self._climb(obs, features)
+        if nose or climb == "stairs":
             target[:2] = self.climb_lift
-        # the front legs' swing back is the sum of their executed swings (the steer's (s, -s) cancels):
+        # an axle's swing back is the sum of its executed swings (the steer's (s, -s) cancels):
         # moved at climb_rate through the filter, on top of the steer, which keeps its own dynamics
-        back = -float(np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)[[1, 3]].sum()) / 2
-        if climb or back:
-            back = float(_through_filter(np.array([back]), np.array([self.climb_swing if climb else 0.0]),
-                                         self.climb_rate, self.gain)[0])
-            a[[1, 3]] = np.clip(a[[1, 3]] - back, -1.0, 1.0)
+        previous = np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)
+        for legs, swing in (([1, 3], self.climb_swing if climb else 0.0),
+                            ([5, 7], self.curb_swing if climb == "curb" else 0.0)):
+            back = -float(previous[legs].sum()) / 2
+            if swing or back:
+                back = float(_through_filter(np.array([back]), np.array([swing]), self.climb_rate, self.gain)[0])
+                a[legs] = np.clip(a[legs] - back, -1.0, 1.0)
         # the stance moves the lifts less their warp (heave, pitch, roll); the warp moves on its own
         warp = float(lifts @ self.WARP) / 4
         rest = lifts - warp * self.WARP

@@ -4,12 +4,15 @@ drive falls on, and its capped steer keeps the swing drives off their force limi
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import wheelleg  # noqa: F401  (registers the ids)
 from wheelleg.envs.robot.motors import AT_LIMIT
+from wheelleg.envs.robot.params import RobotParams
 from wheelleg.envs.robot.sensing import BASE_OBS_SIZE, OBSERVATION_LAYOUT
 from wheelleg.policies.scripted import SCRIPTED_POLICIES, CommandDrive, TerrainDrive
 
@@ -200,6 +203,7 @@ def test_a_bad_warp_argument_is_named(name, value):
     (step(-0.15, 0.12), (-0.4, 0.0), False),   # ... driving backward: they are not climbing it
     (step(0.45, 0.12), (1.0, 0.0), False),     # ahead of the front wheels: the front axle's rise
     (step(-0.15, -0.12), (1.0, 0.0), False),   # a drop is no climb
+    (step(-0.15, 0.09), (1.0, 0.0), False),    # lower than the wheel's radius (0.1 m): it rolls up it
     (lambda x: 0.0, (1.0, 0.0), False),
 ])
 def test_the_rear_climb_is_read_from_the_scan_at_the_rear_wheels(ground, command, expected):
@@ -208,13 +212,39 @@ def test_the_rear_climb_is_read_from_the_scan_at_the_rear_wheels(ground, command
     assert TerrainDrive().rear_climb(observation(ground, command=command)) is expected
 
 
+def test_the_rear_climb_waits_for_risers_higher_than_the_wheel_radius():
+    # level 3's stairs rise 0.093 m: rolled up without the swing, which cost 18 % of their steps at
+    # a leg motor's envelope when the rule took risers from 0.06 m
+    low = observation(step(-0.15, 0.093))
+    assert not TerrainDrive().rear_climb(low) and TerrainDrive(climb_rise=0.06).rear_climb(low)
+    small = RobotParams(wheel=dataclasses.replace(RobotParams().wheel, radius=0.08))
+    assert TerrainDrive(params=small).climb_rise == pytest.approx(0.08)
+
+
+def stairs(*edges: float, rise: float = 0.12):
+    """The ground of stairs of ``rise`` m whose risers are ``edges`` m ahead."""
+    return lambda x: rise * sum(x > e for e in edges)
+
+
+@pytest.mark.parametrize("ground, expected", [
+    (stairs(-0.15, 0.35), ("stairs", False)),  # the front wheels (x 0.22) meet the next riser
+    (step(-0.15, 0.12), ("curb", False)),      # nothing ahead of them: the last riser, a curb
+    (stairs(-0.15, 0.85), ("curb", False)),    # the next riser 0.63 m ahead of them: not yet
+    (step(0.4, 0.15), (None, True)),           # a curb higher than the nose, 0.18 m ahead of them
+    (step(0.4, 0.12), (None, False)),          # ... lower than it
+    (lambda x: 0.0, (None, False)),
+])
+def test_the_climb_tells_stairs_from_a_curb_and_the_nose_from_the_front_wheels(ground, expected):
+    assert TerrainDrive().climb(observation(ground)) == expected
+
+
 @pytest.mark.parametrize("yaw_rate", [0.0, 1.0])
-def test_climbing_rear_wheels_swing_the_front_legs_back_and_press_them_at_their_rates(yaw_rate):
+def test_climbing_stairs_swings_the_front_legs_back_and_presses_them_at_their_rates(yaw_rate):
     from wheelleg.envs.tasks.base import action_filter_gain
 
     gain = action_filter_gain(4.0, 0.02)
     drive = TerrainDrive(climb_swing=0.6, climb_lift=-0.9, climb_rate=0.03, lift_rate=0.04, filter_hz=4.0)
-    obs = observation(step(-0.15, 0.12), command=(1.0, yaw_rate))
+    obs = observation(stairs(-0.15, 0.35), command=(1.0, yaw_rate))
     a = drive.action_for(obs, 0, False)
     steer = CommandDrive(max_swing=0.5).action_for(obs, 0, False)
     # through the filter (executed = previous + gain * (action - previous), previous 0) the front
@@ -230,6 +260,31 @@ def test_climbing_rear_wheels_swing_the_front_legs_back_and_press_them_at_their_
     np.testing.assert_allclose(-0.3 + gain * (a[[1, 3]] + 0.3) - steer[[1, 3]] * gain, -0.27, atol=1e-6)
 
 
+def test_climbing_a_curb_swings_both_axles_back_at_the_stance():
+    from wheelleg.envs.tasks.base import action_filter_gain
+
+    gain = action_filter_gain(4.0, 0.02)
+    drive = TerrainDrive(climb_swing=0.6, curb_swing=0.6, climb_rate=0.03, filter_hz=4.0)
+    obs = observation(step(-0.15, 0.12))
+    a = drive.action_for(obs, 0, False)
+    steer = CommandDrive(max_swing=0.5).action_for(obs, 0, False)
+    np.testing.assert_allclose(gain * (a[[1, 3, 5, 7]] - steer[[1, 3, 5, 7]]), -0.03, atol=1e-6)
+    np.testing.assert_allclose(a[LIFTS], 0.0, atol=1e-7)  # no press: the trunk stays level
+    # the rear swing returns once the riser is behind the rear wheels
+    obs = observation(lambda x: 0.0)
+    obs[OBSERVATION_LAYOUT["previous_action"]][[5, 7]] = [-0.3, -0.3]
+    a = drive.action_for(obs, 0, False)
+    np.testing.assert_allclose(-0.3 + gain * (a[[5, 7]] + 0.3), -0.27, atol=1e-6)
+
+
+def test_a_curb_higher_than_the_nose_is_met_with_the_front_pressed():
+    from wheelleg.envs.tasks.base import action_filter_gain
+
+    gain = action_filter_gain(4.0, 0.02)
+    a = TerrainDrive(climb_lift=-0.9, lift_rate=0.04, filter_hz=4.0).action_for(observation(step(0.4, 0.15)), 0, False)
+    np.testing.assert_allclose(gain * a[LIFTS], [-0.04, -0.04, 0.0, 0.0], atol=1e-6)
+
+
 def test_stairs_whose_tread_is_near_the_wheelbase_are_climbed_with_the_front_axle_helping():
     # level 4: 0.111 m risers 0.467 m apart, the wheelbase 0.44 m; without the rule the front wheels
     # meet riser 2 while the rear ones sit on riser 1's corner, and neither axle can push the other
@@ -239,7 +294,8 @@ def test_stairs_whose_tread_is_near_the_wheelbase_are_climbed_with_the_front_axl
 
 @pytest.mark.parametrize("name, value", [("climb_window", (0.3, -0.05)), ("climb_window", (0.1,)),
                                          ("climb_rise", 0.0), ("climb_swing", 1.5), ("climb_lift", -2.0),
-                                         ("climb_rate", 0.0)])
+                                         ("climb_rate", 0.0), ("stairs_window", (0.5, 0.0)), ("curb_swing", -0.1),
+                                         ("nose_rise", 0.0), ("nose_window", (0.4,))])
 def test_a_bad_climb_argument_is_named(name, value):
     with pytest.raises((ValueError, TypeError), match=name):
         TerrainDrive(**{name: value})

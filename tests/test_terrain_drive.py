@@ -292,6 +292,12 @@ def test_stairs_whose_tread_is_near_the_wheelbase_are_climbed_with_the_front_axl
     assert _crosses(TerrainDrive(), 9000, "stairs_up", 4, 600)
 
 
+def test_a_curb_of_level_5_is_climbed_with_both_axles_swung_back():
+    # 0.142 m (1.42 wheel radii): with the rear legs held the rear wheels stay against the face
+    assert not _crosses(TerrainDrive(curb_swing=0.0), 9001, "step_up", 5, 600)
+    assert _crosses(TerrainDrive(), 9001, "step_up", 5, 600)
+
+
 @pytest.mark.parametrize("name, value", [("climb_window", (0.3, -0.05)), ("climb_window", (0.1,)),
                                          ("climb_rise", 0.0), ("climb_swing", 1.5), ("climb_lift", -2.0),
                                          ("climb_rate", 0.0), ("stairs_window", (0.5, 0.0)), ("curb_swing", -0.1),

@@ -60,6 +60,38 @@ def test_height_scan_is_the_ground_mj_ray_hits_under_the_scan_points():
     assert checked >= 16
 
 
+@pytest.mark.parametrize("randomize", [False, True])
+def test_the_wheels_touch_the_ground_where_the_map_has_it(randomize):
+    """Every wheel contact on a top (normal within 25° of vertical) lies on the map's ground
+    (:meth:`TerrainMap.height_at`, the map's own description) on turned curbs and steps, ditches
+    and stairs down, driving. A randomised reset calls ``mj_setConst``, which recomputed the pool's
+    and the plane's frame flags from their poses then: turned boxes collided unturned and the plane
+    stayed at 0 under a box whose top it stood in for, while the height scan showed the map."""
+    env = make(randomize=randomize, curriculum=False)
+    u = env.unwrapped
+    wheels, ground = set(u.robot.wheel_geoms), set(u._fall_geoms.tolist())
+    checked, worst = 0, 0.0
+    for type_name in ("step_up", "step_down", "ditch", "stairs_down"):
+        for level in (5, 8):
+            env.reset(seed=level, options={"terrain_type": type_name, "level": level, "command": (0.6, 0.2)})
+            for _ in range(150):
+                _, _, term, trunc, _ = env.step(np.r_[np.zeros(8), 0.3, 0.3].astype(np.float32))
+                for c in u.data.contact[:u.data.ncon]:
+                    if {c.geom1, c.geom2} & wheels and {c.geom1, c.geom2} & ground and abs(c.frame[2]) > 0.9:
+                        x, y, z = c.pos
+                        near = u.terrain_map.height_at(x + np.array([-0.02, 0.02, 0.0, 0.0]),
+                                                       y + np.array([0.0, 0.0, -0.02, 0.02]))
+                        h = float(u.terrain_map.height_at(x, y))
+                        if np.ptp(near) > 1e-9 or abs(near[0] - h) > 1e-9:
+                            continue  # on an edge (a wheel on a corner): the map's height there is either side's
+                        # the contact point lies halfway into the overlap of the two surfaces
+                        worst = max(worst, abs(z - h) - abs(c.dist) / 2)
+                        checked += 1
+                if term or trunc:
+                    break
+    assert checked > 2000 and worst < 0.002, (checked, worst)
+
+
 def test_commands_are_drawn_held_and_resampled():
     env = make(command_interval_s=(0.2, 0.2), zero_command_prob=0.0, speed_range=(0.2, 1.0),
                yaw_rate_range=(-0.5, 0.5))

@@ -876,9 +876,7 @@ class GroundSwitch:
         if self.plane < 0:
             raise ValueError(f"model has no plane geom {name + '_plane'!r} (add_flat_plane adds one)")
         self._bits = (int(model.geom_contype[self.field]), int(model.geom_conaffinity[self.field]))
-        # the compiler marks a geom at its body's origin as "same frame", and the kinematics then
-        # copies the body's pose, ignoring geom_pos: the plane would stay at 0 when moved
-        model.geom_sameframe[self.plane] = 0
+        self.restore_frame()
         self.enabled = True
         """False: always the field (to time or compare the two)."""
         self.plane_height = float(model.geom_pos[self.plane, 2])
@@ -887,6 +885,14 @@ class GroundSwitch:
         """The pool geom whose place the plane takes, or -1 (kept across maps: it is the model's state)."""
         self._covered_bits = (0, 0)
         self.set_map(terrain_map)
+
+    def restore_frame(self) -> None:
+        """Pose the plane by its own ``geom_pos``. The compiler, and ``mujoco.mj_setConst`` (which
+        the randomised envs call at each reset), mark a geom at its body's origin as sharing the
+        body's frame, and the kinematics then copies the body's pose: the plane would stay at 0 when
+        moved (randomised, the plane was off the height it stood in for in 229 of 786 steps on
+        ditch tiles, with the box under it turned off)."""
+        self.model.geom_sameframe[self.plane] = int(mujoco.mjtSameFrame.mjSAMEFRAME_NONE)
 
     def set_map(self, terrain_map: TerrainMap) -> None:
         """Read the map whose field the model holds (:func:`apply_map`); the next :meth:`update` decides anew."""
@@ -1002,9 +1008,7 @@ class BoxPool:
         adr, num = model.body_bvhadr[body], model.body_bvhnum[body]
         if num:  # (the compiler builds no tree over geoms that cannot collide, as parked ones)
             model.bvh_aabb[adr:adr + num] = [0.0, 0.0, 0.0, w / 2 + 1.0, dep / 2 + 1.0, 10.0]
-        # the compiler marks geoms compiled unturned as sharing their body's rotation, and MuJoCo
-        # then never reads their geom_quat: a turned box would collide unturned
-        model.geom_sameframe[self.geoms] = int(mujoco.mjtSameFrame.mjSAMEFRAME_NONE)
+        self.restore_frames()
         # the ground's collision bits: the field's, or its plane's while GroundSwitch has the field off
         grounds = [g for g in (mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in ("floor", "floor_plane"))
                    if g >= 0]
@@ -1022,6 +1026,14 @@ class BoxPool:
         # read once: the parameters' properties are computed on every access, and _span runs each step
         (tw, td), t = p.tiles_extent, p.tile_size
         self._grid = (tw / 2, td / 2, t, p.pool_radius, len(p.types) - 1, p.levels - 1)
+
+    def restore_frames(self) -> None:
+        """Pose the pool's geoms by their own ``geom_pos`` and ``geom_quat``. The compiler, and
+        ``mujoco.mj_setConst`` (which the randomised envs call at each reset), mark a geom that is
+        unturned then as sharing its body's rotation, and MuJoCo then never reads its ``geom_quat``:
+        a turned box placed there later collides unturned (randomised, the turned curbs and steps
+        did so in most steps of their tiles while the height scan showed them turned)."""
+        self.model.geom_sameframe[self.geoms] = int(mujoco.mjtSameFrame.mjSAMEFRAME_NONE)
 
     def reset(self) -> None:
         """Forget the placement: the next :meth:`update` places the boxes anew (after a map change)."""

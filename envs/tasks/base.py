@@ -562,6 +562,10 @@ class WheelLegEnv(gym.Env):
         """World (x, y) of the episode's start, m, and its heading, rad; after :meth:`_sample_task`."""
         return 0.0, 0.0, 0.0
 
+    def _after_set_const(self) -> None:
+        """After ``mujoco.mj_setConst`` (a randomised reset): it recomputes every geom's frame flags
+        (``geom_sameframe``) from the poses then, so a task whose geoms move sets its own again."""
+
     def _out_of_bounds(self) -> bool:
         """Whether the robot has left the terrain (the episode ends, not a fall)."""
         return False
@@ -762,6 +766,7 @@ class WheelLegEnv(gym.Env):
         if self._randomizer is not None:
             self._randomizer.sample(self.np_random)
             mujoco.mj_setConst(self.model, self.data)  # the masses' derived quantities
+            self._after_set_const()
         mujoco.mj_resetData(self.model, self.data)
         rng, s = self.np_random, self.reset_noise_scale
         p = self.params

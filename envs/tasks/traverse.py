@@ -283,6 +283,10 @@ class TraverseEnv(WheelLegEnv):
         self._draw_command(0)
         return self._map_terrain
 
+    def _after_set_const(self) -> None:
+        self._pool.restore_frames()
+        self._switch.restore_frame()
+
     def _start_pose(self) -> tuple[float, float, float]:
         x, y = self._tile.center
         return x, y, self._start_heading

@@ -273,8 +273,9 @@ class TerrainDrive(CommandDrive):
       centre of mass higher, the robot rolled up fewer steps (stairs up level 3: 4 of 10 against 10).
 
     Before a rise higher than ``max_rise`` above the ground it stands on (:meth:`blocking_rise`;
-    0.17 m: curbs of 0.167 m, level 6, are climbed with the rear climb below, of 0.191 m not;
-    0.14 m until session 20) it stops: the forward drive is capped at
+    0.16 m: curbs of 0.142 m, level 5, are climbed with the curb climb below; at 0.17 m so were
+    those of 0.167 m, but the clone of that teacher drove at curbs of 0.191 m too and fell; 0.14 m
+    until session 20) it stops: the forward drive is capped at
     ``stop_gain`` (1/s) times the gap between the rise and ``stop_x`` ahead of the trunk centre
     (0.37 m: the front wheels' rims 5 cm short of it). Driven into a 0.14 m curb at 1.5 m/s the
     command drive's wheels slammed at 2.8-3.4 robot weights, or the robot fell.
@@ -335,7 +336,7 @@ class TerrainDrive(CommandDrive):
     front wheels) the front legs keep the stance and the rear legs swing back too (``curb_swing``,
     at ``climb_rate``): the trunk, and its centre of mass, move ahead over the front wheels, and the
     pitch the press would add (moving the centre of mass back) stays out. On 5 curbs of level 5
-    (0.142 m, 1 m/s, seeds 9000-9004, the stop lifted to 0.17 m) session 19's rule crossed 2: the
+    (0.142 m, 1 m/s, seeds 9000-9004, the stop at 0.17 m) session 19's rule crossed 2: the
     rear wheels stuck against the face for the rest of two episodes, and the trunk's nose met the
     face in one (a fall). With the nose rule below, the front legs pressed or at the stance, 1 of 5;
     both axles swung back, 5 of 5, and 5 of 5 at level 6 (0.167 m), but stairs up of levels 4-5
@@ -344,12 +345,12 @@ class TerrainDrive(CommandDrive):
     behind the front wheels' rims) within ``nose_window`` of the front wheels presses the front legs
     down too.
 
-    The capability command above crosses stairs up of levels 4 and 5 in 10 and 7 of 10 episodes (1
-    and 0 without the rear climb) and curbs of levels 4-6 in 10 each (session 19, the stop at 0.14
-    m and no curb rule: 10, 1, 0). The swing loads the RUPU drives, so it is kept for the rises that
-    need it: with ``climb_rise`` 0.06 m it swung on the 0.093 m risers of level 3 too, and a leg
-    motor was at its envelope in 18 % of those stairs' steps (7.5 % at 0.1 m, and the same
-    crossings; the clone of that teacher, 15 %).
+    The capability command above (the stop at 0.17 m) crosses stairs up of levels 4 and 5 in 10 and
+    7 of 10 episodes (1 and 0 without the rear climb) and curbs of levels 4-6 in 10 each (session
+    19, the stop at 0.14 m and no curb rule: 10, 1, 0). The swing loads the RUPU drives, so it is
+    kept for the rises that need it: with ``climb_rise`` 0.06 m it swung on the 0.093 m risers of
+    level 3 too, and a leg motor was at its envelope in 18 % of those stairs' steps (7.5 % at 0.1 m,
+    and the same crossings; the clone of that teacher, 15 %).
     """
 
     WARP = np.array([1.0, -1.0, -1.0, 1.0])
@@ -360,7 +361,7 @@ class TerrainDrive(CommandDrive):
                  drop_m: float = 0.06, profile_half_width: float = 0.2,
                  drop_enter: tuple[float, float] = (0.0, 0.8), drop_hold: tuple[float, float] = (-0.4, 1.0),
                  rise_window: tuple[float, float] = (-0.4, 0.8), filter_hz: float | None = 4.0,
-                 min_speed: float = 0.2, max_swing: float = 0.5, max_rise: float = 0.17,
+                 min_speed: float = 0.2, max_swing: float = 0.5, max_rise: float = 0.16,
                  stop_x: float = 0.37, stop_gain: float = 2.0, warp_gain: float = 0.1, warp_dead: float = 0.05,
                  warp_rate: float = 0.02, hole_m: float = 0.04, climb_window: tuple[float, float] = (-0.05, 0.3),
                  climb_rise: float | None = None, climb_swing: float = 0.6, climb_lift: float = -0.9,

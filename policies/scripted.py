@@ -278,7 +278,12 @@ class TerrainDrive(CommandDrive):
     until session 20) it stops: the forward drive is capped at
     ``stop_gain`` (1/s) times the gap between the rise and ``stop_x`` ahead of the trunk centre
     (0.37 m: the front wheels' rims 5 cm short of it). Driven into a 0.14 m curb at 1.5 m/s the
-    command drive's wheels slammed at 2.8-3.4 robot weights, or the robot fell.
+    command drive's wheels slammed at 2.8-3.4 robot weights, or the robot fell. Before a rise
+    higher than the trunk's nose (``nose_rise``, below), climbed or not, the drive is capped at
+    ``approach_speed`` (0.3 m/s) plus that: the teacher's own crossings did not change (curbs of
+    level 5 in 9 of 10 at 1 m/s), but its clone, which told the curbs it climbs (0.142 m) from
+    those it stops at (0.167 m up) less sharply, drove into a 0.191 m curb at 0.94 m/s and hit it
+    at 2.3 weights (runs/tr_s20d, tests/test_policies.py).
 
     The scan's profile along the heading is the mean of its columns within ``profile_half_width``
     of the centre line (the scan's noise, 0.02 m a point under randomisation, averaged over five);
@@ -366,7 +371,7 @@ class TerrainDrive(CommandDrive):
                  warp_rate: float = 0.02, hole_m: float = 0.04, climb_window: tuple[float, float] = (-0.05, 0.3),
                  climb_rise: float | None = None, climb_swing: float = 0.6, climb_lift: float = -0.9,
                  climb_rate: float = 0.03, stairs_window: tuple[float, float] = (0.0, 0.5),
-                 curb_swing: float = 0.6, nose_rise: float = 0.135,
+                 curb_swing: float = 0.6, nose_rise: float = 0.135, approach_speed: float = 0.3,
                  nose_window: tuple[float, float] = (-0.1, 0.4), params: RobotParams | None = None):
         super().__init__(min_speed, max_swing, params)
         P = params or RobotParams()
@@ -380,6 +385,7 @@ class TerrainDrive(CommandDrive):
         self.curb_swing = check_real("curb_swing", curb_swing, 0.0, 1.0, unit="(swing action units)")
         self.nose_rise = check_real("nose_rise", nose_rise, 0.0, low_open=True, unit="m")
         self.nose_window = check_range("nose_window", nose_window, -1.0, 1.0, unit="m", strict=True)
+        self.approach_speed = check_real("approach_speed", approach_speed, 0.0, unit="m/s")
         self.high_lift, self.lift_rate, self.rise_m, self.drop_m = high_lift, lift_rate, rise_m, drop_m
         self.max_rise, self.stop_x, self.stop_gain = max_rise, stop_x, stop_gain
         self.drop_enter, self.drop_hold, self.rise_window = drop_enter, drop_hold, rise_window
@@ -426,19 +432,20 @@ class TerrainDrive(CommandDrive):
         drop = (change < -self.drop_m) & (x >= lo) & (x <= hi)
         return "high" if drop.any() else "stance"
 
-    def blocking_rise(self, obs: np.ndarray) -> float | None:
+    def blocking_rise(self, obs: np.ndarray, height: float | None = None) -> float | None:
         """x (m, heading frame) of the nearest rise ahead of the trunk centre higher than
-        ``max_rise`` above the ground the robot stands on, or None: the mean of the two profile
-        rows past the rise less the highest row from the rear wheels (0.2 m behind) to it (a
-        ditch's far wall rises from its floor, not from the rim the robot stands on)."""
-        return self._blocking_rise(self.features(obs))
+        ``height`` (default ``max_rise``) above the ground the robot stands on, or None: the mean
+        of the two profile rows past the rise less the highest row from the rear wheels (0.2 m
+        behind) to it (a ditch's far wall rises from its floor, not from the rim the robot stands
+        on)."""
+        return self._rise_ahead(self.features(obs), self.max_rise if height is None else height)
 
-    def _blocking_rise(self, features) -> float | None:
+    def _rise_ahead(self, features, height: float) -> float | None:
         x, change, profile = features
         for i in np.nonzero((x > 0.0) & (change > self.rise_m))[0]:
             # the change at x[i] compares profile rows i and i + 2 (rows of the scan; x[i] is row
             # i + 1's): the edge lies between them
-            if profile[i + 2:i + 4].mean() - profile[2:i + 1].max() > self.max_rise:
+            if profile[i + 2:i + 4].mean() - profile[2:i + 1].max() > height:
                 return float(x[i])
         return None
 
@@ -531,9 +538,13 @@ class TerrainDrive(CommandDrive):
             warp += self.warp_step(obs)
         executed = np.clip(rest + warp * self.WARP, -1.0, 1.0)
         a[[0, 2, 4, 6]] = np.clip(lifts + (executed - lifts) / self.gain, -1.0, 1.0)
-        edge = self._blocking_rise(features)
-        if edge is not None:  # forward no faster than stops the front wheels stop_x short of it
-            a[8:] = np.minimum(a[8:], max(0.0, self.stop_gain * (edge - self.stop_x)) * self.speed_to_action)
+        # forward no faster than stops the front wheels stop_x short of a rise over max_rise, and
+        # than brings them there at approach_speed before one over the nose
+        for height, speed in ((self.max_rise, 0.0), (self.nose_rise, self.approach_speed)):
+            edge = self._rise_ahead(features, height)
+            if edge is not None:
+                cap = speed + max(0.0, self.stop_gain * (edge - self.stop_x))
+                a[8:] = np.minimum(a[8:], cap * self.speed_to_action)
         return a
 
 

@@ -59,6 +59,16 @@ def test_the_stance_follows_the_scan(ground, lift, expected):
     assert TerrainDrive().stance(observation(ground, lift)) == expected
 
 
+def test_it_approaches_a_rise_higher_than_the_nose_slowly():
+    # a 0.15 m rise (over the 0.135 m nose, under the 0.16 m stop) 0.5 m ahead: 0.3 m/s plus 2 /s
+    # times the gap to 0.37 m, in wheel actions (1 m/s is 0.5); 0.10 m: the command's 1.5 m/s
+    drive = TerrainDrive(max_rise=0.16, nose_rise=0.135, approach_speed=0.3, stop_x=0.37, stop_gain=2.0)
+    np.testing.assert_allclose(drive.action_for(observation(step(0.55, 0.15), command=(1.5, 0.0)), 0, False)[8:],
+                               (0.3 + 2.0 * (0.5 - 0.37)) * 0.5, rtol=1e-6)
+    np.testing.assert_allclose(drive.action_for(observation(step(0.55, 0.10), command=(1.5, 0.0)), 0, False)[8:],
+                               0.75, rtol=1e-6)
+
+
 @pytest.mark.parametrize("ground, edge", [
     (step(0.55, 0.15), 0.5),        # a 0.15 m rise between rows 0.5 and 0.6: too high to roll up
     (step(0.55, 0.10), None),       # a 0.10 m one is rolled up
@@ -67,7 +77,7 @@ def test_the_stance_follows_the_scan(ground, lift, expected):
     (step(-0.25, 0.15), None),      # behind the trunk centre: the robot is on it
 ])
 def test_it_stops_short_of_a_rise_it_cannot_roll_up(ground, edge):
-    drive = TerrainDrive(max_rise=0.125, stop_x=0.37, stop_gain=2.0)
+    drive = TerrainDrive(max_rise=0.125, nose_rise=0.3, stop_x=0.37, stop_gain=2.0)
     obs = observation(ground, command=(1.5, 0.0))
     assert drive.blocking_rise(obs) == (None if edge is None else pytest.approx(edge))
     # 1.5 m/s on 0.1 m wheels of 20 rad/s is 0.75; near the rise, 2 /s times the gap to 0.37 m
@@ -301,7 +311,8 @@ def test_a_curb_of_level_5_is_climbed_with_both_axles_swung_back():
 @pytest.mark.parametrize("name, value", [("climb_window", (0.3, -0.05)), ("climb_window", (0.1,)),
                                          ("climb_rise", 0.0), ("climb_swing", 1.5), ("climb_lift", -2.0),
                                          ("climb_rate", 0.0), ("stairs_window", (0.5, 0.0)), ("curb_swing", -0.1),
-                                         ("nose_rise", 0.0), ("nose_window", (0.4,))])
+                                         ("nose_rise", 0.0), ("nose_window", (0.4,)),
+                                         ("approach_speed", -0.1)])
 def test_a_bad_climb_argument_is_named(name, value):
     with pytest.raises((ValueError, TypeError), match=name):
         TerrainDrive(**{name: value})

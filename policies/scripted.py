@@ -280,8 +280,9 @@ class TerrainDrive(CommandDrive):
     (0.37 m: the front wheels' rims 5 cm short of it). Driven into a 0.14 m curb at 1.5 m/s the
     command drive's wheels slammed at 2.8-3.4 robot weights, or the robot fell. Before a rise
     higher than the trunk's nose (``nose_rise``, below), climbed or not, the drive is capped at
-    ``approach_speed`` (0.3 m/s) plus that: the teacher's own crossings did not change (curbs of
-    level 5 in 9 of 10 at 1 m/s), but its clone, which told the curbs it climbs (0.142 m) from
+    ``approach_speed`` (0.3 m/s) plus that: the teacher's own crossings changed little (curbs of
+    level 5 in 9 of 10 at 1 m/s from seed 9000 with and without it; in the capability command
+    below 8 against 10), but its clone, which told the curbs it climbs (0.142 m) from
     those it stops at (0.167 m up) less sharply, drove into a 0.191 m curb at 0.94 m/s and hit it
     at 2.3 weights (runs/tr_s20d, tests/test_policies.py).
 

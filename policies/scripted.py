@@ -277,7 +277,11 @@ class TerrainDrive(CommandDrive):
     those of 0.167 m, but the clone of that teacher drove at curbs of 0.191 m too and fell; 0.14 m
     until session 20) it stops: the forward drive is capped at
     ``stop_gain`` (1/s) times the gap between the rise and ``stop_x`` ahead of the trunk centre
-    (0.37 m: the front wheels' rims 5 cm short of it). Driven into a 0.14 m curb at 1.5 m/s the
+    (0.37 m: the front wheels' rims 5 cm short of it), and a scan row closer than that it backs
+    off at ``stop_reverse`` (0.2 m/s): a clone that crept past the stop had been labelled only "no
+    faster than 0" there, and then the nose's press below, and climbed at a 0.191 m curb and fell
+    (runs/tr_s20e); now the label takes it back, and the press is kept to the rises it climbs.
+    Driven into a 0.14 m curb at 1.5 m/s the
     command drive's wheels slammed at 2.8-3.4 robot weights, or the robot fell. Before a rise
     higher than the trunk's nose (``nose_rise``, below), climbed or not, the drive is capped at
     ``approach_speed`` (0.3 m/s) plus that: the teacher's own crossings changed little (curbs of
@@ -373,6 +377,7 @@ class TerrainDrive(CommandDrive):
                  climb_rise: float | None = None, climb_swing: float = 0.6, climb_lift: float = -0.9,
                  climb_rate: float = 0.03, stairs_window: tuple[float, float] = (0.0, 0.5),
                  curb_swing: float = 0.6, nose_rise: float = 0.135, approach_speed: float = 0.3,
+                 stop_reverse: float = 0.2,
                  nose_window: tuple[float, float] = (-0.1, 0.4), params: RobotParams | None = None):
         super().__init__(min_speed, max_swing, params)
         P = params or RobotParams()
@@ -387,6 +392,7 @@ class TerrainDrive(CommandDrive):
         self.nose_rise = check_real("nose_rise", nose_rise, 0.0, low_open=True, unit="m")
         self.nose_window = check_range("nose_window", nose_window, -1.0, 1.0, unit="m", strict=True)
         self.approach_speed = check_real("approach_speed", approach_speed, 0.0, unit="m/s")
+        self.stop_reverse = check_real("stop_reverse", stop_reverse, 0.0, unit="m/s")
         self.high_lift, self.lift_rate, self.rise_m, self.drop_m = high_lift, lift_rate, rise_m, drop_m
         self.max_rise, self.stop_x, self.stop_gain = max_rise, stop_x, stop_gain
         self.drop_enter, self.drop_hold, self.rise_window = drop_enter, drop_hold, rise_window
@@ -395,9 +401,10 @@ class TerrainDrive(CommandDrive):
         self.warp_rate = check_real("warp_rate", warp_rate, 0.0, low_open=True)
         self.hole_m = check_real("hole_m", hole_m, 0.0, unit="m")
         self.gain = action_filter_gain(filter_hz, P.sim.control_period)
-        from wheelleg.envs.robot.terrain_map import SCAN_Y
+        from wheelleg.envs.robot.terrain_map import SCAN_X, SCAN_Y
 
         self._columns = np.abs(SCAN_Y) <= profile_half_width + 1e-9
+        self._row = float(SCAN_X[1] - SCAN_X[0])
         self._params = P
         self._hips = np.array([P.hip_position(n) for n in P.LEG_NAMES])
         self._rotations = np.array([P.leg_rotation(n) for n in P.LEG_NAMES])
@@ -489,7 +496,8 @@ class TerrainDrive(CommandDrive):
         # second alone is positive beside a drop)
         padded = np.concatenate([change[:1], change[:1], change, change[-1:], change[-1:]])
         excess = change - (padded[:-4] + padded[4:]) / 2
-        nose = within(x[change > self.nose_rise], front, self.nose_window)
+        # not for a rise it stops at: pressed there, a clone that crept up to it climbed and fell
+        nose = within(x[(change > self.nose_rise) & (change <= self.max_rise)], front, self.nose_window)
         if not within(x[(change > self.climb_rise) & (excess > self.climb_rise)], rear, self.climb_window):
             return None, nose
         stairs = within(x[change > self.climb_rise], front, self.stairs_window)
@@ -541,10 +549,16 @@ class TerrainDrive(CommandDrive):
         a[[0, 2, 4, 6]] = np.clip(lifts + (executed - lifts) / self.gain, -1.0, 1.0)
         # forward no faster than stops the front wheels stop_x short of a rise over max_rise, and
         # than brings them there at approach_speed before one over the nose
-        for height, speed in ((self.max_rise, 0.0), (self.nose_rise, self.approach_speed)):
+        # a row of the scan inside stop_x of a rise it stops at, it backs off at stop_reverse: a
+        # clone that overshoots the stop is labelled back (within one row it stays, as the edge's
+        # reading moves by a row at a time: backing off at once made it shuttle between two rows)
+        for height, speed, reverse in ((self.max_rise, 0.0, True), (self.nose_rise, self.approach_speed, False)):
             edge = self._rise_ahead(features, height)
             if edge is not None:
-                cap = speed + max(0.0, self.stop_gain * (edge - self.stop_x))
+                if reverse and edge < self.stop_x - self._row:
+                    cap = -self.stop_reverse
+                else:
+                    cap = speed + max(0.0, self.stop_gain * (edge - self.stop_x))
                 a[8:] = np.minimum(a[8:], cap * self.speed_to_action)
         return a
 

@@ -75,13 +75,15 @@ def test_it_approaches_a_rise_higher_than_the_nose_slowly():
     (lambda x: -0.20 if 0.35 < x < 0.65 else 0.0, None),  # a ditch's far wall rises from its floor
     (step(0.55, -0.15), None),      # a drop is driven off
     (step(-0.25, 0.15), None),      # behind the trunk centre: the robot is on it
+    (step(0.25, 0.15), 0.2),        # a row (0.1 m) inside 0.37 m: back off at 0.2 m/s
+    (step(0.35, 0.15), 0.3),        # within a row of it: stay
 ])
 def test_it_stops_short_of_a_rise_it_cannot_roll_up(ground, edge):
     drive = TerrainDrive(max_rise=0.125, nose_rise=0.3, stop_x=0.37, stop_gain=2.0)
     obs = observation(ground, command=(1.5, 0.0))
     assert drive.blocking_rise(obs) == (None if edge is None else pytest.approx(edge))
     # 1.5 m/s on 0.1 m wheels of 20 rad/s is 0.75; near the rise, 2 /s times the gap to 0.37 m
-    expected = 0.75 if edge is None else 2.0 * (edge - 0.37) * 0.5
+    expected = 0.75 if edge is None else (-0.2 if edge < 0.27 else 2.0 * max(edge - 0.37, 0.0)) * 0.5
     np.testing.assert_allclose(drive.action_for(obs, 0, False)[8:], expected, rtol=1e-6)  # float32 actions
 
 
@@ -242,6 +244,7 @@ def stairs(*edges: float, rise: float = 0.12):
     (stairs(-0.15, 0.85), ("curb", False)),    # the next riser 0.63 m ahead of them: not yet
     (step(0.4, 0.15), (None, True)),           # a curb higher than the nose, 0.18 m ahead of them
     (step(0.4, 0.12), (None, False)),          # ... lower than it
+    (step(0.4, 0.2), (None, False)),           # ... higher than the stop (0.16 m): not climbed
     (lambda x: 0.0, (None, False)),
 ])
 def test_the_climb_tells_stairs_from_a_curb_and_the_nose_from_the_front_wheels(ground, expected):
@@ -312,7 +315,7 @@ def test_a_curb_of_level_5_is_climbed_with_both_axles_swung_back():
                                          ("climb_rise", 0.0), ("climb_swing", 1.5), ("climb_lift", -2.0),
                                          ("climb_rate", 0.0), ("stairs_window", (0.5, 0.0)), ("curb_swing", -0.1),
                                          ("nose_rise", 0.0), ("nose_window", (0.4,)),
-                                         ("approach_speed", -0.1)])
+                                         ("approach_speed", -0.1), ("stop_reverse", -0.1)])
 def test_a_bad_climb_argument_is_named(name, value):
     with pytest.raises((ValueError, TypeError), match=name):
         TerrainDrive(**{name: value})

@@ -282,11 +282,13 @@ class TerrainDrive(CommandDrive):
     faster than 0" there, and then the nose's press below, and climbed at a 0.191 m curb and fell
     (runs/tr_s20e); now the label takes it back, and the press is kept to the rises it climbs.
     Driven into a 0.14 m curb at 1.5 m/s the
-    command drive's wheels slammed at 2.8-3.4 robot weights, or the robot fell. Before a rise
-    higher than the trunk's nose (``nose_rise``, below), climbed or not, the drive is capped at
-    ``approach_speed`` (0.3 m/s) plus that: the teacher's own crossings changed little (curbs of
-    level 5 in 9 of 10 at 1 m/s from seed 9000 with and without it; in the capability command
-    below 8 against 10), but its clone, which told the curbs it climbs (0.142 m) from
+    command drive's wheels slammed at 2.8-3.4 robot weights, or the robot fell. While the scan
+    holds a rise higher than the trunk's nose (``nose_rise``, below) ahead, climbed or not, the
+    drive is capped at ``approach_speed`` (0.3 m/s; a cap of 0.3 m/s plus the stop's 2 /s times the
+    gap, as first tried, let the teacher's wheels meet the 0.191 m curbs of level 7 at up to 2.7
+    weights in 10 episodes at 1 m/s, the constant one 1.7): the teacher's own crossings changed
+    little (curbs of level 5 in 8 of 10 at 1 m/s from seed 9000, 9 without it), but its clone,
+    which told the curbs it climbs (0.142 m) from
     those it stops at (0.167 m up) less sharply, drove into a 0.191 m curb at 0.94 m/s and hit it
     at 2.3 weights (runs/tr_s20d, tests/test_policies.py).
 
@@ -552,14 +554,13 @@ class TerrainDrive(CommandDrive):
         # a row of the scan inside stop_x of a rise it stops at, it backs off at stop_reverse: a
         # clone that overshoots the stop is labelled back (within one row it stays, as the edge's
         # reading moves by a row at a time: backing off at once made it shuttle between two rows)
-        for height, speed, reverse in ((self.max_rise, 0.0, True), (self.nose_rise, self.approach_speed, False)):
-            edge = self._rise_ahead(features, height)
-            if edge is not None:
-                if reverse and edge < self.stop_x - self._row:
-                    cap = -self.stop_reverse
-                else:
-                    cap = speed + max(0.0, self.stop_gain * (edge - self.stop_x))
-                a[8:] = np.minimum(a[8:], cap * self.speed_to_action)
+        edge = self._rise_ahead(features, self.max_rise)
+        if edge is not None:
+            inside = edge < self.stop_x - self._row
+            cap = -self.stop_reverse if inside else self.stop_gain * max(edge - self.stop_x, 0.0)
+            a[8:] = np.minimum(a[8:], cap * self.speed_to_action)
+        if self._rise_ahead(features, self.nose_rise) is not None:
+            a[8:] = np.minimum(a[8:], self.approach_speed * self.speed_to_action)
         return a
 
 

@@ -60,11 +60,11 @@ def test_the_stance_follows_the_scan(ground, lift, expected):
 
 
 def test_it_approaches_a_rise_higher_than_the_nose_slowly():
-    # a 0.15 m rise (over the 0.135 m nose, under the 0.16 m stop) 0.5 m ahead: 0.3 m/s plus 2 /s
-    # times the gap to 0.37 m, in wheel actions (1 m/s is 0.5); 0.10 m: the command's 1.5 m/s
+    # a 0.15 m rise (over the 0.135 m nose, under the 0.16 m stop) 0.9 m ahead: 0.3 m/s, in wheel
+    # actions (1 m/s is 0.5); 0.10 m: the command's 1.5 m/s
     drive = TerrainDrive(max_rise=0.16, nose_rise=0.135, approach_speed=0.3, stop_x=0.37, stop_gain=2.0)
-    np.testing.assert_allclose(drive.action_for(observation(step(0.55, 0.15), command=(1.5, 0.0)), 0, False)[8:],
-                               (0.3 + 2.0 * (0.5 - 0.37)) * 0.5, rtol=1e-6)
+    np.testing.assert_allclose(drive.action_for(observation(step(0.95, 0.15), command=(1.5, 0.0)), 0, False)[8:],
+                               0.3 * 0.5, rtol=1e-6)
     np.testing.assert_allclose(drive.action_for(observation(step(0.55, 0.10), command=(1.5, 0.0)), 0, False)[8:],
                                0.75, rtol=1e-6)
 

@@ -281,16 +281,16 @@ class TerrainDrive(CommandDrive):
     off at ``stop_reverse`` (0.2 m/s): a clone that crept past the stop had been labelled only "no
     faster than 0" there, and then the nose's press below, and climbed at a 0.191 m curb and fell
     (runs/tr_s20e); now the label takes it back, and the press is kept to the rises it climbs.
-    Driven into a 0.14 m curb at 1.5 m/s the
-    command drive's wheels slammed at 2.8-3.4 robot weights, or the robot fell. While the scan
+    Driven into a 0.14 m curb at 1.5 m/s the command drive's wheels slammed at 2.8-3.4 robot
+    weights, or the robot fell. While the scan
     holds a rise higher than the trunk's nose (``nose_rise``, below) ahead, climbed or not, the
     drive is capped at ``approach_speed`` (0.3 m/s; a cap of 0.3 m/s plus the stop's 2 /s times the
     gap, as first tried, let the teacher's wheels meet the 0.191 m curbs of level 7 at up to 2.7
     weights in 10 episodes at 1 m/s, the constant one 1.7): the teacher's own crossings changed
     little (curbs of level 5 in 8 of 10 at 1 m/s from seed 9000, 9 without it), but its clone,
-    which told the curbs it climbs (0.142 m) from
-    those it stops at (0.167 m up) less sharply, drove into a 0.191 m curb at 0.94 m/s and hit it
-    at 2.3 weights (runs/tr_s20d, tests/test_policies.py).
+    which told the curbs it climbs (0.142 m) from those it stops at (0.167 m up) less sharply,
+    drove into a 0.191 m curb at 0.94 m/s and hit it at 2.3 weights (runs/tr_s20d,
+    tests/test_policies.py).
 
     The scan's profile along the heading is the mean of its columns within ``profile_half_width``
     of the centre line (the scan's noise, 0.02 m a point under randomisation, averaged over five);
@@ -442,13 +442,12 @@ class TerrainDrive(CommandDrive):
         drop = (change < -self.drop_m) & (x >= lo) & (x <= hi)
         return "high" if drop.any() else "stance"
 
-    def blocking_rise(self, obs: np.ndarray, height: float | None = None) -> float | None:
+    def blocking_rise(self, obs: np.ndarray) -> float | None:
         """x (m, heading frame) of the nearest rise ahead of the trunk centre higher than
-        ``height`` (default ``max_rise``) above the ground the robot stands on, or None: the mean
-        of the two profile rows past the rise less the highest row from the rear wheels (0.2 m
-        behind) to it (a ditch's far wall rises from its floor, not from the rim the robot stands
-        on)."""
-        return self._rise_ahead(self.features(obs), self.max_rise if height is None else height)
+        ``max_rise`` above the ground the robot stands on, or None: the mean of the two profile
+        rows past the rise less the highest row from the rear wheels (0.2 m behind) to it (a
+        ditch's far wall rises from its floor, not from the rim the robot stands on)."""
+        return self._rise_ahead(self.features(obs), self.max_rise)
 
     def _rise_ahead(self, features, height: float) -> float | None:
         x, change, profile = features
@@ -484,7 +483,7 @@ class TerrainDrive(CommandDrive):
         from wheelleg.envs.robot.sensing import BASE_OBS_SIZE
 
         x, change, _ = features
-        if obs[BASE_OBS_SIZE] <= 0.0 or not np.any(change > self.climb_rise):
+        if obs[BASE_OBS_SIZE] <= 0.0 or not np.any(change > min(self.climb_rise, self.nose_rise)):
             return None, False  # most steps: no riser, and no need for the wheels' kinematics
         wheels = self.wheel_xy(obs)[:, 0]
         front, rear = float(wheels[:2].mean()), float(wheels[2:].mean())
@@ -549,11 +548,11 @@ class TerrainDrive(CommandDrive):
             warp += self.warp_step(obs)
         executed = np.clip(rest + warp * self.WARP, -1.0, 1.0)
         a[[0, 2, 4, 6]] = np.clip(lifts + (executed - lifts) / self.gain, -1.0, 1.0)
-        # forward no faster than stops the front wheels stop_x short of a rise over max_rise, and
-        # than brings them there at approach_speed before one over the nose
-        # a row of the scan inside stop_x of a rise it stops at, it backs off at stop_reverse: a
-        # clone that overshoots the stop is labelled back (within one row it stays, as the edge's
-        # reading moves by a row at a time: backing off at once made it shuttle between two rows)
+        # no faster than stops the front wheels stop_x short of a rise over max_rise; a scan row
+        # inside stop_x it backs off at stop_reverse, so a clone that overshoots the stop is
+        # labelled back (within one row it stays: the edge's reading moves a row at a time, and
+        # backing off at once shuttled between two rows); and no faster than approach_speed while
+        # a rise over the nose lies ahead
         edge = self._rise_ahead(features, self.max_rise)
         if edge is not None:
             inside = edge < self.stop_x - self._row

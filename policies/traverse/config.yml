@@ -13,7 +13,7 @@ clip_range: 0.2
 ent_coef: 0.0
 vf_coef: 0.5
 max_grad_norm: 0.5
-policy_kwargs: dict(log_std_init=-1.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))
+policy_kwargs: dict(log_std_init=-1.0, net_arch=dict(pi=[256, 256], vf=[128, 128]))
 normalize: true
 env_kwargs:
   reward_weights:
@@ -37,7 +37,7 @@ warm_start:
   critic_steps: 100000
   batch_size: 256
   learning_rate: 0.001
-  dagger_rounds: 4
+  dagger_rounds: 6
   dagger_steps: 100000
   policy: terrain_drive
 caps: null
@@ -57,8 +57,8 @@ policy_architecture:
   policy_class: ActorCriticPolicy
   net_arch:
     pi:
-    - 128
-    - 128
+    - 256
+    - 256
     vf:
     - 128
     - 128
@@ -73,15 +73,15 @@ policy_architecture:
 training:
   warm_start:
     policy: terrain_drive
-    env_steps: 600000
-    clone_mse: 0.000387
+    env_steps: 800000
+    clone_mse: 0.000437
   env_steps: 100352
-  wall_minutes_this_session: 28.56
+  wall_minutes_this_session: 52.25
   final_step_height_range: null
   final_curriculum_state:
     terrain_level:
     - 8
-    - 7
     - 5
-    - 3
+    - 7
+    - 7
   success_window_episodes: 100

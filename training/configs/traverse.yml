@@ -18,7 +18,7 @@ clip_range: 0.2
 ent_coef: 0.0
 vf_coef: 0.5
 max_grad_norm: 0.5
-policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[256, 256], vf=[128, 128]))"  # a 128-wide actor: README, session 21
 normalize: true         # VecNormalize on observations and rewards
 env_kwargs:
   # the RL recipe's terms (traverse_rl.yml): what the critic learns; the held actor does not see them
@@ -28,11 +28,12 @@ env_kwargs:
   action_filter_hz: 4.0   # the teacher's filter_hz
   randomize: true
 # 200 k recorded teacher steps in the training envs (the env's own terrain curriculum moves their
-# levels as the teacher crosses), 4 DAgger rounds of 100 k (the clone drives, the teacher labels;
-# session 18: 2 of 50 k ended the bar episodes on level 5.39, 4 of 100 k on 5.99), the actor held
-# past n_timesteps
+# levels as the teacher crosses), 6 DAgger rounds of 100 k (the clone drives, the teacher labels;
+# session 18: 2 of 50 k ended the bar episodes on level 5.39, 4 of 100 k on 5.99; session 21: 6 of
+# 100 k with the 256-wide actor on 6.69, 6.84 and 6.85 from seeds 1000, 2000 and 3000, with the
+# 128-wide one on 5.95, 5.69 and 5.89), the actor held past n_timesteps
 warm_start: {policy: terrain_drive, steps: 200000, epochs: 20, log_std: -2.3, critic_steps: 100000,
-             dagger_rounds: 4, dagger_steps: 100000}
+             dagger_rounds: 6, dagger_steps: 100000}
 caps: null
 regularisation_ramp: null
 curriculum: null        # the terrain curriculum is the env's own; the training logs its mean level

@@ -363,13 +363,6 @@ class TerrainDrive(CommandDrive):
     kept for the rises that need it: with ``climb_rise`` 0.06 m it swung on the 0.093 m risers of
     level 3 too, and a leg motor was at its envelope in 18 % of those stairs' steps (7.5 % at 0.1 m,
     and the same crossings; the clone of that teacher, 15 %).
-
-    The climb's swings and the stairs' press grow with the riser, from none at ``climb_rise`` to
-    all of them at ``climb_rise + climb_ramp`` (0.02 m; the riser read as the lower of its change
-    and its excess over the changes beside it): stairs of level 4 rise 0.111 m, 1.1 cm over the
-    threshold, and a step from nothing to the whole swing there was cloned in 1 of 10 episodes
-    (session 20's clones). The teacher's crossings of stairs and curbs up of levels 3-5 are those
-    of the step (10 episodes each: 10, 10, 7 and 10, 10, 9).
     """
 
     WARP = np.array([1.0, -1.0, -1.0, 1.0])
@@ -383,8 +376,7 @@ class TerrainDrive(CommandDrive):
                  min_speed: float = 0.2, max_swing: float = 0.5, max_rise: float = 0.16,
                  stop_x: float = 0.37, stop_gain: float = 2.0, warp_gain: float = 0.1, warp_dead: float = 0.05,
                  warp_rate: float = 0.02, hole_m: float = 0.04, climb_window: tuple[float, float] = (-0.05, 0.3),
-                 climb_rise: float | None = None, climb_ramp: float = 0.02, climb_swing: float = 0.6,
-                 climb_lift: float = -0.9,
+                 climb_rise: float | None = None, climb_swing: float = 0.6, climb_lift: float = -0.9,
                  climb_rate: float = 0.03, stairs_window: tuple[float, float] = (0.0, 0.5),
                  curb_swing: float = 0.6, nose_rise: float = 0.135, approach_speed: float = 0.3,
                  stop_reverse: float = 0.2,
@@ -394,7 +386,6 @@ class TerrainDrive(CommandDrive):
         self.climb_window = check_range("climb_window", climb_window, -1.0, 1.0, unit="m", strict=True)
         self.climb_rise = check_real("climb_rise", P.wheel.radius if climb_rise is None else climb_rise, 0.0,
                                      low_open=True, unit="m")
-        self.climb_ramp = check_real("climb_ramp", climb_ramp, 0.0, unit="m")
         self.climb_swing = check_real("climb_swing", climb_swing, 0.0, 1.0, unit="(swing action units)")
         self.climb_lift = check_real("climb_lift", climb_lift, -1.0, 1.0, unit="(lift action units)")
         self.climb_rate = check_real("climb_rate", climb_rate, 0.0, low_open=True)
@@ -486,28 +477,20 @@ class TerrainDrive(CommandDrive):
     def climb(self, obs: np.ndarray) -> tuple[str | None, bool]:
         """(the rear climb: ``"stairs"``, ``"curb"`` or None; whether the front wheels meet a rise that
         would meet the trunk's nose) for one raw observation (see the class docstring)."""
-        return self._climb(obs, self.features(obs))[:2]
+        return self._climb(obs, self.features(obs))
 
-    def climb_share(self, obs: np.ndarray) -> float:
-        """How much of the climb's swings and press (0 to 1) the riser at the rear wheels asks for
-        (see the class docstring), for one raw observation; 0 without a rear climb."""
-        return self._climb(obs, self.features(obs))[2]
-
-    def _climb(self, obs: np.ndarray, features) -> tuple[str | None, bool, float]:
+    def _climb(self, obs: np.ndarray, features) -> tuple[str | None, bool]:
         from wheelleg.envs.robot.sensing import BASE_OBS_SIZE
 
         x, change, _ = features
         if obs[BASE_OBS_SIZE] <= 0.0 or not np.any(change > min(self.climb_rise, self.nose_rise)):
-            return None, False, 0.0  # most steps: no riser, and no need for the wheels' kinematics
+            return None, False  # most steps: no riser, and no need for the wheels' kinematics
         wheels = self.wheel_xy(obs)[:, 0]
         front, rear = float(wheels[:2].mean()), float(wheels[2:].mean())
 
-        def near(points, start, window):
-            ahead = points - start
-            return (ahead >= window[0]) & (ahead <= window[1])
-
         def within(points, start, window):
-            return bool(np.any(near(points, start, window)))
+            ahead = points - start
+            return bool(np.any((ahead >= window[0]) & (ahead <= window[1])))
 
         # a riser, not a slope: the change, and the change less the mean of the changes 0.2 m before
         # and after it (held at the scan's ends), which a slope of constant grade cancels (the
@@ -516,14 +499,10 @@ class TerrainDrive(CommandDrive):
         excess = change - (padded[:-4] + padded[4:]) / 2
         # not for a rise it stops at: pressed there, a clone that crept up to it climbed and fell
         nose = within(x[(change > self.nose_rise) & (change <= self.max_rise)], front, self.nose_window)
-        riser = (change > self.climb_rise) & (excess > self.climb_rise)
-        at_rear = near(x[riser], rear, self.climb_window)
-        if not at_rear.any():
-            return None, nose, 0.0
-        height = float(np.minimum(change, excess)[riser][at_rear].max())
-        share = min((height - self.climb_rise) / self.climb_ramp, 1.0) if self.climb_ramp else 1.0
+        if not within(x[(change > self.climb_rise) & (excess > self.climb_rise)], rear, self.climb_window):
+            return None, nose
         stairs = within(x[change > self.climb_rise], front, self.stairs_window)
-        return ("stairs" if stairs else "curb"), nose, share
+        return ("stairs" if stairs else "curb"), nose
 
     def warp_step(self, obs: np.ndarray) -> float:
         """The change of the lifts' warp this step (see the class docstring), in lift action units."""
@@ -549,16 +528,14 @@ class TerrainDrive(CommandDrive):
         a = super().action_for(obs, index, start).copy()
         features, lifts = self.features(obs), self._lifts(obs)  # once a step: the stance and the stop read both
         target = np.full(4, self.high_lift if self._stance(features, lifts) == "high" else 0.0)
-        climb, nose, share = self._climb(obs, features)
-        if climb == "stairs":
-            target[:2] += share * (self.climb_lift - target[:2])
-        if nose:
+        climb, nose = self._climb(obs, features)
+        if nose or climb == "stairs":
             target[:2] = self.climb_lift
         # an axle's swing back is the sum of its executed swings (the steer's (s, -s) cancels):
         # moved at climb_rate through the filter, on top of the steer, which keeps its own dynamics
         previous = np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)
-        for legs, swing in (([1, 3], share * self.climb_swing if climb else 0.0),
-                            ([5, 7], share * self.curb_swing if climb == "curb" else 0.0)):
+        for legs, swing in (([1, 3], self.climb_swing if climb else 0.0),
+                            ([5, 7], self.curb_swing if climb == "curb" else 0.0)):
             back = -float(previous[legs].sum()) / 2
             if swing or back:
                 back = float(_through_filter(np.array([back]), np.array([swing]), self.climb_rate, self.gain)[0])

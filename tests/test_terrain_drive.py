@@ -273,37 +273,6 @@ def test_climbing_stairs_swings_the_front_legs_back_and_presses_them_at_their_ra
     np.testing.assert_allclose(-0.3 + gain * (a[[1, 3]] + 0.3) - steer[[1, 3]] * gain, -0.27, atol=1e-6)
 
 
-@pytest.mark.parametrize("rise, share", [(0.09, 0.0), (0.105, 0.25), (0.11, 0.5), (0.12, 1.0), (0.15, 1.0)])
-def test_the_climb_grows_from_none_at_climb_rise_to_all_of_it_a_ramp_higher(rise, share):
-    # climb_rise 0.1 m (the wheel radius) and climb_ramp 0.02 m: the share is (rise - 0.1) / 0.02, at most 1
-    drive = TerrainDrive()
-    obs = observation(step(-0.15, rise))
-    assert drive.climb_share(obs) == pytest.approx(share, abs=1e-9)
-    assert drive.rear_climb(obs) is (share > 0)
-    assert TerrainDrive(climb_ramp=0.0).climb_share(obs) == (1.0 if share > 0 else 0.0)  # a step, as before
-
-
-def test_a_riser_between_the_thresholds_swings_and_presses_the_front_legs_in_proportion():
-    # stairs of 0.11 m: half the climb, so the front legs rest at half the swing (0.3) and half the
-    # press (-0.45), where the whole climb would move them on by the rates (0.03 and 0.04 a step)
-    from wheelleg.envs.tasks.base import action_filter_gain
-
-    gain = action_filter_gain(4.0, 0.02)
-    drive = TerrainDrive(climb_swing=0.6, climb_lift=-0.9, climb_rate=0.03, lift_rate=0.04, filter_hz=4.0)
-    for rise, swing, lift in ((0.11, -0.3, -0.45), (0.12, -0.33, -0.49)):
-        obs = observation(stairs(-0.15, 0.35, rise=rise))
-        obs[OBSERVATION_LAYOUT["previous_action"]][[1, 3]] = -0.3
-        obs[OBSERVATION_LAYOUT["previous_action"]][[0, 2]] = -0.45
-        a = drive.action_for(obs, 0, False)
-        np.testing.assert_allclose(-0.3 + gain * (a[[1, 3]] + 0.3), swing, atol=1e-6)
-        np.testing.assert_allclose(-0.45 + gain * (a[[0, 2]] + 0.45), lift, atol=1e-6)
-
-
-def test_a_bad_climb_ramp_is_named():
-    with pytest.raises(ValueError, match="climb_ramp"):
-        TerrainDrive(climb_ramp=-0.01)
-
-
 def test_climbing_a_curb_swings_both_axles_back_at_the_stance():
     from wheelleg.envs.tasks.base import action_filter_gain
 

@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 
 import wheelleg  # noqa: F401  (registers the ids)
+from wheelleg.training.metrics import peak_wheel_force_weights
 from wheelleg.training.validation import float_flag
 
 SETTLE_STEPS, FALL_STEPS = 50, 40
@@ -44,7 +45,7 @@ def drop_peak(env: gym.Env, height: float, lift: float, seed: int = 0) -> float 
     peak = 0.0
     for _ in range(FALL_STEPS):
         _, _, terminated, _, info = env.step(action)
-        peak = max(peak, float(info["wheel_normal_force"].max()) / u.robot_weight_n)
+        peak = max(peak, peak_wheel_force_weights(info["wheel_normal_force"], u.robot_weight_n))
         if terminated:
             return None
     return peak

@@ -23,8 +23,9 @@ import gymnasium as gym
 import numpy as np
 
 import wheelleg  # noqa: F401  (registers the ids)
-from wheelleg.envs.robot.params import RobotParams
 from wheelleg.envs.robot.terrain_map import TerrainMapParams, tile_features
+from wheelleg.policies.scripted import CommandDrive
+from wheelleg.training.metrics import peak_wheel_force_weights
 from wheelleg.training.validation import float_flag, int_flag
 
 MAX_STEPS = 1000
@@ -36,16 +37,15 @@ def edge_peak(env: gym.Env, level: int, speed: float, lift: float) -> tuple[floa
     """(largest wheel normal force over the robot's weight, whether the episode ended in a fall)
     driving off the step down of ``level`` at ``speed`` m/s with every leg at ``lift``."""
     u = env.unwrapped
-    P: RobotParams = u.params
     env.reset(seed=0, options={"level": level, "terrain_type": "step_down", "heading": 0.0,
                                "command": (speed, 0.0)})
     action = np.zeros(10, np.float32)
     action[[0, 2, 4, 6]] = lift
-    action[8:] = speed / (P.wheel.radius * P.actuators.wheel_speed_max)
+    action[8:] = speed * CommandDrive(params=u.params).speed_to_action
     peak = 0.0
     for _ in range(MAX_STEPS):
         _, _, terminated, truncated, info = env.step(action)
-        peak = max(peak, float(info["wheel_normal_force"].max()) / u.robot_weight_n)
+        peak = max(peak, peak_wheel_force_weights(info["wheel_normal_force"], u.robot_weight_n))
         if terminated or truncated or info["is_success"]:
             return peak, bool(info["fell"])
     return peak, False

@@ -18,7 +18,7 @@ clip_range: 0.2
 ent_coef: 0.0
 vf_coef: 0.5
 max_grad_norm: 0.5
-policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[256, 256], vf=[128, 128]))"  # a 128-wide actor: README, session 21
+policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[256, 256], vf=[128, 128]))"  # 256 wide: session 21, below
 normalize: true         # VecNormalize on observations and rewards
 env_kwargs:
   # the RL recipe's terms (traverse_rl.yml): what the critic learns; the held actor does not see them

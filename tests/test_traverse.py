@@ -503,3 +503,26 @@ def test_bad_reset_options_name_the_option(options, name):
         env.reset(seed=0, options=options)
     with pytest.raises(TypeError, match="terrain_map"):
         make(terrain_map={"levels": 3})
+
+
+def test_set_terrain_types_moves_the_next_starts_and_a_repeated_type_is_drawn_more_often():
+    """Through ``VecEnv.env_method`` as the warm start's DAgger rounds call it: the next resets
+    start on the new types only, a type named three times drawn about three times as often as one
+    named once (400 starts: 300 expected against 100, a binomial sd of 8.7)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    venv = DummyVecEnv([lambda: gym.make("WheelLeg/Traverse-v0", curriculum=False, start_level=0)])
+    venv.env_method("set_terrain_types", ("slope_up", "slope_up", "slope_up", "ditch"))
+    env = venv.envs[0].unwrapped
+    drawn = []
+    for seed in range(400):
+        env.reset(seed=seed)
+        drawn.append(env._tile.type_name)
+    assert set(drawn) == {"slope_up", "ditch"}
+    assert 65 <= drawn.count("ditch") <= 135
+    with pytest.raises(ValueError, match=r"terrain_types\[1\]"):
+        env.set_terrain_types(("flat", "lava"))
+    with pytest.raises(TypeError, match="terrain_types"):
+        env.set_terrain_types("flat")
+    assert env.terrain_types == ("slope_up", "slope_up", "slope_up", "ditch")  # a refused set changes nothing
+    venv.close()

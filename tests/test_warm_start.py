@@ -147,9 +147,52 @@ def test_dagger_rounds_drive_the_clone_and_label_its_states_with_the_baseline(mo
     ({"policy": "command_drive", "dagger_rounds": -1}, "warm_start.dagger_rounds"),
     ({"policy": "command_drive", "dagger_steps": 0}, "warm_start.dagger_steps"),
     ({"policy": "command_drive", "sample": 3}, "warm_start.sample"),
+    ({"policy": "command_drive", "dagger_terrain_types": "stairs_up"}, "warm_start.dagger_terrain_types"),
+    ({"policy": "command_drive", "dagger_terrain_types": []}, "warm_start.dagger_terrain_types"),
     ("command_drive", "warm_start"),
 ])
 def test_a_bad_section_names_its_key(section, names):
     config = train.load_config("traverse")
     with pytest.raises(ConfigError, match=names.replace(".", r"\.")):
         validate_config({**config, "warm_start": section})
+
+
+def test_dagger_terrain_types_hold_for_the_rounds_only(monkeypatch):
+    """The teacher's own recording starts on the env's types, the DAgger rounds on the section's,
+    and the env has its own back afterwards (the PPO that follows trains on those)."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from wheelleg.training import warm_start as ws
+
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make("WheelLeg/Traverse-v0", terrain_types=("flat", "rough"))] * 2))
+    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, seed=0, device="cpu")
+    started = []
+    record = ws.record
+
+    def spy(v, scripted, steps, progress=True, driver=None):
+        out = record(v, scripted, steps, progress, driver)
+        started.append((driver is not None, {e.unwrapped._tile.type_name for e in v.venv.envs}))
+        return out
+
+    monkeypatch.setattr(ws, "record", spy)
+    spec = ws.check_section("warm_start", {"policy": "terrain_drive", "steps": 4, "epochs": 1, "dagger_rounds": 2,
+                                           "dagger_steps": 4, "dagger_terrain_types": ["ditch"]})
+    ws.warm_start(model, spec, seed=0, progress=False)
+    assert started[0][0] is False and started[0][1] <= {"flat", "rough"}
+    assert [s for s in started[1:]] == [(True, {"ditch"}), (True, {"ditch"})]
+    assert venv.get_attr("terrain_types") == [("flat", "rough")] * 2
+
+
+def test_dagger_terrain_types_on_an_env_without_them_name_the_key():
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from wheelleg.training import warm_start as ws
+
+    model = PPO("MlpPolicy", DummyVecEnv([lambda: gym.make("WheelLeg/Turn-v0")]), n_steps=64, batch_size=64,
+                device="cpu")
+    spec = ws.check_section("warm_start", {"policy": "k_turn", "steps": 4, "epochs": 1, "dagger_rounds": 1,
+                                           "dagger_steps": 4, "dagger_terrain_types": ["ditch"]})
+    with pytest.raises(ConfigError, match=r"warm_start\.dagger_terrain_types"):
+        ws.warm_start(model, spec, seed=0, progress=False)

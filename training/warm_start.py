@@ -12,6 +12,7 @@ A training config's ``warm_start`` section (null or absent: PPO from a random po
       learning_rate: 1.0e-3
       dagger_rounds: 0        # DAgger: drive the clone this many times, label what it visits with
       dagger_steps: 50000     # the baseline's actions (this many steps each), refit on everything
+      dagger_terrain_types: null  # Traverse: the types the rounds' episodes start on (then put back)
 
 Why: on Traverse-v0 PPO from a random policy was still on the easiest terrain level after 1.9 M
 steps, its return dominated by the costs of its jerky early legs, while the scripted
@@ -32,6 +33,17 @@ climbed 10 of 30 times where the baseline climbs 30. Each round drives the clone
 (deterministic) through ``dagger_steps`` steps, labels every state it visits with the baseline's
 action (the baselines read the observation alone, so any state can be labelled) and refits the
 clone on all the states so far.
+
+``dagger_terrain_types`` (a Traverse env's ``terrain_types``, a type named n times drawn n times as
+often) puts the rounds' episodes on the tiles where the clone needs labels; the env has its own
+back for the PPO that follows. Traverse's clone of session 21 crossed stairs up of level 4 in 1 of
+10 episodes where its teacher crosses 10: stopped with its rear wheels against the last riser, it
+was labelled the front legs pressed and swung back a step further than it sent them (the
+teacher's climb moves them ``climb_rate`` a step) and kept sending what it sent
+(``docs/clone_labels.py``); the uniform draw of ten types gives stairs up a tenth of the rounds'
+episodes. Rounds with stairs up drawn four times as often and curbs twice (``runs/tr_s22b``,
+session 22) crossed those stairs in 4 of 10 and curbs of level 5 in 1 (10 before), so no shipped
+config uses it yet (README, *Shipped policies*).
 """
 
 from __future__ import annotations
@@ -43,7 +55,8 @@ import numpy as np
 from wheelleg.training.validation import ConfigError
 
 DEFAULTS = {"steps": 100_000, "epochs": 10, "log_std": None, "critic_steps": 0, "batch_size": 256,
-            "learning_rate": 1e-3, "dagger_rounds": 0, "dagger_steps": 50_000}
+            "learning_rate": 1e-3, "dagger_rounds": 0, "dagger_steps": 50_000,
+            "dagger_terrain_types": None}
 """The section's defaults; ``policy`` has none."""
 
 
@@ -137,7 +150,26 @@ def check_section(name: str, value) -> dict[str, Any] | None:
     out["learning_rate"] = check_float(f"{name}.learning_rate", out["learning_rate"], 0, 1, lo_open=True)
     if out["log_std"] is not None:
         out["log_std"] = check_float(f"{name}.log_std", out["log_std"], -10, 2)
+    types = out["dagger_terrain_types"]
+    if types is not None:
+        if not isinstance(types, (list, tuple)) or not types or not all(isinstance(t, str) for t in types):
+            raise ConfigError(f"{name}.dagger_terrain_types must be null or a non-empty list of terrain type names, "
+                              f"got {types!r}")
+        out["dagger_terrain_types"] = list(types)
     return out
+
+
+def _set_terrain_types(venv, types, name: str = "warm_start.dagger_terrain_types") -> list:
+    """Put ``types`` on every env of ``venv`` (a list per env, or one list for all); returns what
+    they had. ``ConfigError`` naming the key if the env has no terrain types or refuses them."""
+    try:
+        before = venv.get_attr("terrain_types")
+        per_env = types if types and isinstance(types[0], (list, tuple)) else [types] * venv.num_envs
+        for i, t in enumerate(per_env):
+            venv.env_method("set_terrain_types", tuple(t), indices=[i])
+    except (AttributeError, ValueError, TypeError) as e:
+        raise ConfigError(f"{name}: {e}") from e
+    return before
 
 
 def warm_start(model, spec: dict[str, Any], seed: int, progress: bool = True) -> dict[str, Any]:
@@ -148,16 +180,24 @@ def warm_start(model, spec: dict[str, Any], seed: int, progress: bool = True) ->
     from wheelleg.policies.scripted import SCRIPTED_POLICIES
 
     venv = model.get_env()
+    focus = spec["dagger_terrain_types"] if spec["dagger_rounds"] else None
+    before = _set_terrain_types(venv, focus) if focus else None
+    if focus:  # put back until the rounds: a refusal comes now, not after the recording
+        _set_terrain_types(venv, before)
     scripted = SCRIPTED_POLICIES[spec["policy"]]()
     raw, actions = record(venv, scripted, spec["steps"], progress)
     norm = model.get_vec_normalize_env()
     for round_ in range(spec["dagger_rounds"] + 1):
+        if round_ == 1 and focus:
+            _set_terrain_types(venv, focus)
         if round_:
             more_raw, more_actions = record(venv, scripted, spec["dagger_steps"], progress, driver=model)
             raw, actions = np.concatenate([raw, more_raw]), np.concatenate([actions, more_actions])
         observations = norm.normalize_obs(raw) if norm is not None else raw
         loss = clone(model.policy, observations, actions, spec["epochs"], spec["batch_size"],
                      spec["learning_rate"], seed)
+    if before is not None:
+        _set_terrain_types(venv, before)
     if spec["log_std"] is not None:
         with torch.no_grad():
             model.policy.log_std.fill_(spec["log_std"])

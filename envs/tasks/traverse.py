@@ -105,7 +105,8 @@ class TraverseEnv(WheelLegEnv):
             ``TerrainMapParams()``: 10 levels × the 10 types, 4 m tiles.
         map_seed: seed of the map's random tiles (rough ground and boxes), >= 0; the map is drawn
             once per env (``reset(options={"map_seed": s})`` redraws it, 0.5 s).
-        terrain_types: the types episodes start on, a non-empty tuple of the map's types (default all).
+        terrain_types: the types episodes start on, a non-empty tuple of the map's types (default all),
+            each start's drawn uniformly from it (a type named twice, twice as often).
         start_level: the level before the curriculum moves it, 0 .. levels - 1; None draws it
             uniformly per env from the env's first seed.
         curriculum: move the level between episodes by legged_gym's rule. [a bool]
@@ -145,16 +146,7 @@ class TraverseEnv(WheelLegEnv):
         self.map_params = TerrainMapParams() if terrain_map is None else \
             check_type("terrain_map", terrain_map, TerrainMapParams)
         self.map_seed = check_int("map_seed", map_seed, 0)
-        types = self.map_params.types if terrain_types is None else terrain_types
-        if not isinstance(types, (tuple, list)):
-            raise TypeError(f"terrain_types must be a tuple or list of type names, got {types!r} ({type(types).__name__})")
-        if not types:
-            raise ValueError("terrain_types must name at least one terrain type, got ()")
-        for i, name in enumerate(types):
-            if name not in self.map_params.types:
-                raise ValueError(f"terrain_types[{i}] must be one of the map's types {list(self.map_params.types)}, "
-                                 f"got {name!r}")
-        self.terrain_types = tuple(types)
+        self.terrain_types = self._check_terrain_types(self.map_params.types if terrain_types is None else terrain_types)
         top = self.map_params.levels - 1
         self.start_level = None if start_level is None else check_int("start_level", start_level, 0, top)
         self.curriculum = check_bool("curriculum", curriculum)
@@ -219,6 +211,23 @@ class TraverseEnv(WheelLegEnv):
         if terrain is not self._applied_terrain:
             super()._apply_terrain(terrain)
             self._applied_terrain = terrain
+
+    def _check_terrain_types(self, types) -> tuple[str, ...]:
+        if not isinstance(types, (tuple, list)):
+            raise TypeError(f"terrain_types must be a tuple or list of type names, got {types!r} ({type(types).__name__})")
+        if not types:
+            raise ValueError("terrain_types must name at least one terrain type, got ()")
+        for i, name in enumerate(types):
+            if name not in self.map_params.types:
+                raise ValueError(f"terrain_types[{i}] must be one of the map's types {list(self.map_params.types)}, "
+                                 f"got {name!r}")
+        return tuple(types)
+
+    def set_terrain_types(self, types) -> None:
+        """Start the episodes from the next reset on on ``types`` (checked as the ``terrain_types``
+        kwarg), each start's type drawn uniformly from the tuple, so a type named twice is drawn
+        twice as often (also through ``VecEnv.env_method``: the warm start's DAgger rounds)."""
+        self.terrain_types = self._check_terrain_types(types)
 
     def set_terrain_level(self, level: int) -> None:
         """Put the curriculum at ``level`` (0 .. levels - 1) from the next reset on (also through

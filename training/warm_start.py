@@ -37,9 +37,9 @@ clone on all the states so far.
 ``dagger_terrain_types`` (a Traverse env's ``terrain_types``, a type named n times drawn n times as
 often) puts the rounds' episodes on the tiles where the clone needs labels; the env has its own
 back for the PPO that follows. Traverse's clone of session 21 crossed stairs up of level 4 in 1 of
-10 episodes where its teacher crosses 10: stopped with its rear wheels against the last riser, it
-was labelled the front legs pressed and swung back a step further than it sent them (the
-teacher's climb moves them ``climb_rate`` a step) and kept sending what it sent
+10 episodes where its teacher crosses 10: stopped with its rear wheels against the second of three
+risers, it was labelled the front legs pressed and swung back a step further than it sent them
+(the teacher's climb moves them ``climb_rate`` a step) and kept sending what it sent
 (``docs/clone_labels.py``); the uniform draw of ten types gives stairs up a tenth of the rounds'
 episodes. Rounds with stairs up drawn four times as often and curbs twice (``runs/tr_s22b``,
 session 22) crossed those stairs in 4 of 10 and curbs of level 5 in 1 (10 before), so no shipped

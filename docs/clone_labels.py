@@ -23,6 +23,7 @@ import numpy as np
 from wheelleg.envs.robot.terrain_map import TERRAIN_TYPES
 from wheelleg.policies.scripted import TerrainDrive
 from wheelleg.training import evaluate
+from wheelleg.training.capability import tile_kwargs
 from wheelleg.training.validation import int_flag
 
 
@@ -34,10 +35,7 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int_flag(0), default=9003)
     parser.add_argument("--every", type=int_flag(1), default=20, help="steps between printed lines")
     args = parser.parse_args(argv)
-    tile = {"terrain_types": [args.type], "start_level": args.level, "curriculum": False, "randomize": False,
-            "speed_range": [1.0, 1.0], "yaw_rate_range": [0.0, 0.0], "zero_command_prob": 0.0,
-            "end_on_success": True}
-    policy, venv, _, _ = evaluate.load_policy(args.policy_dir, tile)
+    policy, venv, _, _ = evaluate.load_policy(args.policy_dir, tile_kwargs(args.type, args.level))
     teacher = TerrainDrive()
     venv.seed(args.seed)
     obs, start, gaps = venv.reset(), np.array([True]), []

@@ -125,6 +125,15 @@ def _env_id_of(policy_dir, scripted_task: str | None) -> str | None:
     return (yaml.safe_load(policy_files(policy_dir).config.read_text()) or {}).get("env_id")
 
 
+def tile_kwargs(terrain_type: str, level: int, command=(1.0, 0.0), randomize: bool = False) -> dict:
+    """Traverse env kwargs of one capability cell: every episode on a ``terrain_type`` tile of
+    ``level``, the curriculum off, one command (m/s, rad/s) held, ended at the crossing."""
+    v, w = command
+    return {"terrain_types": [terrain_type], "start_level": level, "curriculum": False, "speed_range": [v, v],
+            "yaw_rate_range": [w, w], "zero_command_prob": 0.0, "end_on_success": True,
+            "randomize": bool(randomize)}
+
+
 def _map_params():
     from wheelleg.envs.robot.terrain_map import TerrainMapParams
 
@@ -176,10 +185,7 @@ def terrain_capability(policy_dir, episodes: int = 5, seed: int = 5000, levels=N
     width = max(len(name) for name in types)
     for name in types:
         for level in levels:
-            kwargs = _extra_env_kwargs(env_kwargs, {
-                "terrain_types": [name], "start_level": level, "curriculum": False, "speed_range": [v, v],
-                "yaw_rate_range": [w, w], "zero_command_prob": 0.0, "end_on_success": True,
-                "randomize": bool(randomize)})
+            kwargs = _extra_env_kwargs(env_kwargs, tile_kwargs(name, level, (v, w), randomize))
             s = evaluate_dir(policy_dir, episodes, seed, env_kwargs=kwargs,
                              task="traverse" if scripted else None, trust_pickle=trust_pickle)
             table[name].append(s["success_rate"])

@@ -159,14 +159,13 @@ def check_section(name: str, value) -> dict[str, Any] | None:
     return out
 
 
-def _set_terrain_types(venv, types, name: str = "warm_start.dagger_terrain_types") -> list:
-    """Put ``types`` on every env of ``venv`` (a list per env, or one list for all); returns what
-    they had. ``ConfigError`` naming the key if the env has no terrain types or refuses them."""
+def _put_terrain_types(venv, per_env: list, name: str = "warm_start.dagger_terrain_types") -> list:
+    """Put ``per_env[i]`` (a list of type names) on env i of ``venv``; returns what they had.
+    ``ConfigError`` naming the key if the env has no terrain types or refuses them."""
     try:
         before = venv.get_attr("terrain_types")
-        per_env = types if types and isinstance(types[0], (list, tuple)) else [types] * venv.num_envs
-        for i, t in enumerate(per_env):
-            venv.env_method("set_terrain_types", tuple(t), indices=[i])
+        for i, types in enumerate(per_env):
+            venv.env_method("set_terrain_types", tuple(types), indices=[i])
     except (AttributeError, ValueError, TypeError) as e:
         raise ConfigError(f"{name}: {e}") from e
     return before
@@ -180,16 +179,18 @@ def warm_start(model, spec: dict[str, Any], seed: int, progress: bool = True) ->
     from wheelleg.policies.scripted import SCRIPTED_POLICIES
 
     venv = model.get_env()
-    focus = spec["dagger_terrain_types"] if spec["dagger_rounds"] else None
-    before = _set_terrain_types(venv, focus) if focus else None
-    if focus:  # put back until the rounds: a refusal comes now, not after the recording
-        _set_terrain_types(venv, before)
+    focus = before = None
+    if spec["dagger_terrain_types"] and spec["dagger_rounds"]:
+        focus = [spec["dagger_terrain_types"]] * venv.num_envs
+        # put back until the rounds: a refusal comes now, not after the recording
+        before = _put_terrain_types(venv, focus)
+        _put_terrain_types(venv, before)
     scripted = SCRIPTED_POLICIES[spec["policy"]]()
     raw, actions = record(venv, scripted, spec["steps"], progress)
     norm = model.get_vec_normalize_env()
     for round_ in range(spec["dagger_rounds"] + 1):
         if round_ == 1 and focus:
-            _set_terrain_types(venv, focus)
+            _put_terrain_types(venv, focus)
         if round_:
             more_raw, more_actions = record(venv, scripted, spec["dagger_steps"], progress, driver=model)
             raw, actions = np.concatenate([raw, more_raw]), np.concatenate([actions, more_actions])
@@ -197,7 +198,7 @@ def warm_start(model, spec: dict[str, Any], seed: int, progress: bool = True) ->
         loss = clone(model.policy, observations, actions, spec["epochs"], spec["batch_size"],
                      spec["learning_rate"], seed)
     if before is not None:
-        _set_terrain_types(venv, before)
+        _put_terrain_types(venv, before)
     if spec["log_std"] is not None:
         with torch.no_grad():
             model.policy.log_std.fill_(spec["log_std"])

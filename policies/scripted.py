@@ -30,7 +30,7 @@ import numpy as np
 
 from wheelleg.envs.control.commander import LegCommander
 from wheelleg.envs.robot.model import RobotModel, yaw_of_quat
-from wheelleg.envs.robot.params import RobotParams, check_range, check_real
+from wheelleg.envs.robot.params import RobotParams, check_bool, check_range, check_real
 from wheelleg.envs.tasks.base import action_filter_gain
 from wheelleg.envs.tasks.step_climb import on_top_of_step
 from wheelleg.envs.robot.terrain import Terrain
@@ -363,6 +363,18 @@ class TerrainDrive(CommandDrive):
     kept for the rises that need it: with ``climb_rise`` 0.06 m it swung on the 0.093 m risers of
     level 3 too, and a leg motor was at its envelope in 18 % of those stairs' steps (7.5 % at 0.1 m,
     and the same crossings; the clone of that teacher, 15 %).
+
+    ``ramp`` (True by default) says who moves the legs at those rates. True: the teacher, each
+    label the executed action (the observation's previous action) moved ``climb_rate`` or
+    ``lift_rate`` towards its target through the env's filter. Its clone stalled against risers
+    (``docs/clone_labels.py``): labelled a step of 0.1 beyond the previous action, it sent the
+    previous action again, and the step never came. False: the labels are the targets themselves
+    (the warp, an integral of the wheel loads, still a step of its own), for an env whose
+    ``action_slew`` moves the executed legs at the rate (0.03 a step, ``climb_rate``): the same
+    crossings, measured with the capability command above plus ``"action_slew": 0.03`` (every cell
+    of the ten types' levels 0-9 within one episode in 10 of the ramp's; stairs up of levels 4
+    and 5 in 10 and 7, curbs of levels 4 and 5 in 10 and 8), and labels that say where the legs
+    go, not how far they went.
     """
 
     WARP = np.array([1.0, -1.0, -1.0, 1.0])
@@ -380,9 +392,11 @@ class TerrainDrive(CommandDrive):
                  climb_rate: float = 0.03, stairs_window: tuple[float, float] = (0.0, 0.5),
                  curb_swing: float = 0.6, nose_rise: float = 0.135, approach_speed: float = 0.3,
                  stop_reverse: float = 0.2,
-                 nose_window: tuple[float, float] = (-0.1, 0.4), params: RobotParams | None = None):
+                 nose_window: tuple[float, float] = (-0.1, 0.4), ramp: bool = True,
+                 params: RobotParams | None = None):
         super().__init__(min_speed, max_swing, params)
         P = params or RobotParams()
+        self.ramp = check_bool("ramp", ramp)
         self.climb_window = check_range("climb_window", climb_window, -1.0, 1.0, unit="m", strict=True)
         self.climb_rise = check_real("climb_rise", P.wheel.radius if climb_rise is None else climb_rise, 0.0,
                                      low_open=True, unit="m")
@@ -536,18 +550,21 @@ class TerrainDrive(CommandDrive):
         previous = np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)
         for legs, swing in (([1, 3], self.climb_swing if climb else 0.0),
                             ([5, 7], self.curb_swing if climb == "curb" else 0.0)):
-            back = -float(previous[legs].sum()) / 2
-            if swing or back:
+            back = -float(previous[legs].sum()) / 2 if self.ramp else swing
+            if self.ramp and (swing or back):
                 back = float(_through_filter(np.array([back]), np.array([swing]), self.climb_rate, self.gain)[0])
-                a[legs] = np.clip(a[legs] - back, -1.0, 1.0)
+            a[legs] = np.clip(a[legs] - back, -1.0, 1.0)
         # the stance moves the lifts less their warp (heave, pitch, roll); the warp moves on its own
+        # (a step of the executed warp, through the filter)
         warp = float(lifts @ self.WARP) / 4
-        rest = lifts - warp * self.WARP
-        rest += np.clip(target - rest, -self.lift_rate, self.lift_rate)
-        if self.warp_gain:
-            warp += self.warp_step(obs)
-        executed = np.clip(rest + warp * self.WARP, -1.0, 1.0)
-        a[[0, 2, 4, 6]] = np.clip(lifts + (executed - lifts) / self.gain, -1.0, 1.0)
+        step = self.warp_step(obs) if self.warp_gain else 0.0
+        if self.ramp:
+            rest = lifts - warp * self.WARP
+            rest += np.clip(target - rest, -self.lift_rate, self.lift_rate)
+            executed = np.clip(rest + (warp + step) * self.WARP, -1.0, 1.0)
+            a[[0, 2, 4, 6]] = np.clip(lifts + (executed - lifts) / self.gain, -1.0, 1.0)
+        else:
+            a[[0, 2, 4, 6]] = np.clip(target + (warp + step / self.gain) * self.WARP, -1.0, 1.0)
         # no faster than stops the front wheels stop_x short of a rise over max_rise; a scan row
         # inside stop_x it backs off at stop_reverse, so a clone that overshoots the stop is
         # labelled back (within one row it stays: the edge's reading moves a row at a time, and

@@ -113,6 +113,29 @@ def test_action_filter_is_a_first_order_low_pass():
         np.testing.assert_allclose(obs[prev][8:], 1 - (1 - gain) ** k, rtol=1e-12)
 
 
+@pytest.mark.parametrize("hz", [None, 4.0])
+def test_action_slew_caps_the_executed_legs_step_only(hz):
+    """With ``action_slew`` the executed leg entries (0-7) move at most that much a step, at the
+    filter's own pace while its step is smaller; the wheel entries keep the filter alone."""
+    slew = 0.05
+    env = gym.make("WheelLeg/Turn-v0", action_filter_hz=hz, action_slew=slew).unwrapped
+    env.reset(seed=0)
+    gain = 1.0 if hz is None else 1 - math.exp(-2 * math.pi * hz * env.dt)
+    a = np.full(10, 0.25, np.float32)  # exact in float32
+    prev = OBSERVATION_LAYOUT["previous_action"]
+    legs, wheels, seen = np.zeros(8), np.zeros(2), []
+    for _ in range(12):
+        obs, *_ = env.step(a)
+        seen.append(obs[prev][0])
+        legs += np.clip(gain * (0.25 - legs), -slew, slew)  # the closed form, step by step
+        wheels += gain * (0.25 - wheels)
+        np.testing.assert_allclose(obs[prev][:8], legs, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(obs[prev][8:], wheels, rtol=1e-12)
+    assert seen[0] == pytest.approx(slew)  # both filters' first step is larger than the slew
+    if hz is None:
+        assert seen[3] < 0.25 and seen[4] == pytest.approx(0.25)  # 0.25 / slew = 5 steps
+
+
 def test_regularisation_terms_read_what_they_say():
     weights = {"action_smoothness": -1.0, "motor_power": -1.0, "wheel_impact": -1.0, "roll_pitch_rate": -1.0,
                "motor_saturation": -1.0}

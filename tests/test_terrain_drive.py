@@ -355,3 +355,25 @@ def test_the_warp_rings_no_screw_to_its_force_limit_on_a_stiff_robot():
     assert _ringing(0.1, 25.0) == pytest.approx(1.0)
     assert _ringing(0.02, 25.0) < 0.6
     assert _ringing(0.02, 10.0) < 0.35  # a softer robot settles into the dead band
+
+
+def test_without_the_ramp_the_legs_are_sent_their_targets():
+    """``ramp=False`` (for an env whose ``action_slew`` moves the legs): the climb's swings and
+    presses are the targets themselves, from any previous action, and the rear legs keep the
+    steer; a state without a climb sends the stance and the steer (efforts 0: no warp)."""
+    drive = TerrainDrive(climb_swing=0.6, climb_lift=-0.9, curb_swing=0.5, ramp=False)
+    for previous in (0.0, -0.3):
+        obs = observation(stairs(-0.15, 0.35), command=(1.0, 0.5))
+        obs[OBSERVATION_LAYOUT["previous_action"]][:8] = previous
+        obs[OBSERVATION_LAYOUT["previous_action"]][LIFTS] = previous  # no warp: all four alike
+        a = drive.action_for(obs, 0, False)
+        steer = CommandDrive(max_swing=0.5).action_for(obs, 0, False)
+        np.testing.assert_allclose(a[[1, 3]], steer[[1, 3]] - 0.6, atol=1e-7)
+        np.testing.assert_allclose(a[[5, 7]], steer[[5, 7]], atol=1e-7)
+        np.testing.assert_allclose(a[LIFTS], [-0.9, -0.9, 0.0, 0.0], atol=1e-7)
+    a = drive.action_for(observation(step(-0.15, 0.12)), 0, False)  # a curb: both axles, no press
+    np.testing.assert_allclose(a[[1, 3, 5, 7]], [-0.6, -0.6, -0.5, -0.5], atol=1e-7)
+    np.testing.assert_allclose(a[LIFTS], 0.0, atol=1e-7)
+    obs = observation(lambda x: 0.0)
+    obs[OBSERVATION_LAYOUT["previous_action"]][:8] = -0.3
+    np.testing.assert_allclose(drive.action_for(obs, 0, False)[:8], 0.0, atol=1e-7)

@@ -69,6 +69,7 @@ _BASE_KWARGS = [
     ("camera_name", V, ["nope", ""]), ("camera_name", T, [3]),
     ("visual_options", V, [{999: True}, {-1: True}]), ("visual_options", T, [{0: "yes"}, {"a": True}, "x"]),
     ("action_filter_hz", V, [0.0, -1.0, 26.0, nan, inf]), ("action_filter_hz", T, ["4"]),
+    ("action_slew", V, [0.0, -0.1, 2.5, nan, inf]), ("action_slew", T, ["0.03"]),
     ("wheel_impact_threshold", V, [0.0, -1.0, nan]), ("wheel_impact_threshold", T, ["1"]),
     ("roll_pitch_rate_limit", V, [0.0, -1.0, nan]), ("roll_pitch_rate_limit", T, ["1.5"]),
     ("action_bound", V, [0.0, -0.5, 1.5, nan]), ("action_bound", T, ["0.9"]),
@@ -387,7 +388,7 @@ def test_headless_render_picks_egl_or_says_what_to_set():
         assert line.startswith("ERROR") and "MUJOCO_GL" in line and "egl" in line
 
 
-INPUTS_TRIED = 640
+INPUTS_TRIED = 658
 """The number of bad inputs in :data:`ROWS` (the README cites it); test_inputs_tried keeps it true."""
 
 

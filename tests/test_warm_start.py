@@ -21,8 +21,10 @@ TINY = ["n_envs=2", "n_steps=64", "batch_size=64", "n_epochs=1", "eval_freq=0", 
 
 def _disagreement(act, seeds=(900, 901), steps=60) -> float:
     """Mean squared difference between ``act`` and CommandDrive on the states CommandDrive visits
-    in fresh Traverse episodes (seeds the warm start did not record)."""
-    env = gym.make("WheelLeg/Traverse-v0", randomize=False)
+    in fresh Traverse episodes (seeds the warm start did not record), with the task config's
+    action filter and slew (the recorded states' previous actions moved through them)."""
+    kwargs = {k: train.load_config("traverse")["env_kwargs"].get(k) for k in ("action_filter_hz", "action_slew")}
+    env = gym.make("WheelLeg/Traverse-v0", randomize=False, **kwargs)
     baseline, errors = CommandDrive(), []
     for seed in seeds:
         obs, _ = env.reset(seed=seed, options={"command": (0.8, 0.6)})
@@ -149,6 +151,9 @@ def test_dagger_rounds_drive_the_clone_and_label_its_states_with_the_baseline(mo
     ({"policy": "command_drive", "sample": 3}, "warm_start.sample"),
     ({"policy": "command_drive", "dagger_terrain_types": "stairs_up"}, "warm_start.dagger_terrain_types"),
     ({"policy": "command_drive", "dagger_terrain_types": []}, "warm_start.dagger_terrain_types"),
+    ({"policy": "terrain_drive", "baseline_kwargs": [("ramp", False)]}, "warm_start.baseline_kwargs"),
+    ({"policy": "terrain_drive", "baseline_kwargs": {"no_such": 1}}, "warm_start.baseline_kwargs"),
+    ({"policy": "terrain_drive", "baseline_kwargs": {"ramp": "no"}}, "warm_start.baseline_kwargs"),
     ("command_drive", "warm_start"),
 ])
 def test_a_bad_section_names_its_key(section, names):
@@ -196,3 +201,22 @@ def test_dagger_terrain_types_on_an_env_without_them_name_the_key():
                                            "dagger_steps": 4, "dagger_terrain_types": ["ditch"]})
     with pytest.raises(ConfigError, match=r"warm_start\.dagger_terrain_types"):
         ws.warm_start(model, spec, seed=0, progress=False)
+
+
+def test_baseline_kwargs_reach_the_baseline(monkeypatch):
+    """The recording's baseline is built with the section's ``baseline_kwargs``."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from wheelleg.policies import scripted
+    from wheelleg.training import warm_start as ws
+
+    built = []
+    monkeypatch.setitem(scripted.SCRIPTED_POLICIES, "terrain_drive",
+                        lambda **kw: built.append(kw) or scripted.TerrainDrive(**kw))
+    model = PPO("MlpPolicy", DummyVecEnv([lambda: gym.make("WheelLeg/Traverse-v0")]), n_steps=64, batch_size=64,
+                device="cpu")
+    spec = ws.check_section("warm_start", {"policy": "terrain_drive", "steps": 4, "epochs": 1,
+                                           "baseline_kwargs": {"ramp": False}})
+    ws.warm_start(model, spec, seed=0, progress=False)
+    assert built[-1] == {"ramp": False}

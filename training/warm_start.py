@@ -4,6 +4,7 @@ A training config's ``warm_start`` section (null or absent: PPO from a random po
 
     warm_start:
       policy: command_drive   # a name in wheelleg.policies.scripted.SCRIPTED_POLICIES
+      baseline_kwargs: null   # keyword arguments of its class (null: its defaults)
       steps: 100000           # environment steps of the baseline recorded, all envs together
       epochs: 10              # passes of behaviour cloning over them
       log_std: -1.6           # the clone's exploration noise, log of the action std (None: keep)
@@ -56,7 +57,7 @@ from wheelleg.training.validation import ConfigError
 
 DEFAULTS = {"steps": 100_000, "epochs": 10, "log_std": None, "critic_steps": 0, "batch_size": 256,
             "learning_rate": 1e-3, "dagger_rounds": 0, "dagger_steps": 50_000,
-            "dagger_terrain_types": None}
+            "dagger_terrain_types": None, "baseline_kwargs": None}
 """The section's defaults; ``policy`` has none."""
 
 
@@ -141,6 +142,16 @@ def check_section(name: str, value) -> dict[str, Any] | None:
     if value.get("policy") not in SCRIPTED_POLICIES:
         raise ConfigError(f"{name}.policy must be one of {sorted(SCRIPTED_POLICIES)}, got {value.get('policy')!r}")
     out = {**DEFAULTS, **value}
+    kwargs = out["baseline_kwargs"]
+    if kwargs is not None:
+        if not isinstance(kwargs, Mapping) or not all(isinstance(k, str) for k in kwargs):
+            raise ConfigError(f"{name}.baseline_kwargs must be null or a mapping of keyword arguments of "
+                              f"{out['policy']}, got {kwargs!r}")
+        try:  # refused now, not after the run has started
+            SCRIPTED_POLICIES[out["policy"]](**kwargs)
+        except (TypeError, ValueError) as e:
+            raise ConfigError(f"{name}.baseline_kwargs: {out['policy']} refused {dict(kwargs)!r}: {e}") from e
+        out["baseline_kwargs"] = dict(kwargs)
     out["steps"] = check_int(f"{name}.steps", out["steps"], 1)
     out["epochs"] = check_int(f"{name}.epochs", out["epochs"], 1, 10_000)
     out["critic_steps"] = check_int(f"{name}.critic_steps", out["critic_steps"], 0)
@@ -185,7 +196,7 @@ def warm_start(model, spec: dict[str, Any], seed: int, progress: bool = True) ->
         # put back until the rounds: a refusal comes now, not after the recording
         before = _put_terrain_types(venv, focus)
         _put_terrain_types(venv, before)
-    scripted = SCRIPTED_POLICIES[spec["policy"]]()
+    scripted = SCRIPTED_POLICIES[spec["policy"]](**(spec["baseline_kwargs"] or {}))
     raw, actions = record(venv, scripted, spec["steps"], progress)
     norm = model.get_vec_normalize_env()
     for round_ in range(spec["dagger_rounds"] + 1):

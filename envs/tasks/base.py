@@ -276,6 +276,8 @@ class WheelLegEnv(gym.Env):
             the actuators, Hz (None: off, the default). The observation's ``previous_action`` is
             then the filtered action the robot executes; the action-rate terms and the motion
             metrics see the policy's own. [None or (0, control rate / 2]]
+        action_slew: the most the executed leg entries (action 0-7, after the filter) move in one
+            control step, action units (None: no limit, the default). [None or (0, 2]]
         wheel_impact_threshold: wheel normal force, in robot weights, above which the
             ``wheel_impact`` term charges (standing, each wheel carries a quarter). [> 0]
         roll_pitch_rate_limit: trunk roll-pitch angular speed above which the ``roll_pitch_excess``
@@ -350,6 +352,7 @@ class WheelLegEnv(gym.Env):
         fall_tilt_rad: float = 1.0,
         reward_weights: Mapping[str, float] | None = None,
         action_filter_hz: float | None = None,
+        action_slew: float | None = None,
         wheel_impact_threshold: float = 1.0,
         roll_pitch_rate_limit: float = 1.5,
         action_bound: float = 0.95,
@@ -400,6 +403,8 @@ class WheelLegEnv(gym.Env):
         self.action_filter_hz = None if action_filter_hz is None else check_real(
             "action_filter_hz", action_filter_hz, 0.0, 0.5 / self.dt, low_open=True, unit="Hz")
         self._filter_gain = action_filter_gain(self.action_filter_hz, self.dt)
+        self.action_slew = None if action_slew is None else check_real(
+            "action_slew", action_slew, 0.0, 2.0, low_open=True, unit="action units a step")
         self.wheel_impact_threshold = check_real("wheel_impact_threshold", wheel_impact_threshold, 0.0,
                                                  low_open=True, unit="robot weights")
         self.roll_pitch_rate_limit = check_real("roll_pitch_rate_limit", roll_pitch_rate_limit, 0.0,
@@ -817,8 +822,11 @@ class WheelLegEnv(gym.Env):
             raise ValueError(f"action has NaN or inf entries: {a.tolist()}")
         self._raw_action = a
         a = applied = clipped_a
-        if self._filter_gain != 1.0:  # the robot gets the filtered action: map that one instead
-            self._applied = applied = self._applied + self._filter_gain * (a - self._applied)
+        if self._filter_gain != 1.0 or self.action_slew is not None:  # the robot gets the filtered action
+            step = self._filter_gain * (a - self._applied)
+            if self.action_slew is not None:
+                np.clip(step[:8], -self.action_slew, self.action_slew, out=step[:8])
+            self._applied = applied = self._applied + step
             self._map_entry(applied, self._action_scale, self._side, np.empty(10), alpha, beta, self._ctrl,
                             self._diff_adr)
         self._ramp_entry(self._ctrl, self._diff_adr, previous, self._wheel_step)

@@ -370,11 +370,14 @@ class TerrainDrive(CommandDrive):
     (``docs/clone_labels.py``): labelled a step of 0.1 beyond the previous action, it sent the
     previous action again, and the step never came. False: the labels are the targets themselves
     (the warp, an integral of the wheel loads, still a step of its own), for an env whose
-    ``action_slew`` moves the executed legs at the rate (0.03 a step, ``climb_rate``): the same
-    crossings, measured with the capability command above plus ``"action_slew": 0.03`` (every cell
-    of the ten types' levels 0-9 within one episode in 10 of the ramp's; stairs up of levels 4
-    and 5 in 10 and 7, curbs of levels 4 and 5 in 10 and 8), and labels that say where the legs
-    go, not how far they went.
+    ``action_slew`` moves the executed legs at the rate (0.03 a step, ``climb_rate``); the two
+    cross the same tiles (``python docs/slew_teacher.py``: every cell of the ten types' levels
+    0-9 within one episode in 10). The clones of the targets climbed the stairs of level 4 that
+    the ramp's clones stall at, but sent part of a swing or a press near each threshold of the
+    rules above, and lost lower stairs and power above 5 Hz for it (README, *Shipped policies*),
+    so the shipped config keeps the ramp. Either way it climbs stairs on momentum: commanded 0.3 or
+    0.5 m/s it crosses none of 10 stairs up of levels 3 and 4 (10 of 10 at 1 m/s), with
+    ``climb_rise`` at 0.06 m too.
     """
 
     WARP = np.array([1.0, -1.0, -1.0, 1.0])

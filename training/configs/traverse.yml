@@ -26,15 +26,14 @@ env_kwargs:
                    action_smoothness: -0.25, motor_power: -0.2, wheel_impact: -3.0, roll_pitch_rate: -0.1,
                    motor_saturation: -5.0, action_bound: -20.0, early_end: -1.0}
   action_filter_hz: 4.0   # the teacher's filter_hz
-  action_slew: 0.03       # the legs move at the teacher's climb_rate; its labels are targets (ramp: false)
   randomize: true
 # 200 k recorded teacher steps in the training envs (the env's own terrain curriculum moves their
 # levels as the teacher crosses), 6 DAgger rounds of 100 k (the clone drives, the teacher labels;
 # session 18: 2 of 50 k ended the bar episodes on level 5.39, 4 of 100 k on 5.99; session 21: 6 of
 # 100 k with the 256-wide actor on 6.69, 6.84 and 6.85 from seeds 1000, 2000 and 3000, with the
 # 128-wide one on 5.95, 5.69 and 5.89), the actor held past n_timesteps
-warm_start: {policy: terrain_drive, baseline_kwargs: {ramp: false}, steps: 200000, epochs: 20, log_std: -2.3,
-             critic_steps: 100000, dagger_rounds: 6, dagger_steps: 100000}
+warm_start: {policy: terrain_drive, steps: 200000, epochs: 20, log_std: -2.3, critic_steps: 100000,
+             dagger_rounds: 6, dagger_steps: 100000}
 caps: null
 regularisation_ramp: null
 curriculum: null        # the terrain curriculum is the env's own; the training logs its mean level

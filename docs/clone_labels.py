@@ -4,8 +4,8 @@
 policy on one tile of the capability command's (1 m/s straight ahead, nominal robot, the episode
 ended at the crossing), and every ``--every`` steps prints the distance from the start (m), the
 forward speed (m/s), the clone's action, its teacher's label of the same raw observation (the
-baseline of the folder's ``warm_start`` section, with its ``baseline_kwargs``) and the teacher's rear-climb rule (``TerrainDrive.climb``: ``stairs``,
-``curb`` or none), then the mean |clone − label| per action entry:
+baseline of the folder's ``warm_start`` section, with its ``baseline_kwargs``) and the teacher's
+rear-climb rule (``TerrainDrive.climb``: ``stairs``, ``curb`` or none), then the mean |clone − label| per action entry:
 
     python docs/clone_labels.py policies/traverse --type stairs_up --level 4 --seed 9003 --every 20
 
@@ -18,16 +18,13 @@ from __future__ import annotations
 
 import argparse
 
-from pathlib import Path
-
 import numpy as np
-import yaml
 
 from wheelleg.envs.robot.terrain_map import TERRAIN_TYPES
-from wheelleg.policies.scripted import SCRIPTED_POLICIES
 from wheelleg.training import evaluate
 from wheelleg.training.capability import tile_kwargs
 from wheelleg.training.validation import int_flag
+from wheelleg.training.warm_start import baseline
 
 
 def main(argv=None) -> None:
@@ -38,9 +35,8 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int_flag(0), default=9003)
     parser.add_argument("--every", type=int_flag(1), default=20, help="steps between printed lines")
     args = parser.parse_args(argv)
-    policy, venv, _, _ = evaluate.load_policy(args.policy_dir, tile_kwargs(args.type, args.level))
-    section = yaml.safe_load((Path(args.policy_dir) / "config.yml").read_text()).get("warm_start") or {}
-    teacher = SCRIPTED_POLICIES[section.get("policy", "terrain_drive")](**(section.get("baseline_kwargs") or {}))
+    policy, venv, config, _ = evaluate.load_policy(args.policy_dir, tile_kwargs(args.type, args.level))
+    teacher = baseline(config.get("warm_start") or {"policy": "terrain_drive"})
     venv.seed(args.seed)
     obs, start, gaps = venv.reset(), np.array([True]), []
     np.set_printoptions(precision=2, suppress=True, floatmode="fixed", sign=" ")

@@ -23,6 +23,8 @@ from wheelleg.training.capability import terrain_capability
 from wheelleg.training.validation import int_flag
 
 NAME = "terrain_drive_targets"
+FILTER = {"action_filter_hz": 4.0}
+"""The teacher's ``filter_hz``, both envs'."""
 
 
 def main(argv=None) -> None:
@@ -38,9 +40,8 @@ def main(argv=None) -> None:
     # a name for capability's scripted:<name> lookup, in this process only
     scripted.SCRIPTED_POLICIES.setdefault(NAME, functools.partial(scripted.TerrainDrive, ramp=False))
     common = {"episodes": args.episodes, "seed": args.seed, "levels": args.levels, "types": args.types}
-    ramp, _ = terrain_capability("scripted:terrain_drive", env_kwargs={"action_filter_hz": 4.0}, **common)
-    targets, _ = terrain_capability(f"scripted:{NAME}", env_kwargs={"action_filter_hz": 4.0,
-                                                                    "action_slew": args.slew}, **common)
+    ramp, _ = terrain_capability("scripted:terrain_drive", env_kwargs=FILTER, **common)
+    targets, _ = terrain_capability(f"scripted:{NAME}", env_kwargs={**FILTER, "action_slew": args.slew}, **common)
     print(f"\nsuccess per level, the ramp | the targets with action_slew {args.slew} ({args.episodes} episodes a cell)")
     worst = 0.0
     for name in ramp:

@@ -553,9 +553,11 @@ class TerrainDrive(CommandDrive):
         previous = np.asarray(obs[OBSERVATION_LAYOUT["previous_action"]], dtype=np.float64)
         for legs, swing in (([1, 3], self.climb_swing if climb else 0.0),
                             ([5, 7], self.curb_swing if climb == "curb" else 0.0)):
-            back = -float(previous[legs].sum()) / 2 if self.ramp else swing
-            if self.ramp and (swing or back):
-                back = float(_through_filter(np.array([back]), np.array([swing]), self.climb_rate, self.gain)[0])
+            back = swing
+            if self.ramp:
+                back = -float(previous[legs].sum()) / 2
+                if swing or back:
+                    back = float(_through_filter(np.array([back]), np.array([swing]), self.climb_rate, self.gain)[0])
             a[legs] = np.clip(a[legs] - back, -1.0, 1.0)
         # the stance moves the lifts less their warp (heave, pitch, roll); the warp moves on its own
         # (a step of the executed warp, through the filter)

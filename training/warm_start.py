@@ -148,7 +148,7 @@ def check_section(name: str, value) -> dict[str, Any] | None:
             raise ConfigError(f"{name}.baseline_kwargs must be null or a mapping of keyword arguments of "
                               f"{out['policy']}, got {kwargs!r}")
         try:  # refused now, not after the run has started
-            SCRIPTED_POLICIES[out["policy"]](**kwargs)
+            baseline(out)
         except (TypeError, ValueError) as e:
             raise ConfigError(f"{name}.baseline_kwargs: {out['policy']} refused {dict(kwargs)!r}: {e}") from e
         out["baseline_kwargs"] = dict(kwargs)
@@ -170,6 +170,14 @@ def check_section(name: str, value) -> dict[str, Any] | None:
     return out
 
 
+def baseline(section: dict[str, Any]):
+    """The scripted baseline of a ``warm_start`` section (checked, or as a run's config records
+    it): its ``policy``'s class built with its ``baseline_kwargs``."""
+    from wheelleg.policies.scripted import SCRIPTED_POLICIES
+
+    return SCRIPTED_POLICIES[section["policy"]](**(section.get("baseline_kwargs") or {}))
+
+
 def _put_terrain_types(venv, per_env: list, name: str = "warm_start.dagger_terrain_types") -> list:
     """Put ``per_env[i]`` (a list of type names) on env i of ``venv``; returns what they had.
     ``ConfigError`` naming the key if the env has no terrain types or refuses them."""
@@ -187,8 +195,6 @@ def warm_start(model, spec: dict[str, Any], seed: int, progress: bool = True) ->
     ``log_std``; returns what to record in the run's config (steps, loss)."""
     import torch
 
-    from wheelleg.policies.scripted import SCRIPTED_POLICIES
-
     venv = model.get_env()
     focus = before = None
     if spec["dagger_terrain_types"] and spec["dagger_rounds"]:
@@ -196,7 +202,7 @@ def warm_start(model, spec: dict[str, Any], seed: int, progress: bool = True) ->
         # put back until the rounds: a refusal comes now, not after the recording
         before = _put_terrain_types(venv, focus)
         _put_terrain_types(venv, before)
-    scripted = SCRIPTED_POLICIES[spec["policy"]](**(spec["baseline_kwargs"] or {}))
+    scripted = baseline(spec)
     raw, actions = record(venv, scripted, spec["steps"], progress)
     norm = model.get_vec_normalize_env()
     for round_ in range(spec["dagger_rounds"] + 1):

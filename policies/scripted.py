@@ -290,7 +290,11 @@ class TerrainDrive(CommandDrive):
     little (curbs of level 5 in 8 of 10 at 1 m/s from seed 9000, 9 without it), but its clone,
     which told the curbs it climbs (0.142 m) from those it stops at (0.167 m up) less sharply,
     drove into a 0.191 m curb at 0.94 m/s and hit it at 2.3 weights (runs/tr_s20d,
-    tests/test_policies.py).
+    tests/test_policies.py). ``approach_rise`` (default ``nose_rise``) gives the cap a threshold of
+    its own: the stairs of level 5 rise 0.129 m, 6 mm under the nose, and a clone that blurred the
+    two drove at them at 0.35-0.4 m/s where the teacher drives at the command's 1 m/s, and stalled
+    at the first riser (runs/tr_s24_k3, ``docs/approach_angle.py``); at 0.15 m the cap still holds
+    before every rise it stops at, and the teacher crosses the same stairs and curbs of levels 4-8.
 
     The scan's profile along the heading is the mean of its columns within ``profile_half_width``
     of the centre line (the scan's noise, 0.02 m a point under randomisation, averaged over five);
@@ -301,7 +305,8 @@ class TerrainDrive(CommandDrive):
     stance is entered for a drop within ``drop_enter`` ahead of the trunk centre, and held while one
     lies within ``drop_hold`` (the scan reaches 0.4 m behind: the rear wheels, 0.22 m behind, are
     past it by then). The lift moves at most ``lift_rate`` a step through the env's
-    ``action_filter_hz`` filter (``filter_hz``).
+    ``action_filter_hz`` filter (``filter_hz``); the front lifts move at ``press_rate`` (default
+    ``lift_rate``) while the climb's or the nose's press below is on.
 
     The steer is capped at ``max_swing`` 0.5 rad, not the 0.7 rad lock: past 0.55 rad the right
     legs did not reach their swing against the scrubbing wheels, and from 0.63 rad on the RUPU
@@ -396,6 +401,7 @@ class TerrainDrive(CommandDrive):
                  curb_swing: float = 0.6, nose_rise: float = 0.135, approach_speed: float = 0.3,
                  stop_reverse: float = 0.2,
                  nose_window: tuple[float, float] = (-0.1, 0.4), ramp: bool = True,
+                 approach_rise: float | None = None, press_rate: float | None = None,
                  params: RobotParams | None = None):
         super().__init__(min_speed, max_swing, params)
         P = params or RobotParams()
@@ -409,10 +415,14 @@ class TerrainDrive(CommandDrive):
         self.stairs_window = check_range("stairs_window", stairs_window, -1.0, 1.0, unit="m", strict=True)
         self.curb_swing = check_real("curb_swing", curb_swing, 0.0, 1.0, unit="(swing action units)")
         self.nose_rise = check_real("nose_rise", nose_rise, 0.0, low_open=True, unit="m")
+        self.approach_rise = check_real("approach_rise", self.nose_rise if approach_rise is None else approach_rise,
+                                        0.0, low_open=True, unit="m")
         self.nose_window = check_range("nose_window", nose_window, -1.0, 1.0, unit="m", strict=True)
         self.approach_speed = check_real("approach_speed", approach_speed, 0.0, unit="m/s")
         self.stop_reverse = check_real("stop_reverse", stop_reverse, 0.0, unit="m/s")
         self.high_lift, self.lift_rate, self.rise_m, self.drop_m = high_lift, lift_rate, rise_m, drop_m
+        self.press_rate = check_real("press_rate", lift_rate if press_rate is None else press_rate, 0.0,
+                                     low_open=True)
         self.max_rise, self.stop_x, self.stop_gain = max_rise, stop_x, stop_gain
         self.drop_enter, self.drop_hold, self.rise_window = drop_enter, drop_hold, rise_window
         self.warp_gain = check_real("warp_gain", warp_gain, 0.0)
@@ -546,7 +556,8 @@ class TerrainDrive(CommandDrive):
         features, lifts = self.features(obs), self._lifts(obs)  # once a step: the stance and the stop read both
         target = np.full(4, self.high_lift if self._stance(features, lifts) == "high" else 0.0)
         climb, nose = self._climb(obs, features)
-        if nose or climb == "stairs":
+        pressed = nose or climb == "stairs"
+        if pressed:
             target[:2] = self.climb_lift
         # an axle's swing back is the sum of its executed swings (the steer's (s, -s) cancels):
         # moved at climb_rate through the filter, on top of the steer, which keeps its own dynamics
@@ -565,7 +576,8 @@ class TerrainDrive(CommandDrive):
         step = self.warp_step(obs) if self.warp_gain else 0.0
         if self.ramp:
             rest = lifts - warp * self.WARP
-            rest += np.clip(target - rest, -self.lift_rate, self.lift_rate)
+            rate = np.array([self.press_rate if pressed else self.lift_rate] * 2 + [self.lift_rate] * 2)
+            rest += np.clip(target - rest, -rate, rate)
             executed = np.clip(rest + (warp + step) * self.WARP, -1.0, 1.0)
             a[[0, 2, 4, 6]] = np.clip(lifts + (executed - lifts) / self.gain, -1.0, 1.0)
         else:
@@ -580,7 +592,7 @@ class TerrainDrive(CommandDrive):
             inside = edge < self.stop_x - self._row
             cap = -self.stop_reverse if inside else self.stop_gain * max(edge - self.stop_x, 0.0)
             a[8:] = np.minimum(a[8:], cap * self.speed_to_action)
-        if self._rise_ahead(features, self.nose_rise) is not None:
+        if self._rise_ahead(features, self.approach_rise) is not None:
             a[8:] = np.minimum(a[8:], self.approach_speed * self.speed_to_action)
         return a
 

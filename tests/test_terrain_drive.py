@@ -69,6 +69,18 @@ def test_it_approaches_a_rise_higher_than_the_nose_slowly():
                                0.75, rtol=1e-6)
 
 
+def test_the_approach_cap_has_its_own_threshold_when_given():
+    # a 0.142 m curb (level 5) 0.9 m ahead: over the 0.135 m nose, so capped at 0.3 m/s by default
+    # and with approach_rise 0.14; not with approach_rise 0.15, which still caps a 0.16 m one
+    ahead = observation(step(0.95, 0.142), command=(1.5, 0.0))
+    kwargs = dict(max_rise=0.16, nose_rise=0.135, approach_speed=0.3, stop_x=0.37, stop_gain=2.0)
+    for approach_rise, expected in ((None, 0.15), (0.14, 0.15), (0.15, 0.75)):
+        np.testing.assert_allclose(TerrainDrive(**kwargs, approach_rise=approach_rise).action_for(ahead, 0, False)[8:],
+                                   expected, rtol=1e-6)
+    np.testing.assert_allclose(TerrainDrive(**kwargs, approach_rise=0.15).action_for(
+        observation(step(0.95, 0.158), command=(1.5, 0.0)), 0, False)[8:], 0.15, rtol=1e-6)
+
+
 @pytest.mark.parametrize("ground, edge", [
     (step(0.55, 0.15), 0.5),        # a 0.15 m rise between rows 0.5 and 0.6: too high to roll up
     (step(0.55, 0.10), None),       # a 0.10 m one is rolled up
@@ -315,7 +327,8 @@ def test_a_curb_of_level_5_is_climbed_with_both_axles_swung_back():
                                          ("climb_rise", 0.0), ("climb_swing", 1.5), ("climb_lift", -2.0),
                                          ("climb_rate", 0.0), ("stairs_window", (0.5, 0.0)), ("curb_swing", -0.1),
                                          ("nose_rise", 0.0), ("nose_window", (0.4,)),
-                                         ("approach_speed", -0.1), ("stop_reverse", -0.1)])
+                                         ("approach_speed", -0.1), ("stop_reverse", -0.1),
+                                         ("approach_rise", 0.0)])
 def test_a_bad_climb_argument_is_named(name, value):
     with pytest.raises((ValueError, TypeError), match=name):
         TerrainDrive(**{name: value})

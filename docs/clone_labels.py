@@ -17,6 +17,7 @@ where it is (README, *Shipped policies*).
 from __future__ import annotations
 
 import argparse
+import math
 
 import numpy as np
 
@@ -34,10 +35,14 @@ def main(argv=None) -> None:
     parser.add_argument("--level", type=int_flag(0, 9), default=4, help="0..9")
     parser.add_argument("--seed", type=int_flag(0), default=9003)
     parser.add_argument("--every", type=int_flag(1), default=20, help="steps between printed lines")
+    parser.add_argument("--heading", type=float, default=None,
+                        help="the start heading, degrees (the reset option; default the seed's)")
     args = parser.parse_args(argv)
     policy, venv, config, _ = evaluate.load_policy(args.policy_dir, tile_kwargs(args.type, args.level))
     teacher = baseline(config.get("warm_start") or {"policy": "terrain_drive"})
     venv.seed(args.seed)
+    if args.heading is not None:
+        venv.set_options({"heading": math.radians(args.heading)})
     obs, start, gaps = venv.reset(), np.array([True]), []
     np.set_printoptions(precision=2, suppress=True, floatmode="fixed", sign=" ")
     for t in range(10_000):

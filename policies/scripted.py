@@ -293,8 +293,10 @@ class TerrainDrive(CommandDrive):
     tests/test_policies.py). ``approach_rise`` (default ``nose_rise``) gives the cap a threshold of
     its own: the stairs of level 5 rise 0.129 m, 6 mm under the nose, and a clone that blurred the
     two drove at them at 0.35-0.4 m/s where the teacher drives at the command's 1 m/s, and stalled
-    at the first riser (runs/tr_s24_k3, ``docs/approach_angle.py``); at 0.15 m the cap still holds
-    before every rise it stops at, and the teacher crosses the same stairs and curbs of levels 4-8.
+    at the first riser (runs/tr_s24_k3, ``docs/clone_labels.py --heading 0``); at 0.15 m the cap
+    still holds before every rise it stops at, and the teacher crosses the same stairs and curbs of
+    levels 4-8, but its clones ended their bar episodes lower (6.14 and 5.78 against 6.67-6.69) and
+    crossed curbs of level 5 in 5 and 7 of 10 (README, *Shipped policies*), so the default stays.
 
     The scan's profile along the heading is the mean of its columns within ``profile_half_width``
     of the centre line (the scan's noise, 0.02 m a point under randomisation, averaged over five);
@@ -306,7 +308,10 @@ class TerrainDrive(CommandDrive):
     lies within ``drop_hold`` (the scan reaches 0.4 m behind: the rear wheels, 0.22 m behind, are
     past it by then). The lift moves at most ``lift_rate`` a step through the env's
     ``action_filter_hz`` filter (``filter_hz``); the front lifts move at ``press_rate`` (default
-    ``lift_rate``) while the climb's or the nose's press below is on.
+    ``lift_rate``) while the climb's or the nose's press below is on: under the env's
+    ``action_slew`` a rate above the slew steps the labels further than the legs move, and a clone
+    taught so kept level 4's stairs with the stance's lifts still at ``lift_rate`` (its raw actions'
+    power above 5 Hz within the shipped policy's; README, *Shipped policies*).
 
     The steer is capped at ``max_swing`` 0.5 rad, not the 0.7 rad lock: past 0.55 rad the right
     legs did not reach their swing against the scrubbing wheels, and from 0.63 rad on the RUPU

@@ -59,7 +59,9 @@ def main(argv=None) -> None:
     parser.add_argument("--episodes", type=int_flag(1), default=6, help="per angle")
     parser.add_argument("--seed", type=int_flag(0), default=100)
     parser.add_argument("--speed", type=float, default=1.0, help="the command, m/s")
-    parser.add_argument("--env-kwargs", default=None, help="more env kwargs, a YAML/JSON mapping")
+    parser.add_argument("--env-kwargs", default=None,
+                        help="more env kwargs, a YAML/JSON mapping (default {action_filter_hz: 4.0}, the "
+                             "teacher's filter; a policy folder's own kwargs apply either way)")
     args = parser.parse_args(argv)
     for a in args.angles:
         if not 0.0 <= a <= 45.0:

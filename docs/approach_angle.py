@@ -19,7 +19,7 @@ import argparse
 import math
 
 from wheelleg.training.capability import tile_kwargs
-from wheelleg.training.evaluate import SCRIPTED, load_policy, load_scripted
+from wheelleg.training.evaluate import load_any
 from wheelleg.training.validation import int_flag
 
 
@@ -28,10 +28,7 @@ def crossings(policy_dir: str, terrain_type: str, level: int, angles, episodes: 
     """{angle (deg): [crossed?, one per episode]}: ``episodes`` episodes a heading, from seeds ``seed``
     on, the even ones at +angle, the odd ones at -angle."""
     kwargs = {**(env_kwargs or {}), **tile_kwargs(terrain_type, level, (speed, 0.0))}
-    if str(policy_dir).startswith(SCRIPTED):
-        policy, venv, _, _ = load_scripted(policy_dir, "traverse", kwargs)
-    else:
-        policy, venv, _, _ = load_policy(policy_dir, kwargs)
+    policy, venv, _, _ = load_any(policy_dir, "traverse", kwargs)
     out = {}
     try:
         for angle in angles:

@@ -581,7 +581,9 @@ class TerrainDrive(CommandDrive):
         step = self.warp_step(obs) if self.warp_gain else 0.0
         if self.ramp:
             rest = lifts - warp * self.WARP
-            rate = np.array([self.press_rate if pressed else self.lift_rate] * 2 + [self.lift_rate] * 2)
+            rate = np.full(4, self.lift_rate)
+            if pressed:
+                rate[:2] = self.press_rate
             rest += np.clip(target - rest, -rate, rate)
             executed = np.clip(rest + (warp + step) * self.WARP, -1.0, 1.0)
             a[[0, 2, 4, 6]] = np.clip(lifts + (executed - lifts) / self.gain, -1.0, 1.0)

@@ -278,6 +278,10 @@ def test_climbing_stairs_swings_the_front_legs_back_and_presses_them_at_their_ra
     np.testing.assert_allclose(a[[5, 7]], steer[[5, 7]], atol=1e-7)
     # the front lifts move 0.04 towards -0.9, the rear ones stay at the stance (no load warp: efforts 0)
     np.testing.assert_allclose(gain * a[LIFTS], [-0.04, -0.04, 0.0, 0.0], atol=1e-6)
+    # press_rate moves the pressed front lifts alone
+    pressing = TerrainDrive(climb_swing=0.6, climb_lift=-0.9, climb_rate=0.03, lift_rate=0.04, press_rate=0.2,
+                            filter_hz=4.0)
+    np.testing.assert_allclose(gain * pressing.action_for(obs, 0, False)[LIFTS], [-0.2, -0.2, 0.0, 0.0], atol=1e-6)
     # once the rise is behind them, the swing returns at the same rate from where it is
     obs = observation(lambda x: 0.0, command=(1.0, yaw_rate))
     obs[OBSERVATION_LAYOUT["previous_action"]][[1, 3]] = [-0.3, -0.3]
@@ -328,7 +332,7 @@ def test_a_curb_of_level_5_is_climbed_with_both_axles_swung_back():
                                          ("climb_rate", 0.0), ("stairs_window", (0.5, 0.0)), ("curb_swing", -0.1),
                                          ("nose_rise", 0.0), ("nose_window", (0.4,)),
                                          ("approach_speed", -0.1), ("stop_reverse", -0.1),
-                                         ("approach_rise", 0.0)])
+                                         ("approach_rise", 0.0), ("press_rate", 0.0)])
 def test_a_bad_climb_argument_is_named(name, value):
     with pytest.raises((ValueError, TypeError), match=name):
         TerrainDrive(**{name: value})

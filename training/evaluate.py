@@ -207,6 +207,21 @@ def load_scripted(name: str, task: str | None, env_kwargs: dict[str, Any] | None
     return SCRIPTED_POLICIES[short](), venv, {"env_id": TASKS[task].env_id}, kwargs
 
 
+def load_any(policy_dir, task: str | None, env_kwargs: dict[str, Any] | None = None, render: bool = False,
+             trust_pickle: bool = False):
+    """(policy, evaluation VecEnv, config, env_kwargs) of a policy folder (:func:`load_policy`) or of
+    ``scripted:<name>`` on ``task`` (:func:`load_scripted`); a folder whose env id is not ``task``'s
+    (when given) is refused with :class:`PolicyMismatch`."""
+    if str(policy_dir).startswith(SCRIPTED):
+        return load_scripted(str(policy_dir), task, env_kwargs, render=render)
+    model, venv, config, kwargs = load_policy(policy_dir, env_kwargs, render=render, trust_pickle=trust_pickle)
+    if task is not None and TASKS[task].env_id != config["env_id"]:
+        venv.close()
+        raise PolicyMismatch(f"--task {task} is {TASKS[task].env_id}, but {policy_dir} is a policy for "
+                             f"{config['env_id']}")
+    return model, venv, config, kwargs
+
+
 class _Episodes:
     """``evaluate_policy``'s callback: the per-step values of the task's metrics and the motion
     metrics (:class:`~wheelleg.training.metrics.MotionMetrics`), grouped by episode."""
@@ -299,15 +314,8 @@ def evaluate_dir(policy_dir, episodes: int = 20, seed: int = 0, env_kwargs: dict
     if env_kwargs is not None and not isinstance(env_kwargs, dict):
         raise ConfigError(f"env_kwargs must be a dict, got {env_kwargs!r}")
     env_kwargs = {"randomize": bool(randomize), **(env_kwargs or {})}
-    if str(policy_dir).startswith(SCRIPTED):
-        model, venv, config, kwargs = load_scripted(str(policy_dir), task, env_kwargs, render=video is not None)
-    else:
-        model, venv, config, kwargs = load_policy(policy_dir, env_kwargs, render=video is not None,
-                                                  trust_pickle=trust_pickle)
-        if task is not None and TASKS[task].env_id != config["env_id"]:
-            venv.close()
-            raise PolicyMismatch(f"--task {task} is {TASKS[task].env_id}, but {policy_dir} is a policy for "
-                                 f"{config['env_id']}")
+    model, venv, config, kwargs = load_any(policy_dir, task, env_kwargs, render=video is not None,
+                                           trust_pickle=trust_pickle)
     spec = by_env_id(config["env_id"])
     summary = run_episodes(model, venv, spec, episodes, seed, deterministic, video)
     venv.close()

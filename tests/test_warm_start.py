@@ -154,6 +154,8 @@ def test_dagger_rounds_drive_the_clone_and_label_its_states_with_the_baseline(mo
     ({"policy": "terrain_drive", "baseline_kwargs": [("ramp", False)]}, "warm_start.baseline_kwargs"),
     ({"policy": "terrain_drive", "baseline_kwargs": {"no_such": 1}}, "warm_start.baseline_kwargs"),
     ({"policy": "terrain_drive", "baseline_kwargs": {"ramp": "no"}}, "warm_start.baseline_kwargs"),
+    ({"policy": "command_drive", "smooth_weight": -0.1}, "warm_start.smooth_weight"),
+    ({"policy": "command_drive", "smooth_sigma": 0}, "warm_start.smooth_sigma"),
     ("command_drive", "warm_start"),
 ])
 def test_a_bad_section_names_its_key(section, names):
@@ -220,3 +222,74 @@ def test_baseline_kwargs_reach_the_baseline(monkeypatch):
                                            "baseline_kwargs": {"ramp": False}})
     ws.warm_start(model, spec, seed=0, progress=False)
     assert built[-1] == {"ramp": False}
+
+
+def _step_policy():
+    """A fresh 2-input MLP policy and a dataset whose label is a step of input 0 (+-0.5 at 0), the
+    shape of a teacher's rule at a threshold."""
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    space = gym.spaces.Box(-np.inf, np.inf, (2,))
+    torch.manual_seed(0)
+    policy = ActorCriticPolicy(space, gym.spaces.Box(-1, 1, (1,)), lambda _: 1e-3, net_arch=[64, 64])
+    x = np.random.default_rng(0).uniform(-1, 1, (2000, 2)).astype(np.float32)
+    return policy, x, np.where(x[:, :1] > 0, 0.5, -0.5).astype(np.float32)
+
+
+def _noise_response(policy, x, sigma) -> float:
+    """E (mu(x) - mu(x + sigma eps))^2 of the policy's mean action, measured by plain forward passes."""
+    g = torch.Generator().manual_seed(1)
+    x = torch.as_tensor(x)
+    with torch.no_grad():
+        mean = lambda v: policy.action_net(policy.mlp_extractor.forward_actor(policy.extract_features(v)))
+        return float((mean(x) - mean(x + torch.as_tensor(sigma) * torch.randn(x.shape, generator=g))).pow(2).mean())
+
+
+def test_the_clones_smoothing_makes_a_step_label_less_sensitive_to_noise():
+    """With ``smooth_weight`` the fit trades error for a smaller response to noise of
+    ``smooth_sigma``: across the step the clone's action moves less under that noise (measured
+    directly), at a larger error; the error it reports is the squared error alone."""
+    from wheelleg.training.warm_start import clone
+
+    sigma = np.array([0.2, 0.0], np.float32)  # the second input is noise-free, as previous_action is
+    plain, x, y = _step_policy()
+    err_plain = clone(plain, x, y, epochs=100, seed=0)
+    smooth, *_ = _step_policy()
+    err_smooth = clone(smooth, x, y, epochs=100, seed=0, smooth_weight=1.0, smooth_sigma=sigma)
+    near = x[np.abs(x[:, 0]) < 0.2]
+    assert _noise_response(smooth, near, sigma) < 0.5 * _noise_response(plain, near, sigma)
+    assert err_smooth > err_plain
+    with torch.no_grad():
+        fitted = smooth.action_net(smooth.mlp_extractor.forward_actor(torch.as_tensor(x))).numpy()
+    assert err_smooth == pytest.approx(float(np.mean((fitted - y) ** 2)), rel=0.2)  # not the sum
+
+
+def test_the_clones_smoothing_off_is_the_plain_fit():
+    """smooth_weight 0 draws no noise: the fit is the plain one, weight for weight."""
+    from wheelleg.training.warm_start import clone
+
+    a, x, y = _step_policy()
+    b, *_ = _step_policy()
+    clone(a, x, y, epochs=2, seed=0)
+    clone(b, x, y, epochs=2, seed=0, smooth_weight=0.0, smooth_sigma=0.3)
+    for p, q in zip(a.parameters(), b.parameters()):
+        torch.testing.assert_close(p, q, rtol=0, atol=0)
+
+
+def test_the_smoothing_noise_is_the_envs_observation_noise_in_normalised_units():
+    """observation_noise: OBSERVATION_NOISE per block of the env's layout, over VecNormalize's std."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from wheelleg.envs.tasks.randomize import OBSERVATION_NOISE
+    from wheelleg.training.warm_start import observation_noise
+
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make("WheelLeg/Traverse-v0")]))
+    venv.obs_rms.var[:] = 4.0
+    sigma = observation_noise(venv, venv)
+    layout = venv.get_attr("observation_layout")[0]
+    assert sigma.shape == venv.observation_space.shape
+    np.testing.assert_allclose(sigma[layout["wheel_speed"]], OBSERVATION_NOISE["wheel_speed"] / 2, rtol=1e-6)
+    np.testing.assert_allclose(sigma[layout["height_scan"]], OBSERVATION_NOISE["height_scan"] / 2, rtol=1e-6)
+    assert not sigma[layout["previous_action"]].any()
+    raw = observation_noise(venv, None)
+    np.testing.assert_allclose(raw[layout["terrain"]], OBSERVATION_NOISE["terrain"])

@@ -14,6 +14,8 @@ A training config's ``warm_start`` section (null or absent: PPO from a random po
       dagger_rounds: 0        # DAgger: drive the clone this many times, label what it visits with
       dagger_steps: 50000     # the baseline's actions (this many steps each), refit on everything
       dagger_terrain_types: null  # Traverse: the types the rounds' episodes start on (then put back)
+      smooth_weight: 0.0      # CAPS's spatial term in the fit (0: off; see clone()), on noise of
+      smooth_sigma: 1.0       # this many times the randomised env's observation noise
 
 Why: on Traverse-v0 PPO from a random policy was still on the easiest terrain level after 1.9 M
 steps, its return dominated by the costs of its jerky early legs, while the scripted
@@ -57,7 +59,7 @@ from wheelleg.training.validation import ConfigError
 
 DEFAULTS = {"steps": 100_000, "epochs": 10, "log_std": None, "critic_steps": 0, "batch_size": 256,
             "learning_rate": 1e-3, "dagger_rounds": 0, "dagger_steps": 50_000,
-            "dagger_terrain_types": None, "baseline_kwargs": None}
+            "dagger_terrain_types": None, "baseline_kwargs": None, "smooth_weight": 0.0, "smooth_sigma": 1.0}
 """The section's defaults; ``policy`` has none."""
 
 
@@ -97,28 +99,46 @@ def record(venv, scripted, steps: int, progress: bool = True, driver=None) -> tu
 
 
 def clone(policy, observations: np.ndarray, actions: np.ndarray, epochs: int, batch_size: int = 256,
-          learning_rate: float = 1e-3, seed: int = 0) -> float:
+          learning_rate: float = 1e-3, seed: int = 0, smooth_weight: float = 0.0,
+          smooth_sigma: float | np.ndarray = 0.1) -> float:
     """Fit the mean action of ``policy`` to ``actions`` on ``observations`` (both as the policy
-    gets them: normalised), by mean squared error; returns the last epoch's mean loss."""
+    gets them: normalised), by mean squared error; returns the last epoch's mean squared error.
+
+    ``smooth_weight`` > 0 adds CAPS's spatial term to the fit (:mod:`wheelleg.training.caps`):
+    ``smooth_weight · E (μ(s) - μ(s + smooth_sigma · ε))²``, ε standard normal, in the normalised
+    units the policy sees (``smooth_sigma`` a number, or one per observation entry), averaged over
+    the action entries like the error. Why: a teacher's rule
+    that switches at a threshold (a riser's height against ``climb_rise``) flips its label under
+    the randomised scan's noise, a clone fitted to the labels alone flips with it, and its raw
+    actions carry the flips as power above 5 Hz (README, *Shipped policies*)."""
     import torch
 
     obs = torch.as_tensor(observations, dtype=torch.float32)
     target = torch.as_tensor(actions, dtype=torch.float32)
+    sigma = torch.as_tensor(smooth_sigma, dtype=torch.float32)
     params = [p for p in actor_parameters(policy) if p is not policy.log_std]
     optimizer = torch.optim.Adam(params, lr=learning_rate)
     generator = torch.Generator().manual_seed(seed)
+
+    def mean_action(x):
+        return policy.action_net(policy.mlp_extractor.forward_actor(policy.extract_features(x)))
+
     loss_sum = 0.0
     for _ in range(epochs):
         order = torch.randperm(len(obs), generator=generator)
         loss_sum = 0.0
         for start in range(0, len(obs), batch_size):
             idx = order[start:start + batch_size]
-            latent = policy.mlp_extractor.forward_actor(policy.extract_features(obs[idx]))
-            loss = torch.nn.functional.mse_loss(policy.action_net(latent), target[idx])
+            mean = mean_action(obs[idx])
+            error = torch.nn.functional.mse_loss(mean, target[idx])
+            loss = error
+            if smooth_weight:
+                noise = torch.randn(obs[idx].shape, generator=generator) * sigma
+                loss = loss + smooth_weight * (mean - mean_action(obs[idx] + noise)).pow(2).mean()
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
-            loss_sum += loss.item() * len(idx)
+            loss_sum += error.item() * len(idx)
         loss_sum /= len(obs)
     return loss_sum
 
@@ -159,6 +179,8 @@ def check_section(name: str, value) -> dict[str, Any] | None:
     out["dagger_rounds"] = check_int(f"{name}.dagger_rounds", out["dagger_rounds"], 0, 100)
     out["dagger_steps"] = check_int(f"{name}.dagger_steps", out["dagger_steps"], 1)
     out["learning_rate"] = check_float(f"{name}.learning_rate", out["learning_rate"], 0, 1, lo_open=True)
+    out["smooth_weight"] = check_float(f"{name}.smooth_weight", out["smooth_weight"], 0, 1e3)
+    out["smooth_sigma"] = check_float(f"{name}.smooth_sigma", out["smooth_sigma"], 0, 10, lo_open=True)
     if out["log_std"] is not None:
         out["log_std"] = check_float(f"{name}.log_std", out["log_std"], -10, 2)
     types = out["dagger_terrain_types"]
@@ -176,6 +198,21 @@ def baseline(section: dict[str, Any]):
     from wheelleg.policies.scripted import SCRIPTED_POLICIES
 
     return SCRIPTED_POLICIES[section["policy"]](**(section.get("baseline_kwargs") or {}))
+
+
+def observation_noise(venv, norm) -> np.ndarray:
+    """The randomised env's observation noise per entry, in the normalised units the policy sees
+    (:data:`~wheelleg.envs.tasks.randomize.OBSERVATION_NOISE` per named block, over ``norm``'s
+    running standard deviation; ``norm`` None: raw units): the noise the clone's smoothing draws."""
+    from wheelleg.envs.tasks.randomize import OBSERVATION_NOISE
+
+    layout = venv.get_attr("observation_layout", indices=[0])[0]
+    sigma = np.zeros(venv.observation_space.shape[0])
+    for name, sl in layout.items():
+        sigma[sl] = OBSERVATION_NOISE[name]
+    if norm is not None:
+        sigma = sigma / np.sqrt(norm.obs_rms.var + norm.epsilon)
+    return sigma
 
 
 def _put_terrain_types(venv, per_env: list, name: str = "warm_start.dagger_terrain_types") -> list:
@@ -212,8 +249,9 @@ def warm_start(model, spec: dict[str, Any], seed: int, progress: bool = True) ->
             more_raw, more_actions = record(venv, scripted, spec["dagger_steps"], progress, driver=model)
             raw, actions = np.concatenate([raw, more_raw]), np.concatenate([actions, more_actions])
         observations = norm.normalize_obs(raw) if norm is not None else raw
+        sigma = spec["smooth_sigma"] * observation_noise(venv, norm) if spec["smooth_weight"] else 0.0
         loss = clone(model.policy, observations, actions, spec["epochs"], spec["batch_size"],
-                     spec["learning_rate"], seed)
+                     spec["learning_rate"], seed, spec["smooth_weight"], sigma)
     if before is not None:
         _put_terrain_types(venv, before)
     if spec["log_std"] is not None:

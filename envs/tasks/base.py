@@ -449,15 +449,7 @@ class WheelLegEnv(gym.Env):
         """The ground geoms the trunk must not touch (a task on the terrain map adds its boxes)."""
         act = self.params.actuators
         self._effort_scale = np.array([act.screw_force_max, act.drive_torque_max])
-        self._prev_action = np.zeros(10)
-        self._action = self._prev_action
-        self._prev_prev_action = self._prev_action
-        self._applied = np.zeros(10)
-        self._wheel_force = np.zeros(4)
-        self._success = self._fell = self._succeeded_before = False
-        self._raw_action = np.zeros(10)
-        self._steps_taken = 0
-        self._charges_paid, self._charged_steps = 0.0, 0
+        self._clear_episode()
         self._charge_keys = frozenset(f"reward_{t}" for t in self.regularisation_terms)
         self._last_obs = np.zeros(n)
         self._obs_size = n
@@ -759,6 +751,19 @@ class WheelLegEnv(gym.Env):
         self._reward_terms = term_table(type(self), weights)
         self._counts_charges = any(k == "reward_remaining_charges" for k, *_ in self._reward_terms)
 
+    def _clear_episode(self) -> None:
+        """The per-episode counters and actions at an episode's start (the constructor sets them too,
+        so that the attributes exist before the first reset)."""
+        self._prev_action = np.zeros(10)
+        self._action = self._prev_prev_action = self._prev_action
+        self._applied = np.zeros(10)
+        self._wheel_force = np.zeros(4)
+        self._success = self._fell = self._succeeded_before = False
+        self._raw_action = np.zeros(10)
+        self._steps_taken = 0
+        self._charges_paid, self._charged_steps = 0.0, 0
+        self._constraint_end = False
+
     # ------------------------------------------------------------------ Gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         # everything is checked before anything changes: a refused reset leaves the env as it was
@@ -783,15 +788,7 @@ class WheelLegEnv(gym.Env):
         quat = (1.0, 0.0, 0.0, 0.0) if yaw0 == 0.0 else (math.cos(yaw0 / 2), 0.0, 0.0, math.sin(yaw0 / 2))
         self.robot.set_stance(self.data, alpha, beta, trunk_xyz=(x0 + xy[0], y0 + xy[1], z), trunk_quat=quat)
         self.commander.reset(self.data)
-        self._prev_action = np.zeros(10)
-        self._action = self._prev_prev_action = self._prev_action
-        self._applied = np.zeros(10)
-        self._wheel_force = np.zeros(4)
-        self._success = self._fell = self._succeeded_before = False
-        self._raw_action = np.zeros(10)
-        self._steps_taken = 0
-        self._charges_paid, self._charged_steps = 0.0, 0
-        self._constraint_end = False
+        self._clear_episode()
         if self.constraints:
             self._new_constraint_stream()
         self._start_xy = self.data.qpos[:2].copy()

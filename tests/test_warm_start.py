@@ -126,8 +126,8 @@ def test_dagger_rounds_drive_the_clone_and_label_its_states_with_the_baseline(mo
     step = venv.step
     monkeypatch.setattr(venv, "step", lambda a: (sent.append(np.array(a)), step(a))[1])
     clone = ws.clone
-    monkeypatch.setattr(ws, "clone", lambda policy, obs, act, *args: (fitted.append(act.copy()),
-                                                                        clone(policy, obs, act, *args))[1])
+    monkeypatch.setattr(ws, "clone", lambda policy, obs, act, *args, **kw: (fitted.append(act.copy()),
+                                                                              clone(policy, obs, act, *args, **kw))[1])
     spec = ws.check_section("warm_start", {"policy": "k_turn", "steps": 40, "epochs": 2, "dagger_rounds": 1,
                                            "dagger_steps": 30})
     out = ws.warm_start(model, spec, seed=0, progress=False)
@@ -236,13 +236,18 @@ def _step_policy():
     return policy, x, np.where(x[:, :1] > 0, 0.5, -0.5).astype(np.float32)
 
 
+def _mean(policy, x) -> torch.Tensor:
+    """The policy's mean action on ``x`` by a plain forward pass."""
+    with torch.no_grad():
+        return policy.action_net(policy.mlp_extractor.forward_actor(policy.extract_features(torch.as_tensor(x))))
+
+
 def _noise_response(policy, x, sigma) -> float:
-    """E (mu(x) - mu(x + sigma eps))^2 of the policy's mean action, measured by plain forward passes."""
+    """E (mu(x) - mu(x + sigma eps))^2 of the policy's mean action."""
     g = torch.Generator().manual_seed(1)
     x = torch.as_tensor(x)
-    with torch.no_grad():
-        mean = lambda v: policy.action_net(policy.mlp_extractor.forward_actor(policy.extract_features(v)))
-        return float((mean(x) - mean(x + torch.as_tensor(sigma) * torch.randn(x.shape, generator=g))).pow(2).mean())
+    return float((_mean(policy, x) - _mean(policy, x + torch.as_tensor(sigma) * torch.randn(x.shape, generator=g)))
+                 .pow(2).mean())
 
 
 def test_the_clones_smoothing_makes_a_step_label_less_sensitive_to_noise():
@@ -259,9 +264,7 @@ def test_the_clones_smoothing_makes_a_step_label_less_sensitive_to_noise():
     near = x[np.abs(x[:, 0]) < 0.2]
     assert _noise_response(smooth, near, sigma) < 0.5 * _noise_response(plain, near, sigma)
     assert err_smooth > err_plain
-    with torch.no_grad():
-        fitted = smooth.action_net(smooth.mlp_extractor.forward_actor(torch.as_tensor(x))).numpy()
-    assert err_smooth == pytest.approx(float(np.mean((fitted - y) ** 2)), rel=0.2)  # not the sum
+    assert err_smooth == pytest.approx(float(np.mean((_mean(smooth, x).numpy() - y) ** 2)), rel=0.2)  # not the sum
 
 
 def test_the_clones_smoothing_off_is_the_plain_fit():

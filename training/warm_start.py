@@ -129,12 +129,13 @@ def clone(policy, observations: np.ndarray, actions: np.ndarray, epochs: int, ba
         loss_sum = 0.0
         for start in range(0, len(obs), batch_size):
             idx = order[start:start + batch_size]
-            mean = mean_action(obs[idx])
+            batch = obs[idx]
+            mean = mean_action(batch)
             error = torch.nn.functional.mse_loss(mean, target[idx])
             loss = error
             if smooth_weight:
-                noise = torch.randn(obs[idx].shape, generator=generator) * sigma
-                loss = loss + smooth_weight * (mean - mean_action(obs[idx] + noise)).pow(2).mean()
+                noise = torch.randn(batch.shape, generator=generator) * sigma
+                loss = loss + smooth_weight * (mean - mean_action(batch + noise)).pow(2).mean()
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
@@ -204,12 +205,9 @@ def observation_noise(venv, norm) -> np.ndarray:
     """The randomised env's observation noise per entry, in the normalised units the policy sees
     (:data:`~wheelleg.envs.tasks.randomize.OBSERVATION_NOISE` per named block, over ``norm``'s
     running standard deviation; ``norm`` None: raw units): the noise the clone's smoothing draws."""
-    from wheelleg.envs.tasks.randomize import OBSERVATION_NOISE
+    from wheelleg.envs.tasks.randomize import noise_std
 
-    layout = venv.get_attr("observation_layout", indices=[0])[0]
-    sigma = np.zeros(venv.observation_space.shape[0])
-    for name, sl in layout.items():
-        sigma[sl] = OBSERVATION_NOISE[name]
+    sigma = noise_std(venv.get_attr("observation_layout", indices=[0])[0], venv.observation_space.shape[0])
     if norm is not None:
         sigma = sigma / np.sqrt(norm.obs_rms.var + norm.epsilon)
     return sigma
@@ -251,7 +249,7 @@ def warm_start(model, spec: dict[str, Any], seed: int, progress: bool = True) ->
         observations = norm.normalize_obs(raw) if norm is not None else raw
         sigma = spec["smooth_sigma"] * observation_noise(venv, norm) if spec["smooth_weight"] else 0.0
         loss = clone(model.policy, observations, actions, spec["epochs"], spec["batch_size"],
-                     spec["learning_rate"], seed, spec["smooth_weight"], sigma)
+                     spec["learning_rate"], seed, smooth_weight=spec["smooth_weight"], smooth_sigma=sigma)
     if before is not None:
         _put_terrain_types(venv, before)
     if spec["log_std"] is not None:

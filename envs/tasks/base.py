@@ -414,7 +414,6 @@ class WheelLegEnv(gym.Env):
         self.constraints = parse_constraints(constraints)
         """Constraint name -> :class:`~wheelleg.envs.tasks.constraints.Constraint` (empty: none)."""
         self._constraint_rng = None
-        self._constraint_end = False
         self.randomization = Randomization.from_option(randomize)
         """The domain randomisation in force (None: off)."""
         self._randomizer = None if self.randomization is None else \

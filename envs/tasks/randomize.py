@@ -54,6 +54,15 @@ def _range(name: str, value, low_bound: float = -math.inf) -> tuple[float, float
     return lo, hi
 
 
+
+def noise_std(layout: Mapping[str, slice], size: int) -> np.ndarray:
+    """The standard deviation (size,) of the observation noise per entry at ``noise_scale`` 1:
+    :data:`OBSERVATION_NOISE` for each named block of ``layout`` (an env's ``observation_layout``)."""
+    sigma = np.zeros(size)
+    for name, sl in layout.items():
+        sigma[sl] = OBSERVATION_NOISE[name]
+    return sigma
+
 @dataclass(frozen=True)
 class Randomization:
     """What is drawn per episode (see the module docstring); every range is (low, high)."""
@@ -184,8 +193,5 @@ class Randomizer:
         cost 65 µs a step, as much as the leg command)."""
         key = (size, tuple((name, sl.start, sl.stop) for name, sl in layout.items()))
         if getattr(self, "_sigma_key", None) != key:
-            sigma = np.zeros(size)
-            for name, sl in layout.items():
-                sigma[sl] = OBSERVATION_NOISE[name] * self.config.noise_scale
-            self._sigma_key, self._sigma = key, sigma
+            self._sigma_key, self._sigma = key, noise_std(layout, size) * self.config.noise_scale
         return rng.standard_normal(size) * self._sigma

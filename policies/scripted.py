@@ -367,6 +367,21 @@ class TerrainDrive(CommandDrive):
     behind the front wheels' rims) within ``nose_window`` of the front wheels presses the front legs
     down too.
 
+    ``side_columns`` (|y| m, off by default) reads the climb rules on two more profiles, the mean of
+    the scan's columns within that band on each side (0.25-0.5 m: the three under each side's
+    wheels, 0.385 m out), and climbs if any of the three says so. The stairs are square rings, so a
+    random heading meets a riser at up to 45°; at 44° the riser crosses the centre columns over
+    0.39 m of the heading, two profile rows 0.2 m apart differ by less than ``climb_rise``, no climb
+    starts, and the teacher crossed stairs up of level 5 at that heading in 2 of 6 episodes; with
+    the side columns in 6 of 6, and 35 of 48 across 0-44° against 32 (``python docs/approach_angle.py``,
+    6 episodes an angle from seed 100: 6, 5, 6, 6, 0, 0, 6, 6 at 0, 10, 20, 30, 34, 36, 40, 44°);
+    10 episodes a cell from seed 9000 at 1 m/s (the capability command) it crossed stairs up of levels
+    4 and 5 in 9 and 9 of 10 (10 and 7 without), curbs of levels 5 and 6 in 9 and 2 (9 and 0); its
+    bar episodes (100 nominal, from seeds 1000 and 2000) ended on levels 6.05 and 6.52 (6.45 and
+    6.60 without; the mean level of 100 episodes moves by about half a level between such runs). At
+    34-36° it is the tread that stops it: one side's wheels meet a riser as the other side's meet
+    the next (the track's 0.77 m times tan 34° is the 0.433 m tread over cos 34°).
+
     The capability command above (the stop at 0.17 m) crosses stairs up of levels 4 and 5 in 10 and
     7 of 10 episodes (1 and 0 without the rear climb) and curbs of levels 4-6 in 10 each (session
     19, the stop at 0.14 m and no curb rule: 10, 1, 0). The swing loads the RUPU drives, so it is
@@ -407,7 +422,7 @@ class TerrainDrive(CommandDrive):
                  stop_reverse: float = 0.2,
                  nose_window: tuple[float, float] = (-0.1, 0.4), ramp: bool = True,
                  approach_rise: float | None = None, press_rate: float | None = None,
-                 params: RobotParams | None = None):
+                 side_columns: tuple[float, float] | None = None, params: RobotParams | None = None):
         super().__init__(min_speed, max_swing, params)
         P = params or RobotParams()
         self.ramp = check_bool("ramp", ramp)
@@ -438,6 +453,14 @@ class TerrainDrive(CommandDrive):
         from wheelleg.envs.robot.terrain_map import SCAN_X, SCAN_Y
 
         self._columns = np.abs(SCAN_Y) <= profile_half_width + 1e-9
+        self.side_columns = None if side_columns is None else check_range(
+            "side_columns", side_columns, 0.0, float(SCAN_Y[-1]), unit="m (|y| of the scan's columns)")
+        self._side_columns = [] if side_columns is None else [
+            (np.abs(SCAN_Y) >= self.side_columns[0] - 1e-9) & (np.abs(SCAN_Y) <= self.side_columns[1] + 1e-9)
+            & (np.sign(SCAN_Y) == side) for side in (1.0, -1.0)]
+        if any(not columns.any() for columns in self._side_columns):
+            raise ValueError(f"side_columns must take in at least one of the scan's columns (|y| = "
+                             f"{sorted(set(np.abs(SCAN_Y).tolist()))} m) a side, got {side_columns!r}")
         self._row = float(SCAN_X[1] - SCAN_X[0])
         self._params = P
         self._hips = np.array([P.hip_position(n) for n in P.LEG_NAMES])
@@ -447,11 +470,16 @@ class TerrainDrive(CommandDrive):
     def features(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(x (m, heading frame) of each profile change, its rise (m, > 0 up), the profile) from one
         raw Traverse observation: the change from row i to row i + 2 sits at row i + 1's x."""
+        return self._profile_features(obs, self._columns)
+
+    @staticmethod
+    def _profile_features(obs: np.ndarray, columns: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`features` of the profile that is the mean of the scan's ``columns`` (a mask of its 11)."""
         from wheelleg.envs.robot.sensing import BASE_OBS_SIZE
         from wheelleg.envs.robot.terrain_map import SCAN_SHAPE, SCAN_X
 
         scan = np.asarray(obs[BASE_OBS_SIZE + 2:], dtype=np.float64).reshape(SCAN_SHAPE)
-        profile = scan[:, self._columns].mean(axis=1)
+        profile = scan[:, columns].mean(axis=1)
         return SCAN_X[1:-1], profile[2:] - profile[:-2], profile
 
     @staticmethod
@@ -514,11 +542,24 @@ class TerrainDrive(CommandDrive):
     def _climb(self, obs: np.ndarray, features) -> tuple[str | None, bool]:
         from wheelleg.envs.robot.sensing import BASE_OBS_SIZE
 
-        x, change, _ = features
-        if obs[BASE_OBS_SIZE] <= 0.0 or not np.any(change > min(self.climb_rise, self.nose_rise)):
+        if obs[BASE_OBS_SIZE] <= 0.0:
+            return None, False
+        # a riser met obliquely is smeared over the centre profile's rows; under each side's wheels
+        # it stays sharp (side_columns)
+        profiles = [features] + [self._profile_features(obs, columns) for columns in self._side_columns]
+        profiles = [f for f in profiles if np.any(f[1] > min(self.climb_rise, self.nose_rise))]
+        if not profiles:
             return None, False  # most steps: no riser, and no need for the wheels' kinematics
         wheels = self.wheel_xy(obs)[:, 0]
         front, rear = float(wheels[:2].mean()), float(wheels[2:].mean())
+        results = [self._climb_on(f, front, rear) for f in profiles]
+        climbs = {climb for climb, _ in results}
+        climb = "stairs" if "stairs" in climbs else "curb" if "curb" in climbs else None
+        return climb, any(nose for _, nose in results)
+
+    def _climb_on(self, features, front: float, rear: float) -> tuple[str | None, bool]:
+        """:meth:`climb` on one profile's ``features``, the front and rear wheels' mean x (m) given."""
+        x, change, _ = features
 
         def within(points, start, window):
             ahead = points - start

@@ -112,10 +112,14 @@ def test_the_lift_moves_towards_the_stance_at_its_rate_through_the_filter():
         observation(step(0.45, -0.12)), 0, False)[[1, 3, 5, 7, 8, 9]])
 
 
-def _crosses(policy, seed: int, terrain: str = "step_down", level: int = 4, steps: int = 500) -> bool:
-    env = gym.make("WheelLeg/Traverse-v0", terrain_types=(terrain,), start_level=level, curriculum=False,
-                   end_on_success=True, zero_command_prob=0.0, action_filter_hz=4.0)
-    obs, _ = env.reset(seed=seed, options={"command": (1.0, 0.0)})
+def _crosses(policy, seed: int, terrain: str = "step_down", level: int = 4, steps: int = 500,
+             heading: float | None = None) -> bool:
+    """Whether ``policy`` crosses one tile of the capability map's (1 m/s straight ahead), the start
+    heading ``heading`` rad (None: the seed's)."""
+    from wheelleg.training.capability import tile_kwargs
+
+    env = gym.make("WheelLeg/Traverse-v0", action_filter_hz=4.0, **tile_kwargs(terrain, level))
+    obs, _ = env.reset(seed=seed, options=None if heading is None else {"heading": heading})
     for t in range(steps):
         action, _ = policy.predict(obs[None], episode_start=np.array([t == 0]))
         obs, _, terminated, truncated, info = env.step(action[0])
@@ -263,6 +267,37 @@ def test_the_climb_tells_stairs_from_a_curb_and_the_nose_from_the_front_wheels(g
     assert TerrainDrive().climb(observation(ground)) == expected
 
 
+def oblique_observation(edge_of_y, rise: float) -> np.ndarray:
+    """A raw Traverse observation on a riser of ``rise`` m whose edge lies ``edge_of_y(y)`` m ahead
+    under the scan's column at y (the executed actions zero, the command 1 m/s)."""
+    obs = observation(lambda x: 0.0)
+    y = np.arange(11) * 0.1 - 0.5
+    heights = np.array([[rise if x > edge_of_y(c) else 0.0 for c in y] for x in X]) - TRUNK_HEIGHT
+    obs[BASE_OBS_SIZE + 2:] = heights.ravel()  # x outer, as the scan
+    return obs
+
+
+def test_a_riser_met_at_44_degrees_is_read_under_the_side_columns():
+    # the edge runs at 44° across the heading: x = y tan 44° - 0.487, so under the left wheels'
+    # columns (y 0.3-0.5) it lies at x -0.20, -0.10 and -0.00, between two profile rows 0.2 m apart
+    # (-0.2 and 0.0), 0.12 m up, 0.12 m ahead of the rear wheels (x -0.22); under the centre
+    # columns (|y| <= 0.2) it spreads over x -0.68 to -0.29 and no two rows 0.2 m apart differ by
+    # more than two of their five columns' rise, 0.048 m, under the wheel's radius
+    obs = oblique_observation(lambda y: y * np.tan(np.radians(44)) - 0.487, 0.12)
+    assert TerrainDrive().climb(obs) == (None, False)
+    assert TerrainDrive(side_columns=(0.25, 0.5)).climb(obs) == ("curb", False)
+    # square to the heading the side columns read what the centre ones do
+    square = observation(stairs(-0.15, 0.35))
+    assert TerrainDrive(side_columns=(0.25, 0.5)).climb(square) == TerrainDrive().climb(square) == ("stairs", False)
+
+
+def test_stairs_of_level_5_met_at_44_degrees_are_climbed_with_the_side_columns():
+    # the start heading pinned at 44° (docs/approach_angle.py's seed 100): on the centre profile the
+    # risers read as a ramp and no climb starts (session 25)
+    assert not _crosses(TerrainDrive(), 100, "stairs_up", 5, 1000, heading=np.radians(44))
+    assert _crosses(TerrainDrive(side_columns=(0.25, 0.5)), 100, "stairs_up", 5, 1000, heading=np.radians(44))
+
+
 @pytest.mark.parametrize("yaw_rate", [0.0, 1.0])
 def test_climbing_stairs_swings_the_front_legs_back_and_presses_them_at_their_rates(yaw_rate):
     from wheelleg.envs.tasks.base import action_filter_gain
@@ -332,7 +367,9 @@ def test_a_curb_of_level_5_is_climbed_with_both_axles_swung_back():
                                          ("climb_rate", 0.0), ("stairs_window", (0.5, 0.0)), ("curb_swing", -0.1),
                                          ("nose_rise", 0.0), ("nose_window", (0.4,)),
                                          ("approach_speed", -0.1), ("stop_reverse", -0.1),
-                                         ("approach_rise", 0.0), ("press_rate", 0.0)])
+                                         ("approach_rise", 0.0), ("press_rate", 0.0),
+                                         ("side_columns", (0.5, 0.3)), ("side_columns", (0.25, 0.28)),
+                                         ("side_columns", (0.3, 0.7))])
 def test_a_bad_climb_argument_is_named(name, value):
     with pytest.raises((ValueError, TypeError), match=name):
         TerrainDrive(**{name: value})

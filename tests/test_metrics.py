@@ -282,6 +282,29 @@ def test_evaluate_runs_a_scripted_baseline(tmp_path, capsys):
         evaluate.evaluate_dir("scripted:moonwalk", episodes=1, task="turn")
 
 
+def test_a_scripted_baseline_takes_keyword_arguments_after_its_name():
+    from wheelleg.policies.scripted import StanceDrive, TerrainDrive
+    from wheelleg.training.evaluate import scripted_policy
+
+    drive = scripted_policy("scripted:terrain_drive{side_columns: [0.25, 0.5], climb_rate: 0.1}")
+    assert isinstance(drive, TerrainDrive) and drive.side_columns == (0.25, 0.5) and drive.climb_rate == 0.1
+    assert scripted_policy('scripted:stance_drive{"wheel_speed": 4.0}').action[8] == pytest.approx(
+        StanceDrive(wheel_speed=4.0).action[8]) != StanceDrive().action[8]
+    for name, match in [("scripted:terrain_drive{climb_rate: 0}", "climb_rate"),
+                        ("scripted:terrain_drive{moonwalk: 1}", "moonwalk"),
+                        ("scripted:terrain_drive{climb_rate: [}", "YAML"),
+                        ("scripted:terrain_drive{1: 2}", "mapping of names"),
+                        ("scripted:moonwalk{climb_rate: 0.1}", "unknown scripted")]:
+        with pytest.raises(SystemExit, match=match):
+            scripted_policy(name)
+    from wheelleg.training import evaluate
+
+    name = 'scripted:stance_drive{"wheel_speed": 4.0}'
+    summary = evaluate.evaluate_dir(name, episodes=1, seed=5, task="step_climb",
+                                    env_kwargs={"step_height_range": [0.05, 0.05]})
+    assert summary["env_id"] == "WheelLeg/StepClimb-v0" and summary["policy_dir"] == name
+
+
 def test_metrics_of_the_real_env():
     """Once the environment's info has the motor model: every metric is a finite number."""
     from wheelleg.training import evaluate

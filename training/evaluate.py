@@ -190,21 +190,41 @@ def load_policy(policy_dir: str | os.PathLike, env_kwargs: dict[str, Any] | None
     return policy, (normalized(venv, stats) if stats is not None else venv), config, kwargs
 
 
-def load_scripted(name: str, task: str | None, env_kwargs: dict[str, Any] | None = None, render: bool = False):
-    """(policy, evaluation VecEnv, config, env_kwargs) of a scripted baseline: ``name`` =
-    ``scripted:<name>`` of :data:`wheelleg.policies.scripted.SCRIPTED_POLICIES`, run on ``task``
-    (a :data:`~wheelleg.envs.tasks.registry.TASKS` name) without normalisation."""
+def scripted_policy(name: str):
+    """The baseline that ``scripted:<name>`` names (:data:`wheelleg.policies.scripted.SCRIPTED_POLICIES`),
+    built with the keyword arguments of a YAML/JSON mapping written after the name, if any:
+    ``scripted:terrain_drive{side_columns: [0.25, 0.5]}`` is ``TerrainDrive(side_columns=[0.25, 0.5])``."""
     from wheelleg.policies.scripted import SCRIPTED_POLICIES
 
     short = name[len(SCRIPTED):] if name.startswith(SCRIPTED) else name
+    short, brace, rest = short.partition("{")
+    kwargs = {}
+    if brace:
+        try:
+            kwargs = yaml.safe_load(brace + rest)
+        except yaml.YAMLError as e:
+            raise SystemExit(f"scripted:{short}: its keyword arguments {brace + rest!r} are not a YAML mapping: {e}")
+        if not isinstance(kwargs, dict) or not all(isinstance(k, str) for k in kwargs):
+            raise SystemExit(f"scripted:{short}: its keyword arguments must be a mapping of names, got {brace + rest!r}")
     if short not in SCRIPTED_POLICIES:
         raise SystemExit(f"unknown scripted policy {short!r}; known: {sorted(SCRIPTED_POLICIES)}")
+    try:
+        return SCRIPTED_POLICIES[short](**kwargs)
+    except (TypeError, ValueError) as e:
+        raise SystemExit(f"scripted:{short} refused its keyword arguments {kwargs!r}: {e}") from e
+
+
+def load_scripted(name: str, task: str | None, env_kwargs: dict[str, Any] | None = None, render: bool = False):
+    """(policy, evaluation VecEnv, config, env_kwargs) of a scripted baseline: ``name`` =
+    ``scripted:<name>`` (with keyword arguments, :func:`scripted_policy`), run on ``task`` (a
+    :data:`~wheelleg.envs.tasks.registry.TASKS` name) without normalisation."""
+    policy = scripted_policy(name)
     if task not in TASKS:
         raise SystemExit(f"a scripted policy needs --task, one of {sorted(TASKS)} (got {task!r})")
     kwargs = dict(env_kwargs or {})
     mode = {"render_mode": "rgb_array"} if render else {}
     venv = eval_vec_env(lambda: gym.make(f"wheelleg:{TASKS[task].env_id}", **kwargs, **mode))
-    return SCRIPTED_POLICIES[short](), venv, {"env_id": TASKS[task].env_id}, kwargs
+    return policy, venv, {"env_id": TASKS[task].env_id}, kwargs
 
 
 def load_any(policy_dir, task: str | None, env_kwargs: dict[str, Any] | None = None, render: bool = False,

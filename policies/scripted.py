@@ -378,7 +378,10 @@ class TerrainDrive(CommandDrive):
     10 episodes a cell from seed 9000 at 1 m/s (the capability command) it crossed stairs up of levels
     4 and 5 in 9 and 9 of 10 (10 and 7 without), curbs of levels 5 and 6 in 9 and 2 (9 and 0); its
     bar episodes (100 nominal, from seeds 1000 and 2000) ended on levels 6.05 and 6.52 (6.45 and
-    6.60 without; the mean level of 100 episodes moves by about half a level between such runs). At
+    6.60 without; the mean level of 100 episodes moves by about half a level between such runs). Its
+    clones (session 26, k5's labels with and without the clone's smoothing) crossed level 5's stairs
+    in 0 and 1 of 10: they lose the approach (the front legs pressed early, the front wheels stopped
+    dead at riser 1), before the obliquity matters (README, *Shipped policies*). At
     34-36° it is the tread that stops it: one side's wheels meet a riser as the other side's meet
     the next (the track's 0.77 m times tan 34° is the 0.433 m tread over cos 34°).
 

@@ -18,6 +18,7 @@ from wheelleg.policies.scripted import SCRIPTED_POLICIES, CommandDrive, TerrainD
 
 # the scan grid written out: 15 rows from 0.4 m behind to 1.0 m ahead, 11 columns of ±0.5 m, 0.1 m apart
 X = np.arange(15) * 0.1 - 0.4
+Y = np.arange(11) * 0.1 - 0.5
 TRUNK_HEIGHT = 0.30
 LIFTS = [0, 2, 4, 6]
 
@@ -271,8 +272,7 @@ def oblique_observation(edge_of_y, rise: float) -> np.ndarray:
     """A raw Traverse observation on a riser of ``rise`` m whose edge lies ``edge_of_y(y)`` m ahead
     under the scan's column at y (the executed actions zero, the command 1 m/s)."""
     obs = observation(lambda x: 0.0)
-    y = np.arange(11) * 0.1 - 0.5
-    heights = np.array([[rise if x > edge_of_y(c) else 0.0 for c in y] for x in X]) - TRUNK_HEIGHT
+    heights = np.array([[rise if x > edge_of_y(y) else 0.0 for y in Y] for x in X]) - TRUNK_HEIGHT
     obs[BASE_OBS_SIZE + 2:] = heights.ravel()  # x outer, as the scan
     return obs
 

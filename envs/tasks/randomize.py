@@ -54,7 +54,6 @@ def _range(name: str, value, low_bound: float = -math.inf) -> tuple[float, float
     return lo, hi
 
 
-
 def noise_std(layout: Mapping[str, slice], size: int) -> np.ndarray:
     """The standard deviation (size,) of the observation noise per entry at ``noise_scale`` 1:
     :data:`OBSERVATION_NOISE` for each named block of ``layout`` (an env's ``observation_layout``)."""
@@ -62,6 +61,7 @@ def noise_std(layout: Mapping[str, slice], size: int) -> np.ndarray:
     for name, sl in layout.items():
         sigma[sl] = OBSERVATION_NOISE[name]
     return sigma
+
 
 @dataclass(frozen=True)
 class Randomization:
